@@ -1,0 +1,17 @@
+//! Repertoire: movement classes from unlabelled motion capture.
+//!
+//! The crate implements Lee, Park and Lee, "Movement Classes from Human Motion Data": a genetic
+//! algorithm searches over segmentations of a capture (bit strings of candidate cuts) for the one
+//! whose K-medoids clustering scores best on compression and reconstruction error.
+//!
+//! Data flows left to right through the modules:
+//! - [`motion`]: skeletons, poses, BVH read and write, the synthetic sample capture;
+//! - [`analysis`]: pose features and distances, segment distance, K-medoids, fitness, the GA, the K
+//!   sweep and scoring against labels;
+//! - [`report`]: the versioned JSON form of a classification, shared by the command line and tests.
+//!
+//! None of these modules touch a window or a GPU: they are pure, seeded and benchmarkable.
+
+pub mod analysis;
+pub mod motion;
+pub mod report;
