@@ -1,1 +1,156 @@
-//! Analysis.
+//! Analysis: from a motion to its movement classes.
+//!
+//! The pipeline of sections 3 to 6 of the paper, left to right:
+//! [`features`] (per-frame pose features) → [`distance`] (the pose-distance table) →
+//! [`segments`] (candidate cuts, genomes, Eq. 1) → [`kmedoids`] (Eq. 2) → [`fitness`] (Eqs. 3-5) →
+//! [`ga`] (section 5) → [`sweep`] (the choice of K, section 6), plus [`scoring`] against
+//! ground-truth labels. [`prepare`] runs the first steps for a motion.
+
+pub mod distance;
+pub mod features;
+pub mod fitness;
+pub mod ga;
+pub mod kmedoids;
+pub mod scoring;
+pub mod segments;
+pub mod sweep;
+
+use std::time::{Duration, Instant};
+
+use serde::{Deserialize, Serialize};
+use thiserror::Error;
+
+use crate::motion::Motion;
+use distance::DistanceTable;
+use features::{FeatureError, FeatureParams, PoseFeatures};
+use fitness::{Engine, Problem};
+use segments::{CandidateCuts, CutsError};
+
+/// How a motion is prepared for the search.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(default)]
+pub struct AnalysisParams {
+    /// The analysis rate in frames per second; the capture is analysed at `min(source, this)`,
+    /// taking every n-th frame for the integer n nearest to `source / this`. Default 30.
+    pub analysis_fps: f64,
+    /// Seconds between candidate cuts. Default 1.0 (the paper's choice).
+    pub cut_every_secs: f64,
+    /// Pose-distance features and weights.
+    pub features: FeatureParams,
+    /// Which engine evaluates: both give the same result.
+    pub engine: Engine,
+}
+
+impl Default for AnalysisParams {
+    fn default() -> Self {
+        Self {
+            analysis_fps: 30.0,
+            cut_every_secs: 1.0,
+            features: FeatureParams::default(),
+            engine: Engine::Fast,
+        }
+    }
+}
+
+/// Errors in preparing a motion.
+#[derive(Debug, Error, PartialEq)]
+pub enum AnalysisError {
+    /// The analysis rate is not a positive finite number.
+    #[error("analysis rate {0} fps must be a positive finite number")]
+    BadRate(f64),
+    /// The features could not be computed.
+    #[error(transparent)]
+    Features(#[from] FeatureError),
+    /// The cuts could not be laid out.
+    #[error(transparent)]
+    Cuts(#[from] CutsError),
+    /// The distance table would not fit in memory.
+    #[error(
+        "{frames} analysis frames need a {gib:.1} GiB distance table: lower --analysis-fps \
+         or analyse a shorter capture"
+    )]
+    TooLong {
+        /// The analysis frames.
+        frames: usize,
+        /// The table's size in GiB.
+        gib: f64,
+    },
+}
+
+/// The largest distance table allowed, in bytes.
+const MAX_TABLE_BYTES: f64 = 4.0 * 1024.0 * 1024.0 * 1024.0;
+
+/// A motion made ready for the GA: its features, the table and the candidate cuts.
+pub struct Prepared {
+    /// Source frames per analysis frame.
+    pub stride: usize,
+    /// Source frame count.
+    pub source_frames: usize,
+    /// Seconds between analysis frames.
+    pub analysis_frame_time_secs: f64,
+    /// The pose features.
+    pub features: PoseFeatures,
+    /// The shared data of every fitness evaluation.
+    pub problem: Problem,
+    /// Time spent on features.
+    pub features_time: Duration,
+    /// Time spent on the table.
+    pub table_time: Duration,
+}
+
+impl Prepared {
+    /// The source frame of analysis frame `a` (the end of the capture maps to the source end).
+    pub fn source_frame(&self, a: usize) -> usize {
+        if a >= self.problem.cuts.frames() {
+            self.source_frames
+        } else {
+            (a * self.stride).min(self.source_frames)
+        }
+    }
+}
+
+/// The integer frame step for analysing a `source_fps` capture at about `analysis_fps`, never
+/// faster than the source.
+pub fn analysis_stride(source_fps: f64, analysis_fps: f64) -> usize {
+    (source_fps / analysis_fps).round().max(1.0) as usize
+}
+
+/// Features, distance table and candidate cuts for a motion.
+pub fn prepare(motion: &Motion, params: &AnalysisParams) -> Result<Prepared, AnalysisError> {
+    if !(params.analysis_fps.is_finite() && params.analysis_fps > 0.0) {
+        return Err(AnalysisError::BadRate(params.analysis_fps));
+    }
+    let stride = analysis_stride(motion.fps(), params.analysis_fps);
+    let frames = motion.len_frames().div_ceil(stride);
+    let bytes = (frames as f64).powi(2) * 4.0;
+    if bytes > MAX_TABLE_BYTES {
+        return Err(AnalysisError::TooLong {
+            frames,
+            gib: bytes / 1024f64.powi(3),
+        });
+    }
+    let started = Instant::now();
+    let features = PoseFeatures::extract(motion, stride, &params.features)?;
+    let features_time = started.elapsed();
+    let started = Instant::now();
+    let table = match params.engine {
+        Engine::Fast => DistanceTable::build_parallel(&features),
+        Engine::Reference => DistanceTable::build_reference(&features),
+    };
+    let table_time = started.elapsed();
+    let analysis_frame_time_secs = motion.frame_time_secs() * stride as f64;
+    let cuts = CandidateCuts::regular(
+        features.frames,
+        analysis_frame_time_secs,
+        params.cut_every_secs,
+    )?;
+    Ok(Prepared {
+        stride,
+        source_frames: motion.len_frames(),
+        analysis_frame_time_secs,
+        features,
+        problem: Problem::new(table, cuts, params.engine),
+        features_time,
+        table_time,
+    })
+}

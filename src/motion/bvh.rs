@@ -1,1 +1,2010 @@
-//! bvh
+//! BVH read and write: the file form at the edge of the runtime [`Motion`].
+//!
+//! # Reading
+//! The parse itself is done by the `bvh_anim` 0.4 crate, but that crate is "alpha quality" (see
+//! `shared/STACK.md`): it panics on a second `HIERARCHY`, a nameless `ROOT`/`JOINT` or an `End`
+//! without `Site`, aborts the whole process when a `Frames:` or `CHANNELS` count makes it reserve
+//! too much memory, and silently accepts a `CHANNELS` count that disagrees with the names listed.
+//! So every byte it sees has first passed our own light pre-scan ([`parse`] does both):
+//!
+//! 1. The pre-scan checks UTF-8, the whole hierarchy (one `HIERARCHY`, one `ROOT`, named joints,
+//!    `End Site`, balanced braces, nesting depth at most [`MAX_DEPTH`], at most [`MAX_JOINTS`]
+//!    joints, `CHANNELS` counts that match their names and form a valid set), the `MOTION` header
+//!    (a `Frames:` count, a positive finite `Frame Time:`) and every motion value (numeric, finite,
+//!    and exactly one value per channel on each row).
+//! 2. It then hands `bvh_anim` a sanitised copy in which the `Frames:` count is the number of
+//!    complete rows actually present (so its up-front reservation is bounded by the file's real
+//!    size) and a truncated final row is blanked out. Line numbers are unchanged.
+//! 3. The call runs inside [`std::panic::catch_unwind`] as a last defence.
+//! 4. Its result is cross-checked against the pre-scan (joints, parents, channels, offsets, frame
+//!    count, frame time, the first and last rows); any disagreement is an error, never a guess.
+//!
+//! `bvh_anim` stores numbers as `f32`. They are widened to `f64` through their shortest decimal
+//! form, which gives back exactly the file's decimal for values with up to seven significant digits
+//! (every capture we have), and is never further than half an `f32` step from it otherwise.
+//!
+//! # Policy: warnings and errors
+//! - A `Frames:` count that disagrees with the rows present loads the rows present, with a warning.
+//! - A final row with too few values (a file cut short) is dropped with a warning; a short row
+//!   anywhere else is an error.
+//! - Non-numeric, NaN or infinite values, rows with too many values, a zero, negative or non-finite
+//!   frame time, and every structural problem are errors naming the line.
+//!
+//! # Runtime form
+//! Joints are stored depth-first, parents first, in file order. A joint's rotation is the product
+//! of its rotation channels in listed order ([`euler::quat_from_channels`], radians). Position
+//! channels replace the joint's `OFFSET` as its local translation (Bandai files have six channels on
+//! every joint); without them the translation is the `OFFSET`.
+//!
+//! # Writing
+//! [`write()`] is our own exporter (`bvh_anim`'s writes two decimals and wrong frame times): the same
+//! joint names, offsets, channel order and `End Site`s; the frame time in its shortest exact form;
+//! channel values with six decimals, rotations as Euler angles in each joint's own channel order,
+//! in degrees. [`save`] writes to a temporary file beside the target and renames it over the target.
+
+use std::borrow::Cow;
+use std::fmt::Write as _;
+use std::io::{self, Read as _, Write};
+use std::path::Path;
+use std::sync::Arc;
+use std::sync::atomic::{AtomicU64, Ordering};
+
+use glam::DVec3;
+use thiserror::Error;
+
+use super::euler;
+use super::{Axis, Channel, ChannelKind, Joint, Motion, MotionError, Pose, Skeleton};
+
+/// The largest file [`load`] and [`parse`] accept, in bytes (512 MiB).
+pub const MAX_FILE_BYTES: u64 = 512 * 1024 * 1024;
+/// The deepest nesting of `{` blocks the loader accepts.
+pub const MAX_DEPTH: usize = 256;
+/// The most joints (`ROOT` and `JOINT`, not `End Site`) the loader accepts.
+pub const MAX_JOINTS: usize = 10_000;
+
+/// A loaded motion and the problems that were tolerated while loading it.
+#[derive(Clone, Debug)]
+pub struct Loaded {
+    /// The motion in runtime form.
+    pub motion: Motion,
+    /// User-facing sentences naming the file and line of each tolerated problem.
+    pub warnings: Vec<String>,
+}
+
+/// Why a BVH file could not be read or written. Every variant names the file; those about a place
+/// in the file name its 1-based line.
+#[derive(Debug, Error)]
+pub enum BvhError {
+    /// The file could not be read, written or renamed.
+    #[error("{file}: {source}")]
+    Io {
+        /// The file name.
+        file: String,
+        /// The underlying error.
+        source: io::Error,
+    },
+    /// The file is larger than [`MAX_FILE_BYTES`].
+    #[error("{file}: the file has {bytes} bytes, more than the limit of {limit}")]
+    TooLarge {
+        /// The file name.
+        file: String,
+        /// The file's size, or a lower bound on it.
+        bytes: u64,
+        /// The limit.
+        limit: u64,
+    },
+    /// A byte sequence is not valid UTF-8.
+    #[error("{file}:{line}: not UTF-8 text (byte 0x{byte:02X} at column {column})")]
+    NotUtf8 {
+        /// The file name.
+        file: String,
+        /// The line holding the first bad byte.
+        line: usize,
+        /// The 1-based byte column of the bad byte.
+        column: usize,
+        /// The bad byte.
+        byte: u8,
+    },
+    /// The file breaks the BVH grammar.
+    #[error("{file}:{line}: {message}")]
+    Syntax {
+        /// The file name.
+        file: String,
+        /// The line at fault (the last line when the file ends early).
+        line: usize,
+        /// What is wrong, as a sentence fragment.
+        message: String,
+    },
+    /// A `CHANNELS` count disagrees with the channel names listed after it.
+    #[error("{file}:{line}: CHANNELS says {declared} but lists {listed} names")]
+    ChannelCount {
+        /// The file name.
+        file: String,
+        /// The `CHANNELS` line.
+        line: usize,
+        /// The count the line gives.
+        declared: usize,
+        /// The number of names it lists.
+        listed: usize,
+    },
+    /// A `CHANNELS` line lists a set the loader cannot interpret.
+    #[error("{file}:{line}: unsupported CHANNELS set: {message}")]
+    BadChannels {
+        /// The file name.
+        file: String,
+        /// The `CHANNELS` line.
+        line: usize,
+        /// What is wrong with the set.
+        message: String,
+    },
+    /// The hierarchy nests deeper than [`MAX_DEPTH`].
+    #[error("{file}:{line}: the hierarchy nests deeper than {limit} levels")]
+    TooDeep {
+        /// The file name.
+        file: String,
+        /// The line of the `{` that went too deep.
+        line: usize,
+        /// The limit.
+        limit: usize,
+    },
+    /// The hierarchy has more than [`MAX_JOINTS`] joints.
+    #[error("{file}:{line}: the hierarchy has more than {limit} joints")]
+    TooManyJoints {
+        /// The file name.
+        file: String,
+        /// The line of the joint over the limit.
+        line: usize,
+        /// The limit.
+        limit: usize,
+    },
+    /// The frame time is not a positive finite number of seconds.
+    #[error("{file}:{line}: Frame Time {value} is not a positive finite number of seconds")]
+    BadFrameTime {
+        /// The file name.
+        file: String,
+        /// The `Frame Time:` line.
+        line: usize,
+        /// The value as written.
+        value: String,
+    },
+    /// A motion value is not a finite number.
+    #[error("{file}:{line}: value {index} `{token}` is not a finite number")]
+    BadValue {
+        /// The file name.
+        file: String,
+        /// The motion line.
+        line: usize,
+        /// The 1-based position of the value on its line.
+        index: usize,
+        /// The value as written (cut to 40 characters).
+        token: String,
+    },
+    /// A motion row has the wrong number of values (and is not a truncated final row).
+    #[error("{file}:{line}: the row has {got} values, the hierarchy declares {expected} channels")]
+    RowLength {
+        /// The file name.
+        file: String,
+        /// The motion line.
+        line: usize,
+        /// The number of values on the line.
+        got: usize,
+        /// The hierarchy's channel count.
+        expected: usize,
+    },
+    /// `bvh_anim` refused the sanitised file.
+    #[error("{file}{}: bvh_anim could not read the file: {message}", line_suffix(*.line))]
+    Library {
+        /// The file name.
+        file: String,
+        /// The line `bvh_anim` blames, when it names one.
+        line: Option<usize>,
+        /// `bvh_anim`'s message.
+        message: String,
+    },
+    /// `bvh_anim` panicked (caught); the pre-scan should have prevented it.
+    #[error("{file}: bvh_anim panicked while reading the file: {message}")]
+    LibraryPanic {
+        /// The file name.
+        file: String,
+        /// The panic message.
+        message: String,
+    },
+    /// `bvh_anim` read something other than the pre-scan found.
+    #[error("{file}{}: bvh_anim and the pre-scan disagree: {message}", line_suffix(*.line))]
+    Mismatch {
+        /// The file name.
+        file: String,
+        /// The line concerned, when one is.
+        line: Option<usize>,
+        /// What differs.
+        message: String,
+    },
+    /// The data read does not form a valid runtime motion.
+    #[error("{file}: {source}")]
+    Motion {
+        /// The file name.
+        file: String,
+        /// The invariant broken.
+        source: MotionError,
+    },
+}
+
+/// `:N` for a line number, nothing for none.
+fn line_suffix(line: Option<usize>) -> String {
+    line.map(|l| format!(":{l}")).unwrap_or_default()
+}
+
+impl BvhError {
+    /// The file name the error names.
+    pub fn file(&self) -> &str {
+        match self {
+            BvhError::Io { file, .. }
+            | BvhError::TooLarge { file, .. }
+            | BvhError::NotUtf8 { file, .. }
+            | BvhError::Syntax { file, .. }
+            | BvhError::ChannelCount { file, .. }
+            | BvhError::BadChannels { file, .. }
+            | BvhError::TooDeep { file, .. }
+            | BvhError::TooManyJoints { file, .. }
+            | BvhError::BadFrameTime { file, .. }
+            | BvhError::BadValue { file, .. }
+            | BvhError::RowLength { file, .. }
+            | BvhError::Library { file, .. }
+            | BvhError::LibraryPanic { file, .. }
+            | BvhError::Mismatch { file, .. }
+            | BvhError::Motion { file, .. } => file,
+        }
+    }
+
+    /// The 1-based line the error is about, when it is about one.
+    pub fn line(&self) -> Option<usize> {
+        match self {
+            BvhError::NotUtf8 { line, .. }
+            | BvhError::Syntax { line, .. }
+            | BvhError::ChannelCount { line, .. }
+            | BvhError::BadChannels { line, .. }
+            | BvhError::TooDeep { line, .. }
+            | BvhError::TooManyJoints { line, .. }
+            | BvhError::BadFrameTime { line, .. }
+            | BvhError::BadValue { line, .. }
+            | BvhError::RowLength { line, .. } => Some(*line),
+            BvhError::Library { line, .. } | BvhError::Mismatch { line, .. } => *line,
+            BvhError::Io { .. }
+            | BvhError::TooLarge { .. }
+            | BvhError::LibraryPanic { .. }
+            | BvhError::Motion { .. } => None,
+        }
+    }
+}
+
+/// The name used for `path` in messages: its file name, or the whole path when it has none.
+fn file_label(path: &Path) -> String {
+    path.file_name()
+        .map(|n| n.to_string_lossy().into_owned())
+        .unwrap_or_else(|| path.display().to_string())
+}
+
+/// Reads and parses a BVH file of at most [`MAX_FILE_BYTES`].
+pub fn load(path: &Path) -> Result<Loaded, BvhError> {
+    let file = file_label(path);
+    let io_err = |source| BvhError::Io {
+        file: file.clone(),
+        source,
+    };
+    let handle = std::fs::File::open(path).map_err(io_err)?;
+    let declared = handle.metadata().map_err(io_err)?.len();
+    if declared > MAX_FILE_BYTES {
+        return Err(BvhError::TooLarge {
+            file,
+            bytes: declared,
+            limit: MAX_FILE_BYTES,
+        });
+    }
+    // The metadata may lie (a growing file, a pipe), so the read itself is capped too.
+    let mut bytes = Vec::with_capacity(usize::try_from(declared).unwrap_or(0));
+    handle
+        .take(MAX_FILE_BYTES + 1)
+        .read_to_end(&mut bytes)
+        .map_err(io_err)?;
+    parse(&bytes, &file)
+}
+
+/// Parses BVH bytes; `source` is the file name used in messages and warnings.
+pub fn parse(bytes: &[u8], source: &str) -> Result<Loaded, BvhError> {
+    if bytes.len() as u64 > MAX_FILE_BYTES {
+        return Err(BvhError::TooLarge {
+            file: source.to_owned(),
+            bytes: bytes.len() as u64,
+            limit: MAX_FILE_BYTES,
+        });
+    }
+    let text = check_utf8(bytes, source)?;
+    // A byte-order mark would hide the HIERARCHY keyword from bvh_anim; it is not on a line of its
+    // own, so removing it keeps line numbers.
+    let text = text.strip_prefix('\u{feff}').unwrap_or(text);
+    let scan = prescan(text, source)?;
+    let sanitised = sanitise(text, &scan);
+    let bvh = run_bvh_anim(sanitised.as_bytes(), source)?;
+    let motion = convert(&bvh, &scan, source)?;
+    Ok(Loaded {
+        motion,
+        warnings: scan.warnings,
+    })
+}
+
+/// Checks UTF-8, naming the line and column of the first bad byte.
+fn check_utf8<'a>(bytes: &'a [u8], file: &str) -> Result<&'a str, BvhError> {
+    std::str::from_utf8(bytes).map_err(|e| {
+        let at = e.valid_up_to();
+        let before = &bytes[..at];
+        let line = before.iter().filter(|&&b| b == b'\n').count() + 1;
+        let line_start = before
+            .iter()
+            .rposition(|&b| b == b'\n')
+            .map_or(0, |p| p + 1);
+        BvhError::NotUtf8 {
+            file: file.to_owned(),
+            line,
+            column: at - line_start + 1,
+            byte: bytes.get(at).copied().unwrap_or(0),
+        }
+    })
+}
+
+// ------------------------------------------------------------------------------------------------
+// Pre-scan
+// ------------------------------------------------------------------------------------------------
+
+/// One joint as the pre-scan read it.
+#[derive(Debug)]
+struct ScanJoint {
+    name: String,
+    parent: Option<usize>,
+    line: usize,
+    offset: Option<DVec3>,
+    channels: Option<Vec<Channel>>,
+    end_site: Option<DVec3>,
+    has_children: bool,
+}
+
+/// A replacement for one line of the text handed to `bvh_anim`.
+#[derive(Debug)]
+struct LineEdit {
+    /// 0-based line index.
+    index: usize,
+    text: String,
+}
+
+/// What the pre-scan learnt.
+#[derive(Debug)]
+struct Scan {
+    joints: Vec<ScanJoint>,
+    channel_count: usize,
+    frame_time_secs: f64,
+    /// The `Frame Time:` line, 1-based.
+    frame_time_line: usize,
+    /// Complete rows, the frames that will load.
+    rows: usize,
+    /// The first and last complete rows with their lines, for the cross-check.
+    first_row: Option<(usize, Vec<f64>)>,
+    last_row: Option<(usize, Vec<f64>)>,
+    edits: Vec<LineEdit>,
+    warnings: Vec<String>,
+}
+
+/// The lines of `text` with their 1-based numbers, without `\n` or a trailing `\r`.
+fn numbered_lines(text: &str) -> impl Iterator<Item = (usize, &str)> {
+    text.split('\n').enumerate().map(|(i, l)| {
+        let l = l.strip_suffix('\r').unwrap_or(l);
+        (i + 1, l)
+    })
+}
+
+/// Tokens as `bvh_anim` splits hierarchy and `Frames:` lines: on ASCII whitespace and `:`.
+fn bvh_tokens(line: &str) -> impl Iterator<Item = &str> {
+    line.split(|c: char| c.is_ascii_whitespace() || c == ':')
+        .filter(|t| !t.is_empty())
+}
+
+/// Words separated by ASCII whitespace.
+fn words(line: &str) -> impl Iterator<Item = &str> {
+    line.split_ascii_whitespace()
+}
+
+/// Cuts a token for a message.
+fn shorten(token: &str) -> String {
+    if token.chars().count() > 40 {
+        let cut: String = token.chars().take(40).collect();
+        format!("{cut}...")
+    } else {
+        token.to_owned()
+    }
+}
+
+/// The longest number token the loader accepts. Real files never come close; the cap keeps
+/// pathological digit strings away from bvh_anim's unmaintained float parser (lexical-core 0.4).
+const MAX_NUMBER_CHARS: usize = 64;
+
+/// Parses a number the way the loader accepts it: Rust's `f64` grammar, at most
+/// [`MAX_NUMBER_CHARS`] long, finite, and within `f32` range (bvh_anim stores `f32`).
+fn finite_number(token: &str) -> Option<f64> {
+    if token.len() > MAX_NUMBER_CHARS {
+        return None;
+    }
+    let v: f64 = token.parse().ok()?;
+    (v.is_finite() && v.abs() <= f64::from(f32::MAX)).then_some(v)
+}
+
+/// An open `{` block in the hierarchy.
+#[derive(Clone, Copy, Debug)]
+enum Block {
+    /// A ROOT or JOINT block, by joint index.
+    Joint(usize),
+    /// An End Site block of this joint.
+    EndSite(usize),
+}
+
+/// A keyword waiting for its `{`.
+#[derive(Clone, Copy, Debug)]
+struct Pending {
+    block: Block,
+    line: usize,
+}
+
+/// Parses a channel name as bvh_anim does (case-sensitive).
+fn channel_from_name(name: &str) -> Option<Channel> {
+    let (kind, axis) = match name {
+        "Xposition" => (ChannelKind::Position, Axis::X),
+        "Yposition" => (ChannelKind::Position, Axis::Y),
+        "Zposition" => (ChannelKind::Position, Axis::Z),
+        "Xrotation" => (ChannelKind::Rotation, Axis::X),
+        "Yrotation" => (ChannelKind::Rotation, Axis::Y),
+        "Zrotation" => (ChannelKind::Rotation, Axis::Z),
+        _ => return None,
+    };
+    Some(Channel { kind, axis })
+}
+
+/// The pre-scan of the whole text. See the module docs for what it checks.
+fn prescan(text: &str, file: &str) -> Result<Scan, BvhError> {
+    let syntax = |line: usize, message: String| BvhError::Syntax {
+        file: file.to_owned(),
+        line,
+        message,
+    };
+    let mut lines = numbered_lines(text).filter(|(_, l)| !l.trim_ascii().is_empty());
+    let mut last_line = text.split('\n').count();
+    if text.ends_with('\n') {
+        // The empty piece after a final newline is not a line.
+        last_line = last_line.saturating_sub(1).max(1);
+    }
+
+    // HIERARCHY.
+    let hierarchy_line = match lines.next() {
+        None => return Err(syntax(1, "the file is empty; expected HIERARCHY".into())),
+        Some((n, l)) => {
+            if words(l).ne(["HIERARCHY"]) {
+                return Err(syntax(
+                    n,
+                    format!("expected HIERARCHY, found `{}`", shorten(l.trim_ascii())),
+                ));
+            }
+            n
+        }
+    };
+
+    let mut joints: Vec<ScanJoint> = Vec::new();
+    let mut stack: Vec<Block> = Vec::new();
+    let mut pending: Option<Pending> = None;
+    let mut closed = false;
+
+    for (n, line) in lines.by_ref() {
+        let first = bvh_tokens(line).next().unwrap_or("");
+        let ws: Vec<&str> = words(line).take(64).collect();
+        if let Some(p) = pending
+            && first != "{"
+        {
+            return Err(syntax(
+                n,
+                format!(
+                    "expected `{{` after line {}, found `{}`",
+                    p.line,
+                    shorten(first)
+                ),
+            ));
+        }
+        match first {
+            "HIERARCHY" => {
+                return Err(syntax(
+                    n,
+                    format!("a second HIERARCHY (the first is on line {hierarchy_line})"),
+                ));
+            }
+            "ROOT" | "JOINT" => {
+                let is_root = first == "ROOT";
+                if ws.first() != Some(&first) {
+                    return Err(syntax(
+                        n,
+                        format!(
+                            "expected `{first} <name>`, found `{}`",
+                            shorten(line.trim())
+                        ),
+                    ));
+                }
+                let parent = match (is_root, stack.last()) {
+                    (true, None) if joints.is_empty() => None,
+                    (true, _) => {
+                        return Err(syntax(
+                            n,
+                            "a second ROOT: only one skeleton is supported".into(),
+                        ));
+                    }
+                    (false, Some(Block::Joint(p))) => Some(*p),
+                    (false, Some(Block::EndSite(_))) => {
+                        return Err(syntax(n, "JOINT inside an End Site".into()));
+                    }
+                    (false, None) => {
+                        return Err(syntax(n, "JOINT outside the ROOT block".into()));
+                    }
+                };
+                let name = match ws.get(1) {
+                    Some(name) if bvh_tokens(name).next().is_some() => (*name).to_owned(),
+                    _ => return Err(syntax(n, format!("{first} has no name"))),
+                };
+                if ws.len() > 2 {
+                    return Err(syntax(
+                        n,
+                        format!(
+                            "unexpected `{}` after the name of {first} {name}",
+                            shorten(ws[2])
+                        ),
+                    ));
+                }
+                if joints.len() >= MAX_JOINTS {
+                    return Err(BvhError::TooManyJoints {
+                        file: file.to_owned(),
+                        line: n,
+                        limit: MAX_JOINTS,
+                    });
+                }
+                if let Some(p) = parent {
+                    if joints[p].end_site.is_some() {
+                        return Err(syntax(
+                            n,
+                            format!(
+                                "JOINT {name} follows the End Site of {}: an End Site must be a joint's only child",
+                                joints[p].name
+                            ),
+                        ));
+                    }
+                    joints[p].has_children = true;
+                }
+                joints.push(ScanJoint {
+                    name,
+                    parent,
+                    line: n,
+                    offset: None,
+                    channels: None,
+                    end_site: None,
+                    has_children: false,
+                });
+                pending = Some(Pending {
+                    block: Block::Joint(joints.len() - 1),
+                    line: n,
+                });
+            }
+            "End" => {
+                if ws.as_slice() != ["End", "Site"] {
+                    return Err(syntax(
+                        n,
+                        format!("expected `End Site`, found `{}`", shorten(line.trim())),
+                    ));
+                }
+                let owner = match stack.last() {
+                    Some(Block::Joint(j)) => *j,
+                    _ => return Err(syntax(n, "End Site outside a JOINT block".into())),
+                };
+                let joint = &joints[owner];
+                if joint.parent.is_none() {
+                    return Err(syntax(
+                        n,
+                        "End Site directly under ROOT is not supported (bvh_anim misreads it)"
+                            .into(),
+                    ));
+                }
+                if joint.has_children || joint.end_site.is_some() {
+                    return Err(syntax(
+                        n,
+                        format!(
+                            "{} has another child: an End Site must be a joint's only child",
+                            joint.name
+                        ),
+                    ));
+                }
+                pending = Some(Pending {
+                    block: Block::EndSite(owner),
+                    line: n,
+                });
+            }
+            "{" => {
+                if ws.as_slice() != ["{"] {
+                    return Err(syntax(n, format!("unexpected `{}`", shorten(line.trim()))));
+                }
+                let Some(p) = pending.take() else {
+                    return Err(syntax(
+                        n,
+                        "`{` without a ROOT, JOINT or End Site before it".into(),
+                    ));
+                };
+                if stack.len() >= MAX_DEPTH {
+                    return Err(BvhError::TooDeep {
+                        file: file.to_owned(),
+                        line: n,
+                        limit: MAX_DEPTH,
+                    });
+                }
+                stack.push(p.block);
+            }
+            "}" => {
+                if ws.as_slice() != ["}"] {
+                    return Err(syntax(n, format!("unexpected `{}`", shorten(line.trim()))));
+                }
+                match stack.pop() {
+                    None => return Err(syntax(n, "`}` without a matching `{`".into())),
+                    Some(Block::Joint(j)) => {
+                        let joint = &joints[j];
+                        if joint.offset.is_none() {
+                            return Err(syntax(
+                                n,
+                                format!("{} (line {}) has no OFFSET", joint.name, joint.line),
+                            ));
+                        }
+                        if !joint.has_children && joint.end_site.is_none() {
+                            // bvh_anim misplaces such a joint's parent, so it is refused here
+                            // with a clear message rather than by the cross-check.
+                            return Err(syntax(
+                                n,
+                                format!(
+                                    "{} (line {}) has neither a JOINT nor an End Site inside it",
+                                    joint.name, joint.line
+                                ),
+                            ));
+                        }
+                    }
+                    Some(Block::EndSite(j)) => {
+                        if joints[j].end_site.is_none() {
+                            return Err(syntax(
+                                n,
+                                format!("the End Site of {} has no OFFSET", joints[j].name),
+                            ));
+                        }
+                    }
+                }
+                if stack.is_empty() {
+                    closed = true;
+                    break;
+                }
+            }
+            "OFFSET" => {
+                if ws.first() != Some(&"OFFSET") || ws.len() != 4 {
+                    return Err(syntax(
+                        n,
+                        format!("expected `OFFSET x y z`, found `{}`", shorten(line.trim())),
+                    ));
+                }
+                let mut v = [0.0; 3];
+                for (slot, tok) in v.iter_mut().zip(&ws[1..]) {
+                    *slot = finite_number(tok).ok_or_else(|| {
+                        syntax(
+                            n,
+                            format!("OFFSET value `{}` is not a finite number", shorten(tok)),
+                        )
+                    })?;
+                }
+                let offset = DVec3::from_array(v);
+                match stack.last() {
+                    Some(Block::Joint(j)) => {
+                        if joints[*j].offset.replace(offset).is_some() {
+                            return Err(syntax(
+                                n,
+                                format!("a second OFFSET for {}", joints[*j].name),
+                            ));
+                        }
+                    }
+                    Some(Block::EndSite(j)) => {
+                        if joints[*j].end_site.replace(offset).is_some() {
+                            return Err(syntax(n, "a second OFFSET in an End Site".into()));
+                        }
+                    }
+                    None => return Err(syntax(n, "OFFSET outside a joint".into())),
+                }
+            }
+            "CHANNELS" => {
+                let Some(Block::Joint(j)) = stack.last().copied() else {
+                    return Err(syntax(n, "CHANNELS outside a ROOT or JOINT block".into()));
+                };
+                if ws.first() != Some(&"CHANNELS") {
+                    return Err(syntax(
+                        n,
+                        format!(
+                            "expected `CHANNELS n names...`, found `{}`",
+                            shorten(line.trim())
+                        ),
+                    ));
+                }
+                let channels = scan_channels(&ws[1..], n, file, line)?;
+                if joints[j].channels.replace(channels).is_some() {
+                    return Err(syntax(
+                        n,
+                        format!("a second CHANNELS for {}", joints[j].name),
+                    ));
+                }
+            }
+            "MOTION" => {
+                return Err(syntax(
+                    n,
+                    format!(
+                        "MOTION before the hierarchy is closed ({} `{{` still open)",
+                        stack.len()
+                    ),
+                ));
+            }
+            other => {
+                return Err(syntax(
+                    n,
+                    format!("unexpected `{}` in the hierarchy", shorten(other)),
+                ));
+            }
+        }
+    }
+    if !closed {
+        return Err(syntax(
+            last_line,
+            if joints.is_empty() {
+                "the file ends before a ROOT".into()
+            } else {
+                format!(
+                    "the file ends inside the hierarchy ({} `{{` still open)",
+                    stack.len()
+                )
+            },
+        ));
+    }
+    let channel_count: usize = joints
+        .iter()
+        .map(|j| j.channels.as_ref().map_or(0, Vec::len))
+        .sum();
+
+    // MOTION header.
+    let mut header = |what: &str| {
+        lines
+            .next()
+            .ok_or_else(|| syntax(last_line, format!("the file ends before {what}")))
+    };
+    let (n, l) = header("MOTION")?;
+    if words(l).ne(["MOTION"]) {
+        let message = match bvh_tokens(l).next() {
+            Some("HIERARCHY") => {
+                format!("a second HIERARCHY (the first is on line {hierarchy_line})")
+            }
+            Some("ROOT") => "a second ROOT: only one skeleton is supported".to_owned(),
+            _ => format!(
+                "expected MOTION after the hierarchy, found `{}`",
+                shorten(l.trim())
+            ),
+        };
+        return Err(syntax(n, message));
+    }
+    if channel_count == 0 {
+        return Err(syntax(
+            joints.first().map_or(n, |j| j.line),
+            "the hierarchy declares no channels, so there is no motion to read".into(),
+        ));
+    }
+    let (frames_line, l) = header("the Frames: line")?;
+    let toks: Vec<&str> = bvh_tokens(l).take(3).collect();
+    let declared_frames: u64 = match toks.as_slice() {
+        ["Frames", count] => count.parse().map_err(|_| {
+            syntax(
+                frames_line,
+                format!(
+                    "Frames: `{}` is not a whole number of frames",
+                    shorten(count)
+                ),
+            )
+        })?,
+        _ => {
+            return Err(syntax(
+                frames_line,
+                format!("expected `Frames: n`, found `{}`", shorten(l.trim())),
+            ));
+        }
+    };
+    let (frame_time_line, l) = header("the Frame Time: line")?;
+    let toks: Vec<&str> = bvh_tokens(l).take(4).collect();
+    let frame_time_secs = match toks.as_slice() {
+        ["Frame", "Time", value] => match value.parse::<f64>() {
+            Ok(t) if t.is_finite() && t > 0.0 && value.len() <= MAX_NUMBER_CHARS => t,
+            _ => {
+                return Err(BvhError::BadFrameTime {
+                    file: file.to_owned(),
+                    line: frame_time_line,
+                    value: shorten(value),
+                });
+            }
+        },
+        _ => {
+            return Err(syntax(
+                frame_time_line,
+                format!(
+                    "expected `Frame Time: seconds`, found `{}`",
+                    shorten(l.trim())
+                ),
+            ));
+        }
+    };
+
+    // Rows.
+    let mut rows = 0usize;
+    let mut first_row = None;
+    let mut last_row: Option<(usize, Vec<f64>)> = None;
+    let mut short_row: Option<(usize, usize)> = None;
+    let mut values = Vec::with_capacity(channel_count);
+    for (n, l) in lines {
+        if let Some((line, got)) = short_row {
+            return Err(BvhError::RowLength {
+                file: file.to_owned(),
+                line,
+                got,
+                expected: channel_count,
+            });
+        }
+        values.clear();
+        for (i, tok) in words(l).enumerate() {
+            if i >= channel_count {
+                return Err(BvhError::RowLength {
+                    file: file.to_owned(),
+                    line: n,
+                    got: words(l).count(),
+                    expected: channel_count,
+                });
+            }
+            let v = finite_number(tok).ok_or_else(|| BvhError::BadValue {
+                file: file.to_owned(),
+                line: n,
+                index: i + 1,
+                token: shorten(tok),
+            })?;
+            values.push(v);
+        }
+        if values.len() < channel_count {
+            short_row = Some((n, values.len()));
+            continue;
+        }
+        rows += 1;
+        if first_row.is_none() {
+            first_row = Some((n, values.clone()));
+        }
+        match &mut last_row {
+            Some((line, v)) => {
+                *line = n;
+                v.clone_from(&values);
+            }
+            None => last_row = Some((n, values.clone())),
+        }
+    }
+
+    let mut edits = Vec::new();
+    let mut warnings = Vec::new();
+    let mut seen = std::collections::HashMap::with_capacity(joints.len());
+    for joint in &joints {
+        if let Some(first) = seen.insert(joint.name.as_str(), joint.line) {
+            warnings.push(format!(
+                "{file}:{}: the joint name {} is also used on line {first}; lookups by name find \
+                 the first",
+                joint.line, joint.name
+            ));
+            seen.insert(joint.name.as_str(), first);
+        }
+    }
+    if let Some((line, got)) = short_row {
+        warnings.push(format!(
+            "{file}:{line}: the last row has only {got} of {channel_count} values (the file was \
+             probably cut short); it was dropped"
+        ));
+        edits.push(LineEdit {
+            index: line - 1,
+            text: String::new(),
+        });
+    }
+    if declared_frames != rows as u64 {
+        warnings.push(format!(
+            "{file}:{frames_line}: Frames says {declared_frames} but {rows} complete rows follow; \
+             the {rows} rows were loaded"
+        ));
+    }
+    // Always hand bvh_anim canonical header lines: it reserves memory from the frame count, and it
+    // reads `Frame Time:` with a stricter tokenizer than ours.
+    edits.push(LineEdit {
+        index: frames_line - 1,
+        text: format!("Frames: {rows}"),
+    });
+    edits.push(LineEdit {
+        index: frame_time_line - 1,
+        // Exponent form keeps the line short whatever the magnitude.
+        text: format!("Frame Time: {frame_time_secs:e}"),
+    });
+    edits.sort_by_key(|e| e.index);
+
+    Ok(Scan {
+        joints,
+        channel_count,
+        frame_time_secs,
+        frame_time_line,
+        rows,
+        first_row,
+        last_row,
+        edits,
+        warnings,
+    })
+}
+
+/// Checks the words after `CHANNELS`: the count, the names and the set they form.
+fn scan_channels(
+    ws: &[&str],
+    line: usize,
+    file: &str,
+    text: &str,
+) -> Result<Vec<Channel>, BvhError> {
+    let bad = |message: String| BvhError::BadChannels {
+        file: file.to_owned(),
+        line,
+        message,
+    };
+    let Some(count) = ws.first() else {
+        return Err(bad("no channel count".into()));
+    };
+    if count.is_empty() || !count.bytes().all(|b| b.is_ascii_digit()) {
+        return Err(bad(format!(
+            "the count `{}` is not a whole number",
+            shorten(count)
+        )));
+    }
+    let listed = words(text).count().saturating_sub(2);
+    let declared = count.parse::<usize>().unwrap_or(usize::MAX);
+    if declared != listed {
+        return Err(BvhError::ChannelCount {
+            file: file.to_owned(),
+            line,
+            declared,
+            listed,
+        });
+    }
+    if ![0, 3, 6].contains(&declared) {
+        return Err(bad(format!("{declared} channels (expected 0, 3 or 6)")));
+    }
+    let mut channels = Vec::with_capacity(declared);
+    for name in &ws[1..] {
+        let channel = channel_from_name(name)
+            .ok_or_else(|| bad(format!("unknown channel `{}`", shorten(name))))?;
+        channels.push(channel);
+    }
+    for kind in [ChannelKind::Rotation, ChannelKind::Position] {
+        let axes: Vec<Axis> = channels
+            .iter()
+            .filter(|c| c.kind == kind)
+            .map(|c| c.axis)
+            .collect();
+        let distinct = axes.len() != 3 || euler::is_tait_bryan([axes[0], axes[1], axes[2]]);
+        if !(axes.is_empty() || axes.len() == 3 && distinct) {
+            let what = match kind {
+                ChannelKind::Rotation => "rotation",
+                ChannelKind::Position => "position",
+            };
+            return Err(bad(format!(
+                "{} {what} channels {:?} (expected none or three different axes)",
+                axes.len(),
+                axes
+            )));
+        }
+    }
+    Ok(channels)
+}
+
+/// The text handed to bvh_anim: the original with the pre-scan's line edits applied.
+fn sanitise<'a>(text: &'a str, scan: &Scan) -> Cow<'a, str> {
+    if scan.edits.is_empty() {
+        return Cow::Borrowed(text);
+    }
+    let mut out = String::with_capacity(text.len() + 32);
+    let mut edits = scan.edits.iter().peekable();
+    for (i, piece) in text.split('\n').enumerate() {
+        if i > 0 {
+            out.push('\n');
+        }
+        match edits.peek() {
+            Some(e) if e.index == i => {
+                out.push_str(&e.text);
+                edits.next();
+            }
+            _ => out.push_str(piece),
+        }
+    }
+    Cow::Owned(out)
+}
+
+// ------------------------------------------------------------------------------------------------
+// bvh_anim and the cross-check
+// ------------------------------------------------------------------------------------------------
+
+/// Runs bvh_anim on pre-scanned bytes, turning its errors and panics into [`BvhError`]s.
+fn run_bvh_anim(bytes: &[u8], file: &str) -> Result<bvh_anim::Bvh, BvhError> {
+    // Formatting bvh_anim's error is inside the guard too: its `Display` unwraps.
+    let outcome = std::panic::catch_unwind(|| {
+        bvh_anim::from_bytes(bytes).map_err(|e| (e.line().map(|l| l + 1), e.to_string()))
+    });
+    match outcome {
+        Ok(Ok(bvh)) => Ok(bvh),
+        Ok(Err((line, message))) => Err(BvhError::Library {
+            file: file.to_owned(),
+            line,
+            message,
+        }),
+        Err(payload) => {
+            let message = payload
+                .downcast_ref::<&str>()
+                .map(|s| (*s).to_owned())
+                .or_else(|| payload.downcast_ref::<String>().cloned())
+                .unwrap_or_else(|| "(no message)".to_owned());
+            Err(BvhError::LibraryPanic {
+                file: file.to_owned(),
+                message,
+            })
+        }
+    }
+}
+
+/// Widens an `f32` through its shortest decimal form, recovering the file's decimal whenever it
+/// had at most seven significant digits.
+fn widen(x: f32, buf: &mut String) -> f64 {
+    buf.clear();
+    // Writing to a String cannot fail.
+    let _ = write!(buf, "{x}");
+    buf.parse().unwrap_or(f64::from(x))
+}
+
+/// Whether an `f32` read by bvh_anim is the same number as our `f64` reading of the same text.
+fn same_number(ours: f64, theirs: f32) -> bool {
+    (ours - f64::from(theirs)).abs() <= 1e-6 * ours.abs().max(1e-30) + 1e-30
+        || f64::from(ours as f32) == f64::from(theirs)
+}
+
+/// Our axis for bvh_anim's.
+fn to_axis(axis: bvh_anim::Axis) -> Axis {
+    match axis {
+        bvh_anim::Axis::X => Axis::X,
+        bvh_anim::Axis::Y => Axis::Y,
+        bvh_anim::Axis::Z => Axis::Z,
+    }
+}
+
+/// Our channel for bvh_anim's channel type.
+fn to_channel(ty: bvh_anim::ChannelType) -> Channel {
+    Channel {
+        kind: if ty.is_rotation() {
+            ChannelKind::Rotation
+        } else {
+            ChannelKind::Position
+        },
+        axis: to_axis(ty.axis()),
+    }
+}
+
+/// Cross-checks bvh_anim's reading against the pre-scan and builds the runtime motion from it.
+fn convert(bvh: &bvh_anim::Bvh, scan: &Scan, file: &str) -> Result<Motion, BvhError> {
+    let mismatch = |line: Option<usize>, message: String| BvhError::Mismatch {
+        file: file.to_owned(),
+        line,
+        message,
+    };
+    // `Joint::data` borrows from the short-lived view `joints()` yields, so the data is cloned.
+    let theirs: Vec<bvh_anim::JointData> = bvh.joints().map(|j| j.data().clone()).collect();
+    if theirs.len() != scan.joints.len() {
+        return Err(mismatch(
+            None,
+            format!(
+                "bvh_anim read {} joints, the pre-scan {}",
+                theirs.len(),
+                scan.joints.len()
+            ),
+        ));
+    }
+    let mut buf = String::new();
+    let mut joints = Vec::with_capacity(theirs.len());
+    // Motion-row index of each joint's channels.
+    let mut indices: Vec<Vec<usize>> = Vec::with_capacity(theirs.len());
+    let mut next_index = 0usize;
+    for (i, (ours, data)) in scan.joints.iter().zip(&theirs).enumerate() {
+        let at = Some(ours.line);
+        let short_name = bvh_tokens(&ours.name).next().unwrap_or("");
+        if data.name().as_bytes() != short_name.as_bytes() {
+            return Err(mismatch(
+                at,
+                format!(
+                    "joint {i} is `{}` to bvh_anim, `{}` to the pre-scan",
+                    data.name(),
+                    ours.name
+                ),
+            ));
+        }
+        if data.parent_index() != ours.parent {
+            return Err(mismatch(
+                at,
+                format!(
+                    "joint {} has parent {:?} to bvh_anim, {:?} to the pre-scan",
+                    ours.name,
+                    data.parent_index(),
+                    ours.parent
+                ),
+            ));
+        }
+        let our_channels = ours.channels.clone().unwrap_or_default();
+        let their_channels: Vec<Channel> = data
+            .channels()
+            .iter()
+            .map(|c| to_channel(c.channel_type()))
+            .collect();
+        if their_channels != our_channels {
+            return Err(mismatch(
+                at,
+                format!("the channels of {} differ", ours.name),
+            ));
+        }
+        let mut idx = Vec::with_capacity(their_channels.len());
+        for c in data.channels() {
+            if c.motion_index() != next_index {
+                return Err(mismatch(
+                    at,
+                    format!(
+                        "the channels of {} are not numbered in file order",
+                        ours.name
+                    ),
+                ));
+            }
+            idx.push(next_index);
+            next_index += 1;
+        }
+        indices.push(idx);
+        let off = data.offset();
+        let our_offset = ours.offset.unwrap_or(DVec3::ZERO);
+        if !(same_number(our_offset.x, off.x)
+            && same_number(our_offset.y, off.y)
+            && same_number(our_offset.z, off.z))
+        {
+            return Err(mismatch(at, format!("the OFFSET of {} differs", ours.name)));
+        }
+        let end_site = match (data.end_site(), ours.end_site) {
+            (None, None) => None,
+            (Some(e), Some(o))
+                if same_number(o.x, e.x) && same_number(o.y, e.y) && same_number(o.z, e.z) =>
+            {
+                Some(DVec3::new(
+                    widen(e.x, &mut buf),
+                    widen(e.y, &mut buf),
+                    widen(e.z, &mut buf),
+                ))
+            }
+            _ => {
+                return Err(mismatch(
+                    at,
+                    format!("the End Site of {} differs", ours.name),
+                ));
+            }
+        };
+        joints.push(Joint {
+            name: ours.name.clone(),
+            parent: ours.parent,
+            offset: DVec3::new(
+                widen(off.x, &mut buf),
+                widen(off.y, &mut buf),
+                widen(off.z, &mut buf),
+            ),
+            channels: their_channels,
+            end_site,
+        });
+    }
+    if next_index != scan.channel_count {
+        return Err(mismatch(
+            None,
+            format!(
+                "bvh_anim counts {next_index} channels, the pre-scan {}",
+                scan.channel_count
+            ),
+        ));
+    }
+    let frames = bvh.frames();
+    if frames.len() != scan.rows {
+        return Err(mismatch(
+            None,
+            format!(
+                "bvh_anim read {} frames, the pre-scan {}",
+                frames.len(),
+                scan.rows
+            ),
+        ));
+    }
+    let their_time = bvh.frame_time().as_secs_f64();
+    // bvh_anim truncates to whole nanoseconds (and saturates past u64 nanoseconds).
+    if scan.frame_time_secs < 1e9
+        && (their_time - scan.frame_time_secs).abs() > 2e-9 + 1e-12 * scan.frame_time_secs
+    {
+        return Err(mismatch(
+            Some(scan.frame_time_line),
+            format!(
+                "the frame time is {their_time} s to bvh_anim, {} s to the pre-scan",
+                scan.frame_time_secs
+            ),
+        ));
+    }
+
+    let skeleton = Skeleton::new(joints).map_err(|source| BvhError::Motion {
+        file: file.to_owned(),
+        source,
+    })?;
+    let mut poses = Vec::with_capacity(scan.rows);
+    let mut angles = Vec::with_capacity(6);
+    let mut axes = Vec::with_capacity(6);
+    for (f, frame) in bvh.frames().enumerate() {
+        let values = frame.as_slice();
+        if values.len() != scan.channel_count {
+            return Err(mismatch(
+                None,
+                format!("frame {f} has {} values in bvh_anim", values.len()),
+            ));
+        }
+        let probe = match (f == 0, f + 1 == scan.rows) {
+            (true, _) => scan.first_row.as_ref(),
+            (false, true) => scan.last_row.as_ref(),
+            (false, false) => None,
+        };
+        if let Some((line, row)) = probe
+            && !row.iter().zip(values).all(|(&o, &t)| same_number(o, t))
+        {
+            return Err(mismatch(
+                Some(*line),
+                "the values of this row differ".into(),
+            ));
+        }
+        let mut translations = Vec::with_capacity(skeleton.len());
+        let mut rotations = Vec::with_capacity(skeleton.len());
+        for (joint, idx) in skeleton.joints().iter().zip(&indices) {
+            let mut translation = joint.offset;
+            angles.clear();
+            axes.clear();
+            for (channel, &k) in joint.channels.iter().zip(idx) {
+                let v = widen(values[k], &mut buf);
+                match channel.kind {
+                    ChannelKind::Position => translation[channel.axis.index()] = v,
+                    ChannelKind::Rotation => {
+                        axes.push(channel.axis);
+                        angles.push(v.to_radians());
+                    }
+                }
+            }
+            translations.push(translation);
+            rotations.push(euler::quat_from_channels(&axes, &angles));
+        }
+        poses.push(Pose {
+            translations,
+            rotations,
+        });
+    }
+    Motion::new(Arc::new(skeleton), scan.frame_time_secs, poses).map_err(|source| {
+        BvhError::Motion {
+            file: file.to_owned(),
+            source,
+        }
+    })
+}
+
+// ------------------------------------------------------------------------------------------------
+// Writing
+// ------------------------------------------------------------------------------------------------
+
+/// An `InvalidInput` error for a motion the writer cannot express.
+fn invalid(message: String) -> io::Error {
+    io::Error::new(io::ErrorKind::InvalidInput, message)
+}
+
+/// Writes `motion` as BVH: the hierarchy (same joint names, offsets, channel order and End Sites)
+/// and the MOTION block with the exact frame time and six-decimal channel values (rotations as
+/// Euler angles in degrees, in each joint's own channel order).
+///
+/// Joints are written in depth-first order of the parent links, which is the motion's own order
+/// whenever it came from [`parse`]. Fails with [`io::ErrorKind::InvalidInput`] when a joint's name
+/// is not one BVH word or its rotation channels are not none or three different axes.
+pub fn write(motion: &Motion, out: &mut impl Write) -> io::Result<()> {
+    let skeleton = motion.skeleton();
+    let joints = skeleton.joints();
+    let mut children: Vec<Vec<usize>> = vec![Vec::new(); joints.len()];
+    let mut depth = vec![0usize; joints.len()];
+    for (i, joint) in joints.iter().enumerate() {
+        if let Some(p) = joint.parent {
+            children[p].push(i);
+            depth[i] = depth[p] + 1;
+        }
+        if bvh_tokens(&joint.name).next().is_none() || joint.name.chars().any(char::is_whitespace) {
+            return Err(invalid(format!(
+                "joint {i}: the name `{}` is not a single BVH word",
+                joint.name
+            )));
+        }
+        let axes = joint.rotation_axes();
+        if !(axes.is_empty()
+            || axes.len() == 3 && euler::is_tait_bryan([axes[0], axes[1], axes[2]]))
+        {
+            return Err(invalid(format!(
+                "joint {} has rotation channels {axes:?}; only none or three different axes can \
+                 be written",
+                joint.name
+            )));
+        }
+    }
+
+    enum Step {
+        Open(usize),
+        Close(usize),
+    }
+    let mut order = Vec::with_capacity(joints.len());
+    let mut text = String::from("HIERARCHY\n");
+    let mut stack = vec![Step::Open(0)];
+    let indent = |text: &mut String, d: usize| text.extend(std::iter::repeat_n('\t', d));
+    while let Some(step) = stack.pop() {
+        match step {
+            Step::Open(i) => {
+                let joint = &joints[i];
+                let d = depth[i];
+                order.push(i);
+                indent(&mut text, d);
+                let keyword = if joint.parent.is_none() {
+                    "ROOT"
+                } else {
+                    "JOINT"
+                };
+                let _ = writeln!(text, "{keyword} {}", joint.name);
+                indent(&mut text, d);
+                text.push_str("{\n");
+                indent(&mut text, d + 1);
+                let o = joint.offset;
+                let _ = writeln!(text, "OFFSET {:.6} {:.6} {:.6}", o.x, o.y, o.z);
+                if !joint.channels.is_empty() {
+                    indent(&mut text, d + 1);
+                    let _ = write!(text, "CHANNELS {}", joint.channels.len());
+                    for c in &joint.channels {
+                        let _ = write!(text, " {}", c.bvh_name());
+                    }
+                    text.push('\n');
+                }
+                stack.push(Step::Close(i));
+                stack.extend(children[i].iter().rev().map(|&c| Step::Open(c)));
+            }
+            Step::Close(i) => {
+                let d = depth[i];
+                if let Some(e) = joints[i].end_site {
+                    indent(&mut text, d + 1);
+                    text.push_str("End Site\n");
+                    indent(&mut text, d + 1);
+                    text.push_str("{\n");
+                    indent(&mut text, d + 2);
+                    let _ = writeln!(text, "OFFSET {:.6} {:.6} {:.6}", e.x, e.y, e.z);
+                    indent(&mut text, d + 1);
+                    text.push_str("}\n");
+                }
+                indent(&mut text, d);
+                text.push_str("}\n");
+            }
+        }
+    }
+    // Rust's `Display` for f64 is the shortest form that parses back to the same number.
+    let _ = write!(
+        text,
+        "MOTION\nFrames: {}\nFrame Time: {}\n",
+        motion.len_frames(),
+        motion.frame_time_secs()
+    );
+    out.write_all(text.as_bytes())?;
+
+    for pose in motion.poses() {
+        text.clear();
+        let mut first = true;
+        for &i in &order {
+            let joint = &joints[i];
+            let axes = joint.rotation_axes();
+            let euler_deg = if axes.len() == 3 {
+                euler::euler_from_quat([axes[0], axes[1], axes[2]], pose.rotations[i])
+                    .map(f64::to_degrees)
+            } else {
+                [0.0; 3]
+            };
+            let mut next_rotation = 0;
+            for c in &joint.channels {
+                let v = match c.kind {
+                    ChannelKind::Position => pose.translations[i][c.axis.index()],
+                    ChannelKind::Rotation => {
+                        let v = euler_deg[next_rotation];
+                        next_rotation += 1;
+                        v
+                    }
+                };
+                if !first {
+                    text.push(' ');
+                }
+                first = false;
+                let start = text.len();
+                let _ = write!(text, "{v:.6}");
+                // A tiny negative value would print as `-0.000000`; write it as plain zero.
+                if &text[start..] == "-0.000000" {
+                    text.replace_range(start..start + 1, "");
+                }
+            }
+        }
+        text.push('\n');
+        out.write_all(text.as_bytes())?;
+    }
+    out.flush()
+}
+
+/// Saves `motion` to `path` atomically: it is written to a temporary file in the same directory,
+/// synced, and renamed over the target, so a failure never leaves a half-written file nor
+/// clobbers an existing one. The temporary file is removed on error.
+pub fn save(motion: &Motion, path: &Path) -> Result<(), BvhError> {
+    static COUNTER: AtomicU64 = AtomicU64::new(0);
+    let file = file_label(path);
+    let io_err = |source| BvhError::Io {
+        file: file.clone(),
+        source,
+    };
+    let Some(name) = path.file_name() else {
+        return Err(io_err(invalid("the path has no file name".into())));
+    };
+    let dir = match path.parent() {
+        Some(d) if !d.as_os_str().is_empty() => d,
+        _ => Path::new("."),
+    };
+    let tmp = dir.join(format!(
+        ".{}.{}.{}.tmp",
+        name.to_string_lossy(),
+        std::process::id(),
+        COUNTER.fetch_add(1, Ordering::Relaxed)
+    ));
+    let handle = std::fs::OpenOptions::new()
+        .write(true)
+        .create_new(true)
+        .open(&tmp)
+        .map_err(io_err)?;
+    let result = (|| {
+        let mut writer = io::BufWriter::new(handle);
+        write(motion, &mut writer)?;
+        let handle = writer
+            .into_inner()
+            .map_err(io::IntoInnerError::into_error)?;
+        handle.sync_all()?;
+        drop(handle);
+        std::fs::rename(&tmp, path)
+    })();
+    result.map_err(|e| {
+        // Best effort: the original error is the one worth reporting.
+        let _ = std::fs::remove_file(&tmp);
+        io_err(e)
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use glam::DQuat;
+
+    /// A two-joint file; the comments give the line numbers the tests assert.
+    const SMALL: &str = "HIERARCHY
+ROOT Hips
+{
+\tOFFSET 0 0 0
+\tCHANNELS 6 Xposition Yposition Zposition Zrotation Yrotation Xrotation
+\tJOINT Chest
+\t{
+\t\tOFFSET 0 10 0
+\t\tCHANNELS 3 Zrotation Xrotation Yrotation
+\t\tEnd Site
+\t\t{
+\t\t\tOFFSET 0 5 0
+\t\t}
+\t}
+}
+MOTION
+Frames: 2
+Frame Time: 0.0333333
+1 2 3 10 20 30 40 50 60
+4 5 6 0 0 0 0 0 90
+";
+
+    /// `SMALL` with its 1-based line `n` replaced.
+    fn with_line(n: usize, text: &str) -> String {
+        let mut lines: Vec<&str> = SMALL.lines().collect();
+        lines[n - 1] = text;
+        lines.join("\n") + "\n"
+    }
+
+    fn ok(text: &str) -> Loaded {
+        match parse(text.as_bytes(), "t.bvh") {
+            Ok(l) => l,
+            Err(e) => panic!("{e}"),
+        }
+    }
+
+    fn err(text: impl AsRef<[u8]>) -> BvhError {
+        match parse(text.as_ref(), "t.bvh") {
+            Ok(_) => panic!("loaded, expected an error"),
+            Err(e) => {
+                assert!(e.to_string().starts_with("t.bvh"), "{e}");
+                e
+            }
+        }
+    }
+
+    fn deg(axes: &[Axis], angles: &[f64]) -> DQuat {
+        let rad: Vec<f64> = angles.iter().map(|a| a.to_radians()).collect();
+        euler::quat_from_channels(axes, &rad)
+    }
+
+    fn close(a: DQuat, b: DQuat) -> bool {
+        euler::rotation_angle_between(a, b) < 1e-9
+    }
+
+    #[test]
+    fn loads_the_small_file() {
+        let loaded = ok(SMALL);
+        assert!(loaded.warnings.is_empty(), "{:?}", loaded.warnings);
+        let m = &loaded.motion;
+        assert_eq!(m.frame_time_secs(), 0.0333333);
+        assert_eq!(m.len_frames(), 2);
+        let s = m.skeleton();
+        assert_eq!(s.len(), 2);
+        let (hips, chest) = (&s.joints()[0], &s.joints()[1]);
+        assert_eq!((hips.name.as_str(), hips.parent), ("Hips", None));
+        assert_eq!((chest.name.as_str(), chest.parent), ("Chest", Some(0)));
+        assert_eq!(hips.end_site, None);
+        assert_eq!(chest.end_site, Some(DVec3::new(0.0, 5.0, 0.0)));
+        assert_eq!(chest.offset, DVec3::new(0.0, 10.0, 0.0));
+        assert_eq!(
+            chest.rotation_axes(),
+            [Axis::Z, Axis::X, Axis::Y],
+            "channel order kept"
+        );
+        let p = &m.poses()[0];
+        // Position channels replace the root's offset; the chest has none, so it keeps its offset.
+        assert_eq!(p.translations[0], DVec3::new(1.0, 2.0, 3.0));
+        assert_eq!(p.translations[1], DVec3::new(0.0, 10.0, 0.0));
+        assert!(close(
+            p.rotations[0],
+            deg(&[Axis::Z, Axis::Y, Axis::X], &[10.0, 20.0, 30.0])
+        ));
+        assert!(close(
+            p.rotations[1],
+            deg(&[Axis::Z, Axis::X, Axis::Y], &[40.0, 50.0, 60.0])
+        ));
+        let p = &m.poses()[1];
+        assert!(close(p.rotations[1], deg(&[Axis::Y], &[90.0])));
+    }
+
+    #[test]
+    fn every_rotation_order_composes_in_listed_order_and_round_trips() {
+        let orders = [
+            [Axis::X, Axis::Y, Axis::Z],
+            [Axis::X, Axis::Z, Axis::Y],
+            [Axis::Y, Axis::X, Axis::Z],
+            [Axis::Y, Axis::Z, Axis::X],
+            [Axis::Z, Axis::X, Axis::Y],
+            [Axis::Z, Axis::Y, Axis::X],
+        ];
+        for order in orders {
+            let names: Vec<String> = order
+                .iter()
+                .map(|a| format!("{}rotation", a.letter()))
+                .collect();
+            let text = with_line(9, &format!("\t\tCHANNELS 3 {}", names.join(" ")));
+            let m = ok(&text).motion;
+            let q = m.poses()[0].rotations[1];
+            assert!(close(q, deg(&order, &[40.0, 50.0, 60.0])), "{order:?}");
+            let mut out = Vec::new();
+            write(&m, &mut out).unwrap();
+            let again = parse(&out, "again.bvh").unwrap().motion;
+            assert_eq!(again.skeleton().joints()[1].rotation_axes(), order);
+            for (a, b) in m.poses().iter().zip(again.poses()) {
+                for j in 0..2 {
+                    assert!(euler::rotation_angle_between(a.rotations[j], b.rotations[j]) < 1e-7);
+                    assert!((a.translations[j] - b.translations[j]).length() < 1e-6);
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn six_channel_joints_replace_their_offset() {
+        let text = with_line(
+            9,
+            "\t\tCHANNELS 6 Xposition Yposition Zposition Zrotation Xrotation Yrotation",
+        )
+        .replace(
+            "1 2 3 10 20 30 40 50 60",
+            "1 2 3 10 20 30 0.5 93.9241 -3 40 50 60",
+        )
+        .replace("4 5 6 0 0 0 0 0 90", "4 5 6 0 0 0 1.2e-05 94 -3 0 0 90");
+        let m = ok(&text).motion;
+        let chest = &m.skeleton().joints()[1];
+        assert!(chest.has_position_channels());
+        assert_eq!(m.poses()[0].translations[1], DVec3::new(0.5, 93.9241, -3.0));
+        assert_eq!(
+            m.poses()[1].translations[1],
+            DVec3::new(1.2e-05, 94.0, -3.0)
+        );
+        assert!(close(
+            m.poses()[0].rotations[1],
+            deg(&[Axis::Z, Axis::X, Axis::Y], &[40.0, 50.0, 60.0])
+        ));
+        // The world position of the chest is the root position plus the channel values: adding
+        // the OFFSET as well would double the bone.
+        let world = m.poses()[1].world_positions(m.skeleton());
+        assert!((world[1] - DVec3::new(4.0 + 1.2e-05, 5.0 + 94.0, 6.0 - 3.0)).length() < 1e-9);
+    }
+
+    #[test]
+    fn tolerated_spellings_load() {
+        let crlf = SMALL.replace('\n', "\r\n");
+        let tab = with_line(17, "Frames:\t2");
+        let no_zero = with_line(18, "Frame Time: .0083333");
+        let exponent = with_line(20, "4 5 6 0 0 0 1.2e-05 -3.5E+01 90");
+        let bom = format!("\u{feff}{SMALL}");
+        let colon = with_line(6, "\tJOINT mixamorig:Chest");
+        for text in [&crlf, &tab, &no_zero, &exponent, &bom, &colon] {
+            let loaded = ok(text);
+            assert!(loaded.warnings.is_empty(), "{:?}", loaded.warnings);
+            assert_eq!(loaded.motion.len_frames(), 2);
+        }
+        assert_eq!(ok(&no_zero).motion.frame_time_secs(), 0.0083333);
+        assert_eq!(
+            ok(&colon).motion.skeleton().joints()[1].name,
+            "mixamorig:Chest"
+        );
+        let q = ok(&exponent).motion.poses()[1].rotations[1];
+        assert!(close(
+            q,
+            deg(&[Axis::Z, Axis::X, Axis::Y], &[1.2e-05, -35.0, 90.0])
+        ));
+    }
+
+    #[test]
+    fn frames_count_disagreeing_with_rows_warns_and_uses_the_rows() {
+        for count in ["5", "1", "0", "4000000000", "18446744073709551615"] {
+            let loaded = ok(&with_line(17, &format!("Frames: {count}")));
+            assert_eq!(loaded.motion.len_frames(), 2);
+            assert_eq!(loaded.warnings.len(), 1);
+            assert!(
+                loaded.warnings[0].starts_with("t.bvh:17: "),
+                "{:?}",
+                loaded.warnings
+            );
+        }
+    }
+
+    #[test]
+    fn a_truncated_final_row_is_dropped_with_a_warning() {
+        let loaded = ok(&with_line(20, "4 5 6 0 0"));
+        assert_eq!(loaded.motion.len_frames(), 1);
+        // One warning for the row, one for the Frames count it no longer matches.
+        assert_eq!(loaded.warnings.len(), 2, "{:?}", loaded.warnings);
+        assert!(
+            loaded.warnings[0].starts_with("t.bvh:20: "),
+            "{:?}",
+            loaded.warnings
+        );
+        assert!(
+            loaded.warnings[1].starts_with("t.bvh:17: "),
+            "{:?}",
+            loaded.warnings
+        );
+        // Trailing blank lines do not make it any less final; no trailing newline either.
+        let loaded = ok(&(with_line(20, "4 5 6 0 0") + "\n\n  \n"));
+        assert_eq!(loaded.motion.len_frames(), 1);
+        let cut = &SMALL[..SMALL.len() - 5];
+        assert_eq!(ok(cut).motion.len_frames(), 1);
+    }
+
+    #[test]
+    fn a_repeated_joint_name_loads_with_a_warning() {
+        let loaded = ok(&with_line(6, "\tJOINT Hips"));
+        assert_eq!(loaded.warnings.len(), 1, "{:?}", loaded.warnings);
+        assert!(
+            loaded.warnings[0].starts_with("t.bvh:6: "),
+            "{:?}",
+            loaded.warnings
+        );
+    }
+
+    #[test]
+    fn overlong_number_tokens_are_refused() {
+        let long = format!("0.{}1", "0".repeat(70));
+        let e = err(with_line(19, &format!("1 2 3 {long} 20 30 40 50 60")));
+        assert!(
+            matches!(
+                e,
+                BvhError::BadValue {
+                    line: 19,
+                    index: 4,
+                    ..
+                }
+            ),
+            "{e}"
+        );
+        let e = err(with_line(8, &format!("\t\tOFFSET 0 {long} 0")));
+        assert_eq!(e.line(), Some(8), "{e}");
+    }
+
+    fn line_of(e: &BvhError) -> Option<usize> {
+        e.line()
+    }
+
+    #[test]
+    fn channel_count_errors_name_the_line() {
+        let e = err(with_line(9, "\t\tCHANNELS 3 Zrotation Xrotation"));
+        assert_eq!(e.to_string(), "t.bvh:9: CHANNELS says 3 but lists 2 names");
+        for bad in [
+            "\t\tCHANNELS 2 Zrotation Xrotation",
+            "\t\tCHANNELS 3 Zrotation Zrotation Xrotation",
+            "\t\tCHANNELS 3 Zrotation Xrotation Wrotation",
+            "\t\tCHANNELS 6 Xposition Xposition Zposition Zrotation Xrotation Yrotation",
+            "\t\tCHANNELS 6 Xposition Yposition Zrotation Zrotation Xrotation Yrotation",
+            "\t\tCHANNELS x Zrotation Xrotation Yrotation",
+            "\t\tCHANNELS 4000000000",
+            "\t\tCHANNELS",
+        ] {
+            let e = err(with_line(9, bad));
+            assert_eq!(line_of(&e), Some(9), "{bad}: {e}");
+        }
+        let e = err(with_line(9, "\t\tCHANNELS 4000000000"));
+        assert!(
+            matches!(
+                e,
+                BvhError::ChannelCount {
+                    declared: 4_000_000_000,
+                    listed: 0,
+                    ..
+                }
+            ),
+            "{e}"
+        );
+        let e = err(with_line(9, "\t\tCHANNELS 2 Zrotation Xrotation"));
+        assert!(matches!(e, BvhError::BadChannels { .. }), "{e}");
+    }
+
+    #[test]
+    fn hierarchy_errors_name_the_line() {
+        let cases: Vec<(String, usize)> = vec![
+            (with_line(2, "ROOT"), 2),
+            (with_line(6, "\tJOINT"), 6),
+            (with_line(6, "\tJOINT :"), 6),
+            (with_line(10, "\t\tEnd"), 10),
+            (with_line(10, "\t\tEnd Sight"), 10),
+            (with_line(8, "\t\tOFFSET 0 10"), 8),
+            (with_line(8, "\t\tOFFSET 0 nan 0"), 8),
+            (with_line(8, "\t\tOFFSET 0 1e999 0"), 8),
+            (with_line(8, "\t\tSTUFF 0 1 0"), 8),
+            (with_line(7, "\t"), 8),
+            (with_line(13, "\t\t}}"), 13),
+            (with_line(16, "\t}"), 16),
+            (with_line(16, "HIERARCHY"), 16),
+            (SMALL.replace("MOTION", "}\nMOTION"), 16),
+            (with_line(14, "\tJOINT Other"), 14),
+            (with_line(1, "HIERARCH"), 1),
+            (
+                SMALL.replace("ROOT Hips", "ROOT Hips\n{\nOFFSET 0 0 0\n}\nROOT Two"),
+                5,
+            ),
+            (
+                with_line(
+                    10,
+                    "\t\tJOINT Leaf\n\t\t{\n\t\tOFFSET 0 1 0\n\t\t}\n\t\tJOINT Leaf2",
+                ),
+                13,
+            ),
+            (
+                SMALL.replace("\tOFFSET 0 0 0\n", "\tOFFSET 0 0 0\n\tOFFSET 0 0 0\n"),
+                5,
+            ),
+            (SMALL.replace("\t\tOFFSET 0 10 0\n", ""), 13),
+            (
+                SMALL.replace(
+                    "\tJOINT Chest",
+                    "\tEnd Site\n\t{\n\tOFFSET 0 0 0\n\t}\n\tJOINT Chest",
+                ),
+                6,
+            ),
+        ];
+        for (text, line) in cases {
+            let e = err(&text);
+            assert_eq!(line_of(&e), Some(line), "{e}\n{text}");
+        }
+        let e = err(SMALL.replace("MOTION", "HIERARCHY\nMOTION"));
+        assert!(e.to_string().contains("second HIERARCHY"), "{e}");
+    }
+
+    #[test]
+    fn motion_header_errors_name_the_line() {
+        for (n, text) in [
+            (17, "Frames: abc"),
+            (17, "Frames: -1"),
+            (17, "Frames: 99999999999999999999999"),
+            (17, "Frame: 2"),
+            (18, "Frame Time: 0"),
+            (18, "Frame Time: -1"),
+            (18, "Frame Time: nan"),
+            (18, "Frame Time: inf"),
+            (18, "Frame Time: soon"),
+            (18, "Frame Time"),
+            (16, "MOTIONS"),
+        ] {
+            let e = err(with_line(n, text));
+            assert_eq!(line_of(&e), Some(n), "{text}: {e}");
+        }
+        let e = err(with_line(18, "Frame Time: 0"));
+        assert!(matches!(e, BvhError::BadFrameTime { .. }), "{e}");
+        let e = err(with_line(18, "Frame Time: -1"));
+        assert!(matches!(e, BvhError::BadFrameTime { .. }), "{e}");
+    }
+
+    #[test]
+    fn motion_value_errors_name_the_line() {
+        for (n, text, index) in [
+            (20, "4 5 6 0 0 0 0 nan 90", Some(8)),
+            (20, "4 5 6 0 0 0 0 NaN 90", Some(8)),
+            (19, "1 2 3 inf 20 30 40 50 60", Some(4)),
+            (19, "1 2 3 1e999 20 30 40 50 60", Some(4)),
+            (19, "1 2 3 1e39 20 30 40 50 60", Some(4)),
+            (19, "1 2 3 -0.0.1 20 30 40 50 60", Some(4)),
+            (19, "1 2 3 x 20 30 40 50 60", Some(4)),
+            (19, "1 2 3 10 20 30 40 50 60 70", None),
+            (19, "1 2 3 10 20 30 40 50", None),
+        ] {
+            let e = err(with_line(n, text));
+            assert_eq!(line_of(&e), Some(n), "{text}: {e}");
+            if let Some(i) = index {
+                assert!(
+                    matches!(e, BvhError::BadValue { index, .. } if index == i),
+                    "{e}"
+                );
+            } else {
+                assert!(matches!(e, BvhError::RowLength { .. }), "{e}");
+            }
+        }
+    }
+
+    #[test]
+    fn non_utf8_names_the_line_of_the_first_bad_byte() {
+        let mut bytes = SMALL.as_bytes().to_vec();
+        let at = SMALL.find("0 5 0").unwrap();
+        bytes.insert(at, 0xFF);
+        let e = err(&bytes);
+        assert!(
+            matches!(
+                e,
+                BvhError::NotUtf8 {
+                    line: 12,
+                    byte: 0xFF,
+                    ..
+                }
+            ),
+            "{e}"
+        );
+    }
+
+    #[test]
+    fn empty_and_truncated_files_are_errors() {
+        assert_eq!(line_of(&err("")), Some(1));
+        assert_eq!(line_of(&err("\n\n")), Some(1));
+        let cut: String = SMALL.lines().take(10).collect::<Vec<_>>().join("\n");
+        assert_eq!(line_of(&err(&cut)), Some(10));
+        let cut: String = SMALL.lines().take(17).collect::<Vec<_>>().join("\n");
+        assert_eq!(line_of(&err(&cut)), Some(17));
+    }
+
+    #[test]
+    fn depth_and_joint_count_are_capped() {
+        let mut deep = String::from(
+            "HIERARCHY\nROOT r\n{\nOFFSET 0 0 0\nCHANNELS 3 Xrotation Yrotation Zrotation\n",
+        );
+        for i in 0..300 {
+            deep.push_str(&format!("JOINT j{i}\n{{\nOFFSET 0 1 0\n"));
+        }
+        let e = err(&deep);
+        assert!(matches!(e, BvhError::TooDeep { .. }), "{e}");
+        // The root is depth 1, so the 256th JOINT's `{` (3 lines per joint) goes too deep.
+        assert_eq!(line_of(&e), Some(5 + 3 * 255 + 2));
+
+        let mut wide = String::from(
+            "HIERARCHY\nROOT r\n{\nOFFSET 0 0 0\nCHANNELS 3 Xrotation Yrotation Zrotation\n",
+        );
+        for i in 0..MAX_JOINTS {
+            wide.push_str(&format!(
+                "JOINT j{i}\n{{\nOFFSET 0 1 0\nEnd Site\n{{\nOFFSET 0 1 0\n}}\n}}\n"
+            ));
+        }
+        let e = err(&wide);
+        assert!(matches!(e, BvhError::TooManyJoints { .. }), "{e}");
+        assert_eq!(line_of(&e), Some(5 + 8 * (MAX_JOINTS - 1) + 1));
+    }
+
+    #[test]
+    fn end_site_under_root_and_no_channels_are_errors() {
+        let e = err(
+            "HIERARCHY\nROOT r\n{\nOFFSET 0 0 0\nCHANNELS 3 Xrotation Yrotation Zrotation\nEnd Site\n{\nOFFSET 0 1 0\n}\n}\nMOTION\nFrames: 1\nFrame Time: 0.1\n1 2 3\n",
+        );
+        assert_eq!(line_of(&e), Some(6), "{e}");
+        let e = err(
+            "HIERARCHY\nROOT r\n{\nOFFSET 0 0 0\nJOINT a\n{\nOFFSET 0 1 0\nEnd Site\n{\nOFFSET 0 1 0\n}\n}\n}\nMOTION\nFrames: 1\nFrame Time: 0.1\n\n",
+        );
+        assert!(e.to_string().contains("no channels"), "{e}");
+    }
+
+    #[test]
+    fn errors_display_file_and_line() {
+        let e = err(with_line(19, "1 2 3 nan 20 30 40 50 60"));
+        assert_eq!(
+            e.to_string(),
+            "t.bvh:19: value 4 `nan` is not a finite number"
+        );
+        assert_eq!(e.file(), "t.bvh");
+        let e = err(with_line(18, "Frame Time: -1"));
+        assert_eq!(
+            e.to_string(),
+            "t.bvh:18: Frame Time -1 is not a positive finite number of seconds"
+        );
+    }
+
+    #[test]
+    fn writing_keeps_the_file_form() {
+        let m = ok(SMALL).motion;
+        let mut out = Vec::new();
+        write(&m, &mut out).unwrap();
+        let text = String::from_utf8(out).unwrap();
+        assert!(text.contains("Frame Time: 0.0333333\n"), "{text}");
+        assert!(text.contains("Frames: 2\n"));
+        assert!(text.contains("\tJOINT Chest\n"));
+        assert!(text.contains("\t\tCHANNELS 3 Zrotation Xrotation Yrotation\n"));
+        assert!(text.contains("\t\tEnd Site\n\t\t{\n\t\t\tOFFSET 0.000000 5.000000 0.000000\n"));
+        assert!(
+            text.ends_with(
+                "1.000000 2.000000 3.000000 10.000000 20.000000 30.000000 40.000000 50.000000 60.000000\n\
+                 4.000000 5.000000 6.000000 0.000000 0.000000 0.000000 0.000000 0.000000 90.000000\n"
+            ),
+            "{text}"
+        );
+        // A frame time of a second or more is written as it is (bvh_anim gets these wrong).
+        let slow = Motion::new(m.skeleton().clone(), 1.5, m.poses().to_vec()).unwrap();
+        let mut out = Vec::new();
+        write(&slow, &mut out).unwrap();
+        assert_eq!(
+            parse(&out, "slow.bvh").unwrap().motion.frame_time_secs(),
+            1.5
+        );
+    }
+
+    #[test]
+    fn writing_rejects_channel_sets_it_cannot_express() {
+        let m = ok(SMALL).motion;
+        let mut joints = m.skeleton().joints().to_vec();
+        joints[1].channels.truncate(2);
+        let skeleton = Arc::new(Skeleton::new(joints).unwrap());
+        let bad = Motion::new(skeleton, 0.1, m.poses().to_vec()).unwrap();
+        let e = write(&bad, &mut Vec::new()).unwrap_err();
+        assert_eq!(e.kind(), io::ErrorKind::InvalidInput);
+    }
+}

@@ -92,12 +92,16 @@ mod tests {
         let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(7);
         for order in ORDERS {
             for _ in 0..2000 {
-                let angles: [f64; 3] =
-                    std::array::from_fn(|_| rng.random_range(-std::f64::consts::PI..std::f64::consts::PI));
+                let angles: [f64; 3] = std::array::from_fn(|_| {
+                    rng.random_range(-std::f64::consts::PI..std::f64::consts::PI)
+                });
                 let q = quat_from_channels(&order, &angles);
                 let back = euler_from_quat(order, q);
                 let q2 = quat_from_channels(&order, &back);
-                assert!(rotation_angle_between(q, q2) < 1e-9, "{order:?} {angles:?} -> {back:?}");
+                assert!(
+                    rotation_angle_between(q, q2) < 1e-9,
+                    "{order:?} {angles:?} -> {back:?}"
+                );
             }
         }
     }

@@ -103,7 +103,9 @@ impl Joint {
 
     /// Whether the joint has position channels (which then replace its offset).
     pub fn has_position_channels(&self) -> bool {
-        self.channels.iter().any(|c| c.kind == ChannelKind::Position)
+        self.channels
+            .iter()
+            .any(|c| c.kind == ChannelKind::Position)
     }
 }
 

@@ -1,0 +1,234 @@
+//! The pose-distance table of section 4.1: `d(x_t, x_t')` for every pair of analysis frames, looked up
+//! by the segment distance (Eq. 1), and its maximum `d_max` used by Eq. 4.
+
+use rayon::prelude::*;
+
+use super::features::PoseFeatures;
+
+/// The pose distance of [`PoseFeatures::distance`] in single precision, laid out so that one row
+/// of the table is a few vectorisable passes over flat arrays (one array per feature component).
+///
+/// The geodesic angle comes from the chord between the two unit quaternions, `c = |q_a - q_b|^2`
+/// (or `|q_a + q_b|^2`, whichever is smaller, for the double cover): `theta = 4 asin(sqrt(c) / 2)`.
+/// Unlike `acos` of the dot product, this keeps full relative precision for small angles.
+pub struct RowKernel {
+    frames: usize,
+    /// Per compared joint: weight and the w, x, y, z arrays of its rotations.
+    joints: Vec<(f32, [Vec<f32>; 4])>,
+    /// Per velocity component: weight (already times the velocity weight) and values.
+    linear: Vec<(f32, Vec<f32>)>,
+}
+
+impl RowKernel {
+    /// Lays out the features.
+    pub fn new(f: &PoseFeatures) -> Self {
+        let c = f.weights.len();
+        let n = f.frames;
+        let joints = (0..c)
+            .map(|k| {
+                let comp = |get: fn(&glam::DQuat) -> f64| {
+                    (0..n)
+                        .map(|t| get(&f.rotations[t * c + k]) as f32)
+                        .collect()
+                };
+                (
+                    f.weights[k] as f32,
+                    [comp(|q| q.w), comp(|q| q.x), comp(|q| q.y), comp(|q| q.z)],
+                )
+            })
+            .collect();
+        let mut linear = vec![(
+            f.height_weight as f32,
+            f.heights.iter().map(|&h| h as f32).collect(),
+        )];
+        for k in 0..c {
+            for axis in 0..3 {
+                linear.push((
+                    (f.velocity_weight * f.weights[k]) as f32,
+                    (0..n)
+                        .map(|t| f.angular_velocities[t * c + k][axis] as f32)
+                        .collect(),
+                ));
+            }
+        }
+        for axis in 0..3 {
+            linear.push((
+                (f.velocity_weight * f.root_velocity_weight) as f32,
+                f.root_velocities.iter().map(|v| v[axis] as f32).collect(),
+            ));
+        }
+        linear.retain(|(w, _)| *w != 0.0);
+        Self {
+            frames: n,
+            joints,
+            linear,
+        }
+    }
+
+    /// Writes `d(a, b)` into `row[b]` for every `b` in `from..frames`.
+    pub fn fill_row(&self, a: usize, from: usize, row: &mut [f32]) {
+        let out = &mut row[from..self.frames];
+        out.fill(0.0);
+        for (w, [qw, qx, qy, qz]) in &self.joints {
+            let (aw, ax, ay, az) = (qw[a], qx[a], qy[a], qz[a]);
+            let parts = qw[from..]
+                .iter()
+                .zip(&qx[from..])
+                .zip(&qy[from..])
+                .zip(&qz[from..]);
+            for (o, (((bw, bx), by), bz)) in out.iter_mut().zip(parts) {
+                let (dw, dx, dy, dz) = (aw - bw, ax - bx, ay - by, az - bz);
+                let chord = dw * dw + dx * dx + dy * dy + dz * dz;
+                let chord = chord.min(4.0 - chord).max(0.0);
+                let angle = 4.0 * asin_unit(0.5 * chord.sqrt());
+                *o += w * (angle * angle);
+            }
+        }
+        for (w, values) in &self.linear {
+            let va = values[a];
+            for (o, vb) in out.iter_mut().zip(&values[from..]) {
+                let d = va - vb;
+                *o += w * (d * d);
+            }
+        }
+    }
+}
+
+/// `asin(y)` for `y` in `[0, 1]`, single precision (Cephes `asinf`, relative error about 1e-7),
+/// written without calls or branches so that loops over it vectorise.
+#[inline(always)]
+#[allow(clippy::excessive_precision)] // Cephes's published coefficients, kept as printed.
+fn asin_unit(y: f32) -> f32 {
+    let big = y > 0.5;
+    let z = if big { 0.5 * (1.0 - y) } else { y * y };
+    let x = if big { z.sqrt() } else { y };
+    let p = ((((4.216_32e-2 * z + 2.418_131_1e-2) * z + 4.547_002_6e-2) * z + 7.495_300_3e-2) * z
+        + 1.666_675_2e-1)
+        * z
+        * x
+        + x;
+    if big {
+        std::f32::consts::FRAC_PI_2 - 2.0 * p
+    } else {
+        p
+    }
+}
+
+/// A dense, symmetric table of pose distances.
+///
+/// # Invariants
+/// `values.len() == frames * frames`, `values[a * frames + b] == values[b * frames + a]`, the
+/// diagonal is zero, and `d_max` is the largest value (0 for a single frame).
+#[derive(Clone, Debug, PartialEq)]
+pub struct DistanceTable {
+    frames: usize,
+    values: Vec<f32>,
+    d_max: f64,
+}
+
+impl DistanceTable {
+    /// Builds the table the straightforward way: every ordered pair, one thread.
+    pub fn build_reference(features: &PoseFeatures) -> Self {
+        let kernel = RowKernel::new(features);
+        let n = features.frames;
+        let mut values = vec![0f32; n * n];
+        for (a, row) in values.chunks_mut(n.max(1)).enumerate() {
+            kernel.fill_row(a, 0, row);
+        }
+        Self::wrap(n, values)
+    }
+
+    /// Builds the table in parallel, computing each unordered pair once and mirroring it. Equal to
+    /// [`DistanceTable::build_reference`] to the last bit, because the kernel is symmetric to the
+    /// last bit (every term is a square of a difference, added in a fixed order).
+    pub fn build_parallel(features: &PoseFeatures) -> Self {
+        let kernel = RowKernel::new(features);
+        let n = features.frames;
+        let mut values = vec![0f32; n * n];
+        values
+            .par_chunks_mut(n.max(1))
+            .enumerate()
+            .for_each(|(a, row)| kernel.fill_row(a, a + 1, row));
+        // Mirror the upper triangle in blocks, so both sides stay in cache.
+        const BLOCK: usize = 64;
+        for ab in (0..n).step_by(BLOCK) {
+            for bb in (ab..n).step_by(BLOCK) {
+                for a in ab..(ab + BLOCK).min(n) {
+                    for b in bb.max(a + 1)..(bb + BLOCK).min(n) {
+                        values[b * n + a] = values[a * n + b];
+                    }
+                }
+            }
+        }
+        Self::wrap(n, values)
+    }
+
+    /// Wraps precomputed values (row-major, `frames` by `frames`); `None` unless there are exactly
+    /// `frames * frames` finite, non-negative values, symmetric with a zero diagonal.
+    pub fn from_values(frames: usize, values: Vec<f32>) -> Option<Self> {
+        let valid = values.len() == frames * frames
+            && values.iter().all(|v| v.is_finite() && *v >= 0.0)
+            && (0..frames).all(|a| {
+                values[a * frames + a] == 0.0
+                    && (a + 1..frames).all(|b| values[a * frames + b] == values[b * frames + a])
+            });
+        valid.then(|| Self::wrap(frames, values))
+    }
+
+    fn wrap(frames: usize, values: Vec<f32>) -> Self {
+        let d_max = values.iter().fold(0f32, |m, &v| m.max(v)) as f64;
+        Self {
+            frames,
+            values,
+            d_max,
+        }
+    }
+
+    /// The number of analysis frames.
+    pub fn frames(&self) -> usize {
+        self.frames
+    }
+
+    /// The distance between frames `a` and `b`.
+    #[inline]
+    pub fn get(&self, a: usize, b: usize) -> f64 {
+        self.values[a * self.frames + b] as f64
+    }
+
+    /// One row of the table: the distances from frame `a` to every frame.
+    #[inline]
+    pub fn row(&self, a: usize) -> &[f32] {
+        &self.values[a * self.frames..][..self.frames]
+    }
+
+    /// The largest pose distance, `d_max` of Eq. 4.
+    pub fn d_max(&self) -> f64 {
+        self.d_max
+    }
+
+    /// The memory the table holds, in bytes.
+    pub fn size_bytes(&self) -> usize {
+        self.values.len() * std::mem::size_of::<f32>()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn asin_matches_std() {
+        let mut worst = 0f64;
+        for i in 0..=10_000 {
+            let y = i as f32 / 10_000.0;
+            let exact = (y as f64).asin();
+            let err = (asin_unit(y) as f64 - exact).abs() / exact.max(1e-30);
+            worst = worst.max(if y == 0.0 {
+                asin_unit(0.0).abs() as f64
+            } else {
+                err
+            });
+        }
+        assert!(worst < 5e-7, "worst relative error {worst}");
+    }
+}

@@ -1,0 +1,520 @@
+//! Pose features for the pose distance of Lee et al. 2002 (the paper's reference \[3\], used in its
+//! section 4.1).
+//!
+//! Each analysis frame is reduced to what the distance compares: the local rotation of every joint
+//! with a non-zero weight, the pelvis's tilt (its world rotation with the heading removed), the
+//! pelvis height, and, for the velocity term, every weighted joint's angular velocity and the pelvis's
+//! linear velocity in its own heading frame. Horizontal position and heading are dropped, so the
+//! distance does not depend on where the performer stands or which way they face. Lengths are divided
+//! by the skeleton's leg length, so one set of weights serves CMU units and centimetres alike.
+
+use std::collections::BTreeMap;
+
+use glam::{DQuat, DVec3};
+use serde::{Deserialize, Serialize};
+use thiserror::Error;
+
+use crate::motion::{Motion, Pose, Skeleton};
+
+/// The body part a joint name denotes, which decides its default weight.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+pub enum BodyPart {
+    /// The pelvis (`Hips`, `Pelvis`).
+    Pelvis,
+    /// Hip joints, the upper legs (`LeftUpLeg`, `UpperLeg_L`, `Thigh`).
+    UpperLeg,
+    /// Knees, the lower legs (`LeftLeg`, `LowerLeg_L`, `Shin`).
+    LowerLeg,
+    /// The spine (`LowerBack`, `Spine`, `Spine1`).
+    Spine,
+    /// The chest (`Chest`).
+    Chest,
+    /// Shoulder joints, the upper arms (`LeftArm`, `UpperArm_L`).
+    UpperArm,
+    /// Elbows, the forearms (`LeftForeArm`, `LowerArm_L`).
+    Forearm,
+    /// Wrists and hands.
+    Hand,
+    /// Ankles and feet.
+    Foot,
+    /// Toes.
+    Toe,
+    /// The neck.
+    Neck,
+    /// The head.
+    Head,
+    /// Clavicles (`LeftShoulder`, `Shoulder_L`, `Clavicle`).
+    Clavicle,
+    /// Fingers and thumbs.
+    Finger,
+    /// CMU's hip sockets (`LHipJoint`), fixed to the pelvis.
+    HipSocket,
+    /// Anything else.
+    Other,
+}
+
+impl BodyPart {
+    /// Classifies a joint by its name; both the CMU and the Bandai naming schemes are understood.
+    pub fn from_joint_name(name: &str) -> Self {
+        let n = name.to_ascii_lowercase();
+        let has = |s: &str| n.contains(s);
+        if ["finger", "thumb", "index", "middle", "ring", "pinky"]
+            .iter()
+            .any(|s| has(s))
+        {
+            BodyPart::Finger
+        } else if has("toe") {
+            BodyPart::Toe
+        } else if has("forearm") || has("lowerarm") || has("elbow") {
+            BodyPart::Forearm
+        } else if has("upperarm") || n.ends_with("arm") || n.contains("arm_") {
+            BodyPart::UpperArm
+        } else if has("shoulder") || has("clavicle") || has("collar") {
+            BodyPart::Clavicle
+        } else if has("hand") || has("wrist") {
+            BodyPart::Hand
+        } else if has("foot") || has("ankle") {
+            BodyPart::Foot
+        } else if has("upleg") || has("upperleg") || has("thigh") {
+            BodyPart::UpperLeg
+        } else if has("hipjoint") {
+            BodyPart::HipSocket
+        } else if has("lowerleg")
+            || has("knee")
+            || has("shin")
+            || has("calf")
+            || n.ends_with("leg")
+            || n.contains("leg_")
+        {
+            BodyPart::LowerLeg
+        } else if has("neck") {
+            BodyPart::Neck
+        } else if has("head") {
+            BodyPart::Head
+        } else if has("spine") || has("back") || has("abdomen") || has("torso") {
+            BodyPart::Spine
+        } else if has("chest") {
+            BodyPart::Chest
+        } else if has("hip") || has("pelvis") {
+            BodyPart::Pelvis
+        } else {
+            BodyPart::Other
+        }
+    }
+
+    /// The default weight of this part's rotation, dimensionless: 1 for pelvis, upper and lower legs,
+    /// spine, chest, upper arms and forearms; 0 for everything else.
+    pub fn default_weight(self) -> f64 {
+        match self {
+            BodyPart::Pelvis
+            | BodyPart::UpperLeg
+            | BodyPart::LowerLeg
+            | BodyPart::Spine
+            | BodyPart::Chest
+            | BodyPart::UpperArm
+            | BodyPart::Forearm => 1.0,
+            _ => 0.0,
+        }
+    }
+}
+
+/// Parameters of the pose features and the pose distance.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(default)]
+pub struct FeatureParams {
+    /// Weight of the squared difference in pelvis height, per squared leg length. Default 1.0.
+    pub height_weight: f64,
+    /// Weight of the whole velocity term, in s² (velocities are per second). Default 0.01.
+    pub velocity_weight: f64,
+    /// Weight of the pelvis's linear velocity inside the velocity term, per squared leg length
+    /// (the angular velocities inside it carry their joint's weight). Default 1.0.
+    pub root_velocity_weight: f64,
+    /// Joint weights by exact joint name, overriding the body-part defaults
+    /// ([`BodyPart::default_weight`]). Dimensionless.
+    pub joint_weights: BTreeMap<String, f64>,
+}
+
+impl Default for FeatureParams {
+    fn default() -> Self {
+        Self {
+            height_weight: 1.0,
+            velocity_weight: 0.01,
+            root_velocity_weight: 1.0,
+            joint_weights: BTreeMap::new(),
+        }
+    }
+}
+
+/// Errors in the feature parameters.
+#[derive(Debug, Error, PartialEq)]
+pub enum FeatureError {
+    /// A weight is negative or not finite.
+    #[error("weight {name} = {value} must be a finite number >= 0")]
+    BadWeight {
+        /// Which weight.
+        name: String,
+        /// Its value.
+        value: f64,
+    },
+    /// A joint weight names a joint the skeleton does not have.
+    #[error("joint weight for {0:?}: the skeleton has no joint of that name")]
+    UnknownJoint(String),
+    /// The motion has no frames.
+    #[error("the motion has no frames")]
+    NoFrames,
+}
+
+impl FeatureParams {
+    /// Checks every weight is finite and non-negative.
+    pub fn check(&self) -> Result<(), FeatureError> {
+        let named = [
+            ("height_weight", self.height_weight),
+            ("velocity_weight", self.velocity_weight),
+            ("root_velocity_weight", self.root_velocity_weight),
+        ];
+        let joints = self.joint_weights.iter().map(|(n, &w)| (n.as_str(), w));
+        for (name, value) in named.into_iter().chain(joints) {
+            if !(value.is_finite() && value >= 0.0) {
+                return Err(FeatureError::BadWeight {
+                    name: name.to_string(),
+                    value,
+                });
+            }
+        }
+        Ok(())
+    }
+
+    /// The weight of each joint of `skeleton`, by name override or by body part.
+    pub fn joint_weights_for(&self, skeleton: &Skeleton) -> Result<Vec<f64>, FeatureError> {
+        for name in self.joint_weights.keys() {
+            if skeleton.find(name).is_none() {
+                return Err(FeatureError::UnknownJoint(name.clone()));
+            }
+        }
+        Ok(skeleton
+            .joints()
+            .iter()
+            .map(|j| {
+                self.joint_weights
+                    .get(&j.name)
+                    .copied()
+                    .unwrap_or_else(|| BodyPart::from_joint_name(&j.name).default_weight())
+            })
+            .collect())
+    }
+}
+
+/// The pelvis: the topmost joint whose channels move over the motion (a file's ROOT may be a static
+/// placeholder, as in most Bandai Namco clips). Ties in depth go to the earlier joint; a motion in
+/// which nothing moves takes joint 0.
+pub fn find_pelvis(motion: &Motion) -> usize {
+    let skeleton = motion.skeleton();
+    let poses = motion.poses();
+    let Some(first) = poses.first() else {
+        return 0;
+    };
+    let moves = |j: usize| {
+        poses.iter().any(|p| {
+            p.translations[j].distance(first.translations[j]) > 1e-6
+                || crate::motion::euler::rotation_angle_between(p.rotations[j], first.rotations[j])
+                    > 1e-6
+        })
+    };
+    let depth = |mut j: usize| {
+        let mut d = 0;
+        while let Some(p) = skeleton.joints()[j].parent {
+            j = p;
+            d += 1;
+        }
+        d
+    };
+    (0..skeleton.len())
+        .filter(|&j| moves(j))
+        .min_by_key(|&j| (depth(j), j))
+        .unwrap_or(0)
+}
+
+/// The leg length in file units, measured on a pose: the length of the chain from the first upper
+/// leg joint to its foot (knee plus shin). Falls back to half the pose's height, then to 1.
+pub fn leg_length(skeleton: &Skeleton, pose: &Pose) -> f64 {
+    let parts: Vec<BodyPart> = skeleton
+        .joints()
+        .iter()
+        .map(|j| BodyPart::from_joint_name(&j.name))
+        .collect();
+    if let Some(foot) = parts.iter().position(|&p| p == BodyPart::Foot) {
+        let mut length = 0.0;
+        let mut j = foot;
+        while let Some(parent) = skeleton.joints()[j].parent {
+            length += pose.translations[j].length();
+            if parts[parent] == BodyPart::UpperLeg {
+                if length > 1e-9 {
+                    return length;
+                }
+                break;
+            }
+            j = parent;
+        }
+    }
+    let positions = pose.world_positions(skeleton);
+    let (lo, hi) = positions
+        .iter()
+        .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), p| {
+            (lo.min(p.y), hi.max(p.y))
+        });
+    let half_height = (hi - lo) / 2.0;
+    if half_height.is_finite() && half_height > 1e-9 {
+        half_height
+    } else {
+        1.0
+    }
+}
+
+/// Splits a world rotation into heading (about the world up axis, y) and tilt: `q = heading * tilt`.
+pub fn split_heading(q: DQuat) -> (DQuat, DQuat) {
+    let twist = DQuat::from_xyzw(0.0, q.y, 0.0, q.w);
+    let length = twist.length();
+    let heading = if length > 1e-9 {
+        twist / length
+    } else {
+        DQuat::IDENTITY
+    };
+    (heading, heading.conjugate() * q)
+}
+
+/// The features of every analysis frame, stored flat for a fast distance loop.
+///
+/// # Invariants
+/// `rotations.len() == frames * weights.len()`, `angular_velocities` likewise, `heights` and
+/// `root_velocities` have `frames` entries.
+#[derive(Clone, Debug)]
+pub struct PoseFeatures {
+    /// The number of analysis frames.
+    pub frames: usize,
+    /// Weight of each compared rotation (only joints with a non-zero weight are kept).
+    pub weights: Vec<f64>,
+    /// Names of the compared joints, in the order of `weights` (the pelvis is its tilt).
+    pub joint_names: Vec<String>,
+    /// Compared rotations, frame-major.
+    pub rotations: Vec<DQuat>,
+    /// Angular velocities in rad/s, frame-major, in each joint's local frame.
+    pub angular_velocities: Vec<DVec3>,
+    /// Pelvis height in leg lengths.
+    pub heights: Vec<f64>,
+    /// Pelvis linear velocity in its heading frame, leg lengths per second.
+    pub root_velocities: Vec<DVec3>,
+    /// The pelvis joint index.
+    pub pelvis: usize,
+    /// The leg length in file units used to normalise lengths.
+    pub leg_length: f64,
+    /// Copied from the parameters.
+    pub height_weight: f64,
+    /// Copied from the parameters.
+    pub velocity_weight: f64,
+    /// Copied from the parameters.
+    pub root_velocity_weight: f64,
+}
+
+impl PoseFeatures {
+    /// Extracts the features of every `stride`-th frame of `motion` (frames 0, stride, 2 stride, ...).
+    pub fn extract(
+        motion: &Motion,
+        stride: usize,
+        params: &FeatureParams,
+    ) -> Result<Self, FeatureError> {
+        params.check()?;
+        let stride = stride.max(1);
+        let skeleton = motion.skeleton();
+        let weights_all = params.joint_weights_for(skeleton)?;
+        let first = motion.poses().first().ok_or(FeatureError::NoFrames)?;
+        let pelvis = find_pelvis(motion);
+        let leg = leg_length(skeleton, first);
+        let compared: Vec<usize> = (0..skeleton.len())
+            .filter(|&j| weights_all[j] > 0.0)
+            .collect();
+        let poses: Vec<&Pose> = motion.poses().iter().step_by(stride).collect();
+        let frames = poses.len();
+        let dt = motion.frame_time_secs() * stride as f64;
+
+        // Per frame: the compared rotations (the pelvis as its tilt), pelvis height and position.
+        let mut rotations = Vec::with_capacity(frames * compared.len());
+        let mut heights = Vec::with_capacity(frames);
+        let mut pelvis_world = Vec::with_capacity(frames);
+        for pose in &poses {
+            let world = pose.world_transforms(skeleton);
+            let (pelvis_rotation, pelvis_position) = world[pelvis];
+            let (heading, tilt) = split_heading(pelvis_rotation);
+            for &j in &compared {
+                rotations.push(if j == pelvis { tilt } else { pose.rotations[j] });
+            }
+            heights.push(pelvis_position.y / leg);
+            pelvis_world.push((heading, pelvis_position));
+        }
+
+        // Central differences (one-sided at the ends); a single frame has zero velocity.
+        let neighbours = |f: usize| {
+            let a = f.saturating_sub(1);
+            let b = (f + 1).min(frames - 1);
+            (a, b, (b - a) as f64 * dt)
+        };
+        let c = compared.len();
+        let mut angular_velocities = Vec::with_capacity(frames * c);
+        let mut root_velocities = Vec::with_capacity(frames);
+        for f in 0..frames {
+            let (a, b, span) = neighbours(f);
+            for k in 0..c {
+                if span > 0.0 {
+                    let relative = rotations[a * c + k].conjugate() * rotations[b * c + k];
+                    angular_velocities.push(log_quat(relative) / span);
+                } else {
+                    angular_velocities.push(DVec3::ZERO);
+                }
+            }
+            if span > 0.0 {
+                let (heading, _) = pelvis_world[f];
+                let velocity = (pelvis_world[b].1 - pelvis_world[a].1) / span / leg;
+                root_velocities.push(heading.conjugate() * velocity);
+            } else {
+                root_velocities.push(DVec3::ZERO);
+            }
+        }
+
+        Ok(Self {
+            frames,
+            weights: compared.iter().map(|&j| weights_all[j]).collect(),
+            joint_names: compared
+                .iter()
+                .map(|&j| skeleton.joints()[j].name.clone())
+                .collect(),
+            rotations,
+            angular_velocities,
+            heights,
+            root_velocities,
+            pelvis,
+            leg_length: leg,
+            height_weight: params.height_weight,
+            velocity_weight: params.velocity_weight,
+            root_velocity_weight: params.root_velocity_weight,
+        })
+    }
+
+    /// The pose distance between analysis frames `a` and `b`:
+    /// `sum_j w_j theta_j^2 + w_h (h_a - h_b)^2 + nu (sum_j w_j |omega_a,j - omega_b,j|^2 + w_v |v_a - v_b|^2)`,
+    /// with `theta_j` the geodesic angle between the two rotations of joint `j`.
+    ///
+    ///
+    /// This is the definition in double precision; the table is built by the equivalent
+    /// single-precision [`super::distance::RowKernel`], which the tests hold to it.
+    pub fn distance(&self, a: usize, b: usize) -> f64 {
+        if a == b {
+            return 0.0;
+        }
+        let c = self.weights.len();
+        let (ra, rb) = (&self.rotations[a * c..][..c], &self.rotations[b * c..][..c]);
+        let (va, vb) = (
+            &self.angular_velocities[a * c..][..c],
+            &self.angular_velocities[b * c..][..c],
+        );
+        let mut pose = 0.0;
+        let mut velocity = 0.0;
+        for k in 0..c {
+            let angle = crate::motion::euler::rotation_angle_between(ra[k], rb[k]);
+            pose += self.weights[k] * angle * angle;
+            velocity += self.weights[k] * (va[k] - vb[k]).length_squared();
+        }
+        let dh = self.heights[a] - self.heights[b];
+        pose += self.height_weight * dh * dh;
+        velocity += self.root_velocity_weight
+            * (self.root_velocities[a] - self.root_velocities[b]).length_squared();
+        pose + self.velocity_weight * velocity
+    }
+}
+
+/// The rotation vector (axis times angle, radians) of a unit quaternion, taking the short way round.
+pub fn log_quat(q: DQuat) -> DVec3 {
+    let q = if q.w < 0.0 { -q } else { q };
+    let v = DVec3::new(q.x, q.y, q.z);
+    let s = v.length();
+    if s < 1e-12 {
+        return v * 2.0;
+    }
+    v * (2.0 * s.atan2(q.w) / s)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn both_naming_schemes_get_the_documented_weights() {
+        let ones = [
+            "Hips",
+            "LeftUpLeg",
+            "RightUpLeg",
+            "LeftLeg",
+            "RightLeg",
+            "LowerBack",
+            "Spine",
+            "Spine1",
+            "LeftArm",
+            "RightArm",
+            "LeftForeArm",
+            "RightForeArm",
+            "UpperLeg_L",
+            "LowerLeg_R",
+            "Chest",
+            "UpperArm_L",
+            "LowerArm_R",
+        ];
+        let zeros = [
+            "LHipJoint",
+            "LeftFoot",
+            "LeftToeBase",
+            "Neck",
+            "Neck1",
+            "Head",
+            "LeftShoulder",
+            "LeftHand",
+            "LeftFingerBase",
+            "LeftHandIndex1",
+            "LThumb",
+            "LFingers",
+            "Foot_L",
+            "Toes_R",
+            "Shoulder_L",
+            "Hand_R",
+            "joint_Root",
+        ];
+        for name in ones {
+            assert_eq!(
+                BodyPart::from_joint_name(name).default_weight(),
+                1.0,
+                "{name}"
+            );
+        }
+        for name in zeros {
+            assert_eq!(
+                BodyPart::from_joint_name(name).default_weight(),
+                0.0,
+                "{name}"
+            );
+        }
+    }
+
+    #[test]
+    fn heading_split_removes_only_yaw() {
+        let yaw = DQuat::from_rotation_y(1.2);
+        let tilt = DQuat::from_rotation_x(0.3);
+        let (h, t) = split_heading(yaw * tilt);
+        assert!(crate::motion::euler::rotation_angle_between(h, yaw) < 1e-9);
+        assert!(crate::motion::euler::rotation_angle_between(t, tilt) < 1e-9);
+    }
+
+    #[test]
+    fn log_quat_is_axis_times_angle() {
+        let v = log_quat(DQuat::from_rotation_z(0.5));
+        assert!((v - DVec3::new(0.0, 0.0, 0.5)).length() < 1e-12);
+        let v = log_quat(-DQuat::from_rotation_x(-2.0));
+        assert!((v - DVec3::new(-2.0, 0.0, 0.0)).length() < 1e-12);
+    }
+}

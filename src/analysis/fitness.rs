@@ -1,0 +1,238 @@
+//! Fitness of a segmentation (section 4.3): cluster its segments with K-medoids (Eq. 2), then score
+//! the clustering by compression `R` (Eq. 3) and reconstruction error `E'` (Eq. 4) combined into
+//! `F = 1 / (w R + (1 - w) E')` (Eq. 5).
+//!
+//! Two engines compute it. The reference engine evaluates everything directly: every Eq. 1 value
+//! from the table, every time it is needed. The fast engine looks Eq. 1 values up in a
+//! [`SegmentCache`] shared by every evaluation on the capture. Both call the same K-medoids with the
+//! same numbers, so they give the same clustering to the last bit.
+
+use serde::{Deserialize, Serialize};
+
+use super::distance::DistanceTable;
+use super::kmedoids::{self, KMedoidsMethod};
+use super::segments::{CandidateCuts, Genome, Segment, SegmentCache, segment_distance};
+
+/// How fitness evaluations are carried out. Both engines give identical results.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "kebab-case")]
+pub enum Engine {
+    /// Parallel table, cached segment distances, memoised and parallel evaluations.
+    #[default]
+    Fast,
+    /// Single-threaded, everything computed directly, for checking the fast engine.
+    Reference,
+}
+
+/// Which objective scores a clustering.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "kebab-case")]
+pub enum Objective {
+    /// Eq. 5: `F = 1 / (w R + (1 - w) E')`.
+    #[default]
+    Paper,
+}
+
+/// What the fitness depends on besides the segmentation.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct FitnessParams {
+    /// The number of classes K.
+    pub k: usize,
+    /// The weight `w` of compression against reconstruction error in Eq. 5, in `(0, 1]`.
+    pub omega: f64,
+    /// The K-medoids algorithm.
+    pub kmedoids: KMedoidsMethod,
+    /// The objective.
+    pub objective: Objective,
+}
+
+/// A segmentation, its clustering and its scores.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Evaluation {
+    /// The objective's value: Eq. 5 for [`Objective::Paper`]. Higher is better.
+    pub fitness: f64,
+    /// `R`, Eq. 3.
+    pub compression: f64,
+    /// `E'`, Eq. 4.
+    pub reconstruction_error: f64,
+    /// Eq. 2, the K-medoids cost.
+    pub cost: f64,
+    /// The segments, in time order.
+    pub segments: Vec<Segment>,
+    /// The medoid segment of each cluster.
+    pub medoids: Vec<usize>,
+    /// The cluster of each segment.
+    pub assignment: Vec<usize>,
+}
+
+/// The capture-wide data every fitness evaluation shares: the distance table, the candidate cuts
+/// and, for the fast engine, the segment-distance cache.
+pub struct Problem {
+    /// The pose-distance table.
+    pub table: DistanceTable,
+    /// The candidate cuts.
+    pub cuts: CandidateCuts,
+    engine: Engine,
+    cache: Option<SegmentCache>,
+}
+
+impl Problem {
+    /// Sets up the shared data for `engine`.
+    pub fn new(table: DistanceTable, cuts: CandidateCuts, engine: Engine) -> Self {
+        let cache = (engine == Engine::Fast).then(|| SegmentCache::new(&cuts));
+        Self {
+            table,
+            cuts,
+            engine,
+            cache,
+        }
+    }
+
+    /// The engine this problem evaluates with.
+    pub fn engine(&self) -> Engine {
+        self.engine
+    }
+
+    /// Eq. 1 for two segments.
+    pub fn segment_distance(&self, a: &Segment, b: &Segment) -> f64 {
+        match &self.cache {
+            Some(cache) => cache.distance(&self.table, a, b),
+            None => segment_distance(&self.table, a, b),
+        }
+    }
+
+    /// Decodes, clusters and scores a genome. The genome must have at least `k - 1` cuts.
+    pub fn evaluate(&self, genome: &Genome, params: &FitnessParams) -> Evaluation {
+        let segments = self.cuts.decode(genome);
+        self.evaluate_segments(segments, params)
+    }
+
+    /// Clusters and scores a segmentation given as segments.
+    pub fn evaluate_segments(&self, segments: Vec<Segment>, params: &FitnessParams) -> Evaluation {
+        let n = segments.len();
+        let clustering = match self.engine {
+            Engine::Reference => {
+                let d = |i: usize, j: usize| self.segment_distance(&segments[i], &segments[j]);
+                kmedoids::cluster(params.kmedoids, n, params.k, &d)
+            }
+            Engine::Fast => {
+                // One matrix per evaluation, filled from the shared cache.
+                let mut m = vec![0.0; n * n];
+                for i in 0..n {
+                    for j in i + 1..n {
+                        let v = self.segment_distance(&segments[i], &segments[j]);
+                        m[i * n + j] = v;
+                        m[j * n + i] = v;
+                    }
+                }
+                let d = |i: usize, j: usize| m[i * n + j];
+                kmedoids::cluster(params.kmedoids, n, params.k, &d)
+            }
+        };
+        let frames = self.cuts.frames() as f64;
+        let compression = clustering
+            .medoids
+            .iter()
+            .map(|&m| segments[m].len_frames() as f64)
+            .sum::<f64>()
+            / frames;
+        let d_max = self.table.d_max();
+        let mut weighted = 0.0;
+        for (i, s) in segments.iter().enumerate() {
+            let medoid = &segments[clustering.medoids[clustering.assignment[i]]];
+            weighted += s.len_frames() as f64 / frames * self.segment_distance(s, medoid);
+        }
+        let reconstruction_error = if d_max > 0.0 { weighted / d_max } else { 0.0 };
+        let fitness = match params.objective {
+            Objective::Paper => {
+                1.0 / (params.omega * compression + (1.0 - params.omega) * reconstruction_error)
+            }
+        };
+        Evaluation {
+            fitness,
+            compression,
+            reconstruction_error,
+            cost: clustering.cost,
+            segments,
+            medoids: clustering.medoids,
+            assignment: clustering.assignment,
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Frames 0..8 where frames 0-3 are pose "a" and 4-7 pose "b" at distance 2, except frame 5
+    /// which is 1 away from both. Symmetric, zero diagonal, d_max = 2.
+    fn toy_table() -> DistanceTable {
+        let kind: [i32; 8] = [0, 0, 0, 0, 2, 1, 2, 2];
+        let n = kind.len();
+        let values = (0..n * n)
+            .map(|i| {
+                let (a, b) = (i / n, i % n);
+                if a == b {
+                    0.0
+                } else {
+                    (kind[a] - kind[b]).abs() as f32
+                }
+            })
+            .collect();
+        DistanceTable::from_values(n, values).unwrap()
+    }
+
+    fn params(k: usize) -> FitnessParams {
+        FitnessParams {
+            k,
+            omega: 0.25,
+            kmedoids: KMedoidsMethod::Paper,
+            objective: Objective::Paper,
+        }
+    }
+
+    #[test]
+    fn k_equal_n_gives_r_one_e_zero_f_four() {
+        for engine in [Engine::Reference, Engine::Fast] {
+            let p = Problem::new(
+                toy_table(),
+                CandidateCuts::at_frames(8, vec![2, 4, 6]),
+                engine,
+            );
+            let e = p.evaluate(&Genome::all_cuts(3), &params(4));
+            assert_eq!(e.compression, 1.0);
+            assert_eq!(e.reconstruction_error, 0.0);
+            assert_eq!(e.fitness, 4.0);
+        }
+    }
+
+    #[test]
+    fn eq3_to_eq5_by_hand() {
+        // Cuts at 2, 4, 6 all taken: segments [0,2) [2,4) [4,6) [6,8), K = 2.
+        // Seeds: segments 0 and 1 (both pose a). D(s0,s1) = 0.
+        // D(s2, s0): frames 4,5 vs 0,1: (2 + 1) / 2 = 1.5. D(s3, s0): (2 + 2) / 2 = 2.
+        // Pass 1: s2, s3 are as close to s0 as to s1: they join c0 (lower index).
+        // c0 = {s0, s2, s3}: totals s0: 1.5 + 2 = 3.5; s2: 1.5 + D(s2,s3) (frames 4,5 vs 6,7:
+        // (0 + 1) / 2 = 0.5) = 2.0; s3: 2 + 0.5 = 2.5 -> medoid s2. c1 = {s1} keeps s1.
+        // Pass 2: s0: D(s0,s2) = 1.5 vs D(s0,s1) = 0 -> c1; s3: D(s3,s2) = 0.5 vs D(s3,s1) = 2 -> c0.
+        // c0 = {s2, s3}: totals 0.5, 0.5 -> s2. c1 = {s0, s1}: totals 0, 0 -> s0.
+        // Pass 3: s1: D(s1, s2) = 1.5 vs D(s1, s0) = 0 -> c1. No change.
+        // R = (2 + 2) / 8 = 0.5.
+        // E' = (1 / 2) * sum L/T * D: s3 contributes 2/8 * 0.5, others 0 -> 0.0625.
+        // F = 1 / (0.25 * 0.5 + 0.75 * 0.0625) = 1 / 0.171875.
+        for engine in [Engine::Reference, Engine::Fast] {
+            let p = Problem::new(
+                toy_table(),
+                CandidateCuts::at_frames(8, vec![2, 4, 6]),
+                engine,
+            );
+            let e = p.evaluate(&Genome::all_cuts(3), &params(2));
+            assert_eq!(e.medoids, vec![2, 0]);
+            assert_eq!(e.assignment, vec![1, 1, 0, 0]);
+            assert_eq!(e.compression, 0.5);
+            assert_eq!(e.reconstruction_error, 0.0625);
+            assert_eq!(e.fitness, 1.0 / 0.171875);
+            assert_eq!(e.cost, 0.5);
+        }
+    }
+}

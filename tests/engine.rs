@@ -1,0 +1,235 @@
+//! The faithful engine on real captures: the fast engine equals the reference engine to the last
+//! bit, the table is invariant to where the performer stands and faces, and the paper's own
+//! sanity figures hold (K = n gives R = 1, E' = 0, F = 1/w).
+
+#![allow(clippy::unwrap_used)] // Integration tests: a failed unwrap is a failed test.
+
+use std::sync::Arc;
+
+use glam::{DQuat, DVec3};
+use repertoire::analysis::distance::DistanceTable;
+use repertoire::analysis::features::{FeatureParams, PoseFeatures};
+use repertoire::analysis::fitness::{Engine, FitnessParams, Objective};
+use repertoire::analysis::ga::{Ga, GaError, GaParams};
+use repertoire::analysis::kmedoids::KMedoidsMethod;
+use repertoire::analysis::sweep;
+use repertoire::analysis::{AnalysisParams, prepare};
+use repertoire::motion::{Motion, Pose, bvh};
+
+fn data(rel: &str) -> std::path::PathBuf {
+    std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("../shared/data")
+        .join(rel)
+}
+
+fn load(rel: &str) -> Motion {
+    bvh::load(&data(rel)).expect("load").motion
+}
+
+fn fitness(k: usize) -> FitnessParams {
+    FitnessParams {
+        k,
+        omega: 0.25,
+        kmedoids: KMedoidsMethod::Paper,
+        objective: Objective::Paper,
+    }
+}
+
+fn short_ga(generations: usize) -> GaParams {
+    GaParams {
+        generations,
+        ..GaParams::default()
+    }
+}
+
+#[test]
+fn fast_engine_equals_reference_engine() {
+    let motion = load("cmu86/86_01.bvh");
+    let mut results = Vec::new();
+    for engine in [Engine::Reference, Engine::Fast] {
+        let params = AnalysisParams {
+            analysis_fps: 30.0,
+            engine,
+            ..Default::default()
+        };
+        let prepared = prepare(&motion, &params).unwrap();
+        let mut ga = Ga::new(&prepared.problem, fitness(4), short_ga(60), 11).unwrap();
+        ga.run(|_| {});
+        let (genome, eval) = ga.best();
+        let history: Vec<(u64, u64)> = ga
+            .history()
+            .iter()
+            .map(|h| (h.best_fitness.to_bits(), h.mean_fitness.to_bits()))
+            .collect();
+        results.push((
+            genome.clone(),
+            eval.fitness.to_bits(),
+            eval.segments.clone(),
+            eval.assignment.clone(),
+            eval.medoids.clone(),
+            history,
+        ));
+    }
+    assert_eq!(results[0], results[1]);
+}
+
+#[test]
+fn parallel_table_equals_reference_table() {
+    let motion = load("cmu_exercise/13_30.bvh");
+    let features = PoseFeatures::extract(&motion, 4, &FeatureParams::default()).unwrap();
+    let a = DistanceTable::build_reference(&features);
+    let b = DistanceTable::build_parallel(&features);
+    assert_eq!(a, b);
+    assert!(a.d_max() > 0.0);
+}
+
+#[test]
+fn single_precision_kernel_matches_the_definition() {
+    let motion = load("cmu86/86_01.bvh");
+    let features = PoseFeatures::extract(&motion, 4, &FeatureParams::default()).unwrap();
+    let table = DistanceTable::build_parallel(&features);
+    let n = features.frames;
+    let mut worst = 0f64;
+    for a in (0..n).step_by(37) {
+        for b in (0..n).step_by(23) {
+            let exact = features.distance(a, b);
+            let err = (table.get(a, b) - exact).abs() / exact.max(1e-3);
+            worst = worst.max(err);
+        }
+    }
+    assert!(worst < 1e-4, "worst relative error {worst}");
+}
+
+/// The same motion, turned about the vertical and moved across the floor.
+fn moved(motion: &Motion, yaw: f64, shift: DVec3) -> Motion {
+    let turn = DQuat::from_rotation_y(yaw);
+    let poses: Vec<Pose> = motion
+        .poses()
+        .iter()
+        .map(|p| {
+            let mut p = p.clone();
+            p.rotations[0] = turn * p.rotations[0];
+            p.translations[0] = turn * p.translations[0] + shift;
+            p
+        })
+        .collect();
+    Motion::new(
+        Arc::clone(motion.skeleton()),
+        motion.frame_time_secs(),
+        poses,
+    )
+    .unwrap()
+}
+
+#[test]
+fn distance_ignores_position_and_heading_but_not_height() {
+    let motion = load("cmu_exercise/13_30.bvh");
+    let params = FeatureParams::default();
+    let base = DistanceTable::build_parallel(&PoseFeatures::extract(&motion, 8, &params).unwrap());
+    let turned = moved(&motion, 2.1, DVec3::new(40.0, 0.0, -25.0));
+    let other = DistanceTable::build_parallel(&PoseFeatures::extract(&turned, 8, &params).unwrap());
+    let n = base.frames();
+    let mut worst = 0f64;
+    for a in 0..n {
+        for b in 0..n {
+            worst = worst.max((base.get(a, b) - other.get(a, b)).abs() / base.d_max());
+        }
+    }
+    assert!(
+        worst < 1e-5,
+        "heading and position changed the table by {worst} of d_max"
+    );
+
+    // Raising the performer by a whole leg length on every other frame must show.
+    let leg = PoseFeatures::extract(&motion, 8, &params)
+        .unwrap()
+        .leg_length;
+    let mut poses = motion.poses().to_vec();
+    for p in poses.iter_mut().step_by(2) {
+        p.translations[0].y += leg;
+    }
+    let raised = Motion::new(
+        Arc::clone(motion.skeleton()),
+        motion.frame_time_secs(),
+        poses,
+    )
+    .unwrap();
+    let features = PoseFeatures::extract(&raised, 1, &params).unwrap();
+    let plain = PoseFeatures::extract(&motion, 1, &params).unwrap();
+    let lift = features.distance(0, 1) - plain.distance(0, 1);
+    assert!(lift > 0.5, "a leg length of height added only {lift}");
+}
+
+#[test]
+fn k_equal_to_the_segment_count_gives_r_1_e_0_f_4() {
+    let motion = load("cmu_exercise/13_30.bvh");
+    let prepared = prepare(&motion, &AnalysisParams::default()).unwrap();
+    let n = prepared.problem.cuts.max_segments();
+    let mut ga = Ga::new(&prepared.problem, fitness(n), short_ga(3), 1).unwrap();
+    ga.run(|_| {});
+    let (_, best) = ga.best();
+    assert_eq!(best.segments.len(), n);
+    assert_eq!(best.compression, 1.0);
+    assert_eq!(best.reconstruction_error, 0.0);
+    assert_eq!(best.fitness, 4.0);
+}
+
+#[test]
+fn too_many_classes_is_a_clear_error() {
+    let motion = load("cmu_exercise/13_30.bvh");
+    let prepared = prepare(&motion, &AnalysisParams::default()).unwrap();
+    let n = prepared.problem.cuts.max_segments();
+    let err = sweep::sweep(
+        &prepared.problem,
+        fitness(1),
+        &GaParams::default(),
+        &sweep::SweepPlan {
+            ks: vec![5, n + 1],
+            runs_per_k: 1,
+            seed: 1,
+        },
+        |_| {},
+    )
+    .unwrap_err();
+    assert!(matches!(err, GaError::TooManyClasses { k, max, .. } if k == n + 1 && max == n));
+    assert!(err.to_string().contains(&format!("at most {n}")), "{err}");
+}
+
+#[test]
+fn same_seed_same_classes_other_seed_other_search() {
+    let motion = load("cmu86/86_01.bvh");
+    let prepared = prepare(&motion, &AnalysisParams::default()).unwrap();
+    let run = |seed| {
+        let mut ga = Ga::new(&prepared.problem, fitness(6), short_ga(40), seed).unwrap();
+        ga.run(|_| {});
+        let history: Vec<u64> = ga
+            .history()
+            .iter()
+            .map(|h| h.mean_fitness.to_bits())
+            .collect();
+        (ga.best().0.clone(), history)
+    };
+    let a = run(5);
+    assert_eq!(a, run(5));
+    // Another seed draws another initial population, so the mean fitness history differs.
+    assert_ne!(a.1, run(6).1);
+}
+
+#[test]
+fn elitism_never_loses_the_best() {
+    let motion = load("cmu_exercise/13_30.bvh");
+    let prepared = prepare(&motion, &AnalysisParams::default()).unwrap();
+    let mut ga = Ga::new(&prepared.problem, fitness(6), short_ga(80), 3).unwrap();
+    ga.run(|_| {});
+    let h = ga.history();
+    assert!(h.windows(2).all(|w| w[1].best_fitness >= w[0].best_fitness));
+    // The mean of a population of equal strings may round one ulp above their value.
+    assert!(
+        h.iter()
+            .all(|r| r.mean_fitness <= r.best_fitness * (1.0 + 1e-12))
+    );
+    assert!(
+        h.last().unwrap().best_fitness > h[0].best_fitness,
+        "the search found nothing better"
+    );
+}
