@@ -322,6 +322,30 @@ fn classify(args: &ClassifyArgs) -> Result<()> {
     timings.push(("distance table", prepared.table_time));
 
     let ks = args.ks();
+    let max_k = prepared.problem.cuts.max_segments();
+    // A sweep is clipped to what the capture can hold; a K the user names is not.
+    let ks: Vec<usize> = if args.k.is_none() && ks.iter().any(|&k| k > max_k) {
+        let clipped: Vec<usize> = ks.iter().copied().filter(|&k| k <= max_k).collect();
+        if clipped.is_empty() {
+            bail!(
+                "{}: the capture allows at most {max_k} segments (one per {} s of candidate \
+                 cuts), fewer than the smallest K of the range {}..{}",
+                args.capture.display(),
+                args.cut_every_secs,
+                args.k_range.0,
+                args.k_range.1
+            );
+        }
+        eprintln!(
+            "warning: {}: the capture allows at most {max_k} segments, so K is swept over {}..{}",
+            args.capture.display(),
+            clipped[0],
+            max_k
+        );
+        clipped
+    } else {
+        ks
+    };
     let template = args.fitness_template();
     let started = Instant::now();
     let result = match args.baseline {
@@ -365,7 +389,8 @@ fn classify(args: &ClassifyArgs) -> Result<()> {
         frames: motion.len_frames(),
         frame_time_secs: motion.frame_time_secs(),
     };
-    let params = args.echo(&analysis_params, prepared.stride, motion.fps());
+    let mut params = args.echo(&analysis_params, prepared.stride, motion.fps());
+    params["ks_run"] = serde_json::json!(ks);
     let chosen = result.chosen();
     let classification = Classification::new(capture, &prepared, chosen, result.curve(), params);
 

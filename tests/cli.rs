@@ -1,0 +1,208 @@
+//! The command line as a user runs it: classify, eval, synth, and the errors bad input gets.
+
+#![allow(clippy::unwrap_used)] // Integration tests: a failed unwrap is a failed test.
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+
+use repertoire::report::Classification;
+
+fn bin() -> Command {
+    Command::new(env!("CARGO_BIN_EXE_repertoire"))
+}
+
+fn root() -> &'static Path {
+    Path::new(env!("CARGO_MANIFEST_DIR"))
+}
+
+fn scratch(name: &str) -> PathBuf {
+    let dir = std::env::temp_dir().join(format!("repertoire-cli-{}-{name}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    dir
+}
+
+fn run(cmd: &mut Command) -> Output {
+    let out = cmd.output().unwrap();
+    eprintln!(
+        "stdout:\n{}\nstderr:\n{}",
+        String::from_utf8_lossy(&out.stdout),
+        String::from_utf8_lossy(&out.stderr)
+    );
+    out
+}
+
+fn classify(capture: &Path, extra: &[&str], json: &Path) -> Classification {
+    let out = run(bin()
+        .arg("classify")
+        .arg(capture)
+        .args(["--quiet", "--json"])
+        .arg(json)
+        .args(extra));
+    assert!(out.status.success());
+    Classification::load(json).unwrap()
+}
+
+#[test]
+fn classify_writes_the_documented_json() {
+    let dir = scratch("json");
+    let json = dir.join("r.json");
+    let capture = root().join("assets/sample.bvh");
+    let c = classify(&capture, &["--k", "6", "--generations", "60"], &json);
+    let raw: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&json).unwrap()).unwrap();
+    for key in [
+        "schema", "capture", "params", "fitness", "compression", "reconstruction_error", "segments",
+        "classes", "sweep", "history",
+    ] {
+        assert!(raw.get(key).is_some(), "missing {key}");
+    }
+    for key in ["mode", "engine", "baseline", "omega", "seed", "population", "generations", "elites"] {
+        assert!(raw["params"].get(key).is_some(), "params misses {key}");
+    }
+    assert_eq!(c.schema, "repertoire.classification/1");
+    assert_eq!(c.capture.frames, 2700);
+    assert_eq!(c.k, 6);
+    assert_eq!(c.classes.len(), 6);
+    // Segments tile the capture (checked by load) and ids number classes by first appearance.
+    let mut seen = Vec::new();
+    for s in &c.segments {
+        if !seen.contains(&s.class) {
+            seen.push(s.class);
+        }
+    }
+    assert_eq!(seen, (0..6).collect::<Vec<_>>());
+    for class in &c.classes {
+        assert!(class.members.contains(&class.medoid_segment));
+        for &m in &class.members {
+            assert_eq!(c.segments[m].class, class.id);
+        }
+    }
+    let members: usize = c.classes.iter().map(|c| c.members.len()).sum();
+    assert_eq!(members, c.segments.len());
+    // History: generation 0 and one entry per generation run, best never falling.
+    assert_eq!(c.history[0].generation, 0);
+    assert!(c.history.windows(2).all(|w| w[1].best_fitness >= w[0].best_fitness));
+    assert_eq!(c.history.last().unwrap().best_fitness, c.fitness);
+    std::fs::remove_dir_all(dir).ok();
+}
+
+#[test]
+fn same_seed_same_json_and_eval_scores_it() {
+    let dir = scratch("seed");
+    let capture = root().join("../shared/data/cmu86/86_01.bvh");
+    let args = ["--k", "4", "--generations", "80", "--seed", "7"];
+    classify(&capture, &args, &dir.join("a.json"));
+    classify(&capture, &args, &dir.join("b.json"));
+    let a = std::fs::read(dir.join("a.json")).unwrap();
+    assert_eq!(a, std::fs::read(dir.join("b.json")).unwrap());
+
+    let labels = root().join("../shared/data/cmu86/86_01.labels.csv");
+    let out = run(bin().arg("eval").arg(dir.join("a.json")).arg(&labels).arg("--json"));
+    assert!(out.status.success());
+    let scores: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    for mode in ["strict", "tolerant"] {
+        for metric in ["purity", "hungarian", "nmi"] {
+            let v = scores[mode][metric].as_f64().unwrap();
+            assert!((0.0..=1.0).contains(&v), "{mode} {metric} = {v}");
+        }
+    }
+    // Four walk/jump/punch/kick classes found by the paper's method are far better than chance.
+    assert!(scores["strict"]["purity"].as_f64().unwrap() > 0.5);
+    let table = run(bin().arg("eval").arg(dir.join("a.json")).arg(&labels));
+    let text = String::from_utf8_lossy(&table.stdout);
+    assert!(text.contains("strict") && text.contains("tolerant") && text.contains("hungarian"));
+    std::fs::remove_dir_all(dir).ok();
+}
+
+#[test]
+fn uniform_baseline_takes_every_cut() {
+    let dir = scratch("baseline");
+    let capture = root().join("../shared/data/cmu_exercise/13_30.bvh");
+    let c = classify(&capture, &["--baseline", "uniform", "--k-range", "5..7"], &dir.join("u.json"));
+    // 2465 frames at 120 fps: 20.5 s, cuts every second, so 21 segments.
+    assert_eq!(c.segments.len(), 21);
+    assert_eq!(c.sweep.iter().map(|p| p.k).collect::<Vec<_>>(), vec![5, 6, 7]);
+    assert_eq!(c.stop_reason, "baseline");
+    std::fs::remove_dir_all(dir).ok();
+}
+
+#[test]
+fn reference_engine_gives_the_same_json() {
+    let dir = scratch("engines");
+    let capture = root().join("../shared/data/cmu_exercise/13_30.bvh");
+    let args = ["--k", "5", "--generations", "40", "--analysis-fps", "15"];
+    let fast = classify(&capture, &args, &dir.join("fast.json"));
+    let mut with_ref: Vec<&str> = args.to_vec();
+    with_ref.extend(["--engine", "reference"]);
+    let reference = classify(&capture, &with_ref, &dir.join("ref.json"));
+    assert_eq!(fast.segments, reference.segments);
+    assert_eq!(fast.classes, reference.classes);
+    assert_eq!(fast.fitness.to_bits(), reference.fitness.to_bits());
+    assert_eq!(fast.history, reference.history);
+    assert_eq!(reference.params["engine"], "reference");
+    std::fs::remove_dir_all(dir).ok();
+}
+
+#[test]
+fn bad_input_gets_a_clear_error() {
+    let dir = scratch("bad");
+    // A file whose CHANNELS line lies about its count.
+    let bad = dir.join("broken.bvh");
+    std::fs::write(
+        &bad,
+        "HIERARCHY\nROOT Hips\n{\n  OFFSET 0 0 0\n  CHANNELS 6 Xposition Yposition Zposition Zrotation\n  End Site\n  {\n    OFFSET 0 1 0\n  }\n}\nMOTION\nFrames: 1\nFrame Time: 0.1\n0 0 0 0\n",
+    )
+    .unwrap();
+    let out = run(bin().arg("classify").arg(&bad).arg("--quiet"));
+    assert!(!out.status.success());
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.contains("broken.bvh:5"), "{err}");
+
+    let missing = run(bin().arg("classify").arg(dir.join("nope.bvh")).arg("--quiet"));
+    assert!(!missing.status.success());
+    assert!(String::from_utf8_lossy(&missing.stderr).contains("nope.bvh"));
+
+    // K larger than a 20 s capture can hold.
+    let capture = root().join("../shared/data/cmu_exercise/13_30.bvh");
+    let out = run(bin().arg("classify").arg(&capture).args(["--k", "40", "--quiet"]));
+    assert!(!out.status.success());
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.contains("K = 40") && err.contains("at most 21"), "{err}");
+
+    // Nothing half-written: a JSON target in a missing folder fails and leaves nothing.
+    let target = dir.join("no/such/dir/out.json");
+    let out = run(bin()
+        .arg("classify")
+        .arg(&capture)
+        .args(["--k", "5", "--generations", "5", "--quiet", "--json"])
+        .arg(&target));
+    assert!(!out.status.success());
+    assert!(!target.exists());
+    std::fs::remove_dir_all(dir).ok();
+}
+
+#[test]
+fn synth_writes_a_capture_that_loads_with_its_labels() {
+    let dir = scratch("synth");
+    let out = run(bin().arg("synth").arg(dir.join("s.bvh")).args(["--seed", "3"]));
+    assert!(out.status.success());
+    let loaded = repertoire::motion::bvh::load(&dir.join("s.bvh")).unwrap();
+    assert!(loaded.warnings.is_empty());
+    let labels = repertoire::analysis::scoring::Labels::load(dir.join("s.labels.csv")).unwrap();
+    assert_eq!(labels.frames(), loaded.motion.len_frames());
+    assert!(labels.num_labels() >= 5);
+    assert!(std::fs::metadata(dir.join("s.bvh")).unwrap().len() < 3_000_000);
+    std::fs::remove_dir_all(dir).ok();
+}
+
+#[test]
+fn bundled_sample_is_what_synth_makes() {
+    let dir = scratch("sample");
+    let out = run(bin().arg("synth").arg(dir.join("sample.bvh")));
+    assert!(out.status.success());
+    let made = std::fs::read(dir.join("sample.bvh")).unwrap();
+    let shipped = std::fs::read(root().join("assets/sample.bvh")).unwrap();
+    assert!(made == shipped, "assets/sample.bvh is stale: rerun `repertoire synth assets/sample.bvh`");
+    let made = std::fs::read(dir.join("sample.labels.csv")).unwrap();
+    assert_eq!(made, std::fs::read(root().join("assets/sample.labels.csv")).unwrap());
+    std::fs::remove_dir_all(dir).ok();
+}
