@@ -48,14 +48,32 @@ fn classify_writes_the_documented_json() {
     let json = dir.join("r.json");
     let capture = root().join("assets/sample.bvh");
     let c = classify(&capture, &["--k", "6", "--generations", "60"], &json);
-    let raw: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&json).unwrap()).unwrap();
+    let raw: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&json).unwrap()).unwrap();
     for key in [
-        "schema", "capture", "params", "fitness", "compression", "reconstruction_error", "segments",
-        "classes", "sweep", "history",
+        "schema",
+        "capture",
+        "params",
+        "fitness",
+        "compression",
+        "reconstruction_error",
+        "segments",
+        "classes",
+        "sweep",
+        "history",
     ] {
         assert!(raw.get(key).is_some(), "missing {key}");
     }
-    for key in ["mode", "engine", "baseline", "omega", "seed", "population", "generations", "elites"] {
+    for key in [
+        "mode",
+        "engine",
+        "baseline",
+        "omega",
+        "seed",
+        "population",
+        "generations",
+        "elites",
+    ] {
         assert!(raw["params"].get(key).is_some(), "params misses {key}");
     }
     assert_eq!(c.schema, "repertoire.classification/1");
@@ -80,7 +98,11 @@ fn classify_writes_the_documented_json() {
     assert_eq!(members, c.segments.len());
     // History: generation 0 and one entry per generation run, best never falling.
     assert_eq!(c.history[0].generation, 0);
-    assert!(c.history.windows(2).all(|w| w[1].best_fitness >= w[0].best_fitness));
+    assert!(
+        c.history
+            .windows(2)
+            .all(|w| w[1].best_fitness >= w[0].best_fitness)
+    );
     assert_eq!(c.history.last().unwrap().best_fitness, c.fitness);
     std::fs::remove_dir_all(dir).ok();
 }
@@ -96,7 +118,11 @@ fn same_seed_same_json_and_eval_scores_it() {
     assert_eq!(a, std::fs::read(dir.join("b.json")).unwrap());
 
     let labels = root().join("../shared/data/cmu86/86_01.labels.csv");
-    let out = run(bin().arg("eval").arg(dir.join("a.json")).arg(&labels).arg("--json"));
+    let out = run(bin()
+        .arg("eval")
+        .arg(dir.join("a.json"))
+        .arg(&labels)
+        .arg("--json"));
     assert!(out.status.success());
     let scores: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
     for mode in ["strict", "tolerant"] {
@@ -117,10 +143,17 @@ fn same_seed_same_json_and_eval_scores_it() {
 fn uniform_baseline_takes_every_cut() {
     let dir = scratch("baseline");
     let capture = root().join("../shared/data/cmu_exercise/13_30.bvh");
-    let c = classify(&capture, &["--baseline", "uniform", "--k-range", "5..7"], &dir.join("u.json"));
+    let c = classify(
+        &capture,
+        &["--baseline", "uniform", "--k-range", "5..7"],
+        &dir.join("u.json"),
+    );
     // 2465 frames at 120 fps: 20.5 s, cuts every second, so 21 segments.
     assert_eq!(c.segments.len(), 21);
-    assert_eq!(c.sweep.iter().map(|p| p.k).collect::<Vec<_>>(), vec![5, 6, 7]);
+    assert_eq!(
+        c.sweep.iter().map(|p| p.k).collect::<Vec<_>>(),
+        vec![5, 6, 7]
+    );
     assert_eq!(c.stop_reason, "baseline");
     std::fs::remove_dir_all(dir).ok();
 }
@@ -157,16 +190,25 @@ fn bad_input_gets_a_clear_error() {
     let err = String::from_utf8_lossy(&out.stderr);
     assert!(err.contains("broken.bvh:5"), "{err}");
 
-    let missing = run(bin().arg("classify").arg(dir.join("nope.bvh")).arg("--quiet"));
+    let missing = run(bin()
+        .arg("classify")
+        .arg(dir.join("nope.bvh"))
+        .arg("--quiet"));
     assert!(!missing.status.success());
     assert!(String::from_utf8_lossy(&missing.stderr).contains("nope.bvh"));
 
     // K larger than a 20 s capture can hold.
     let capture = root().join("../shared/data/cmu_exercise/13_30.bvh");
-    let out = run(bin().arg("classify").arg(&capture).args(["--k", "40", "--quiet"]));
+    let out = run(bin()
+        .arg("classify")
+        .arg(&capture)
+        .args(["--k", "40", "--quiet"]));
     assert!(!out.status.success());
     let err = String::from_utf8_lossy(&out.stderr);
-    assert!(err.contains("K = 40") && err.contains("at most 21"), "{err}");
+    assert!(
+        err.contains("K = 40") && err.contains("at most 21"),
+        "{err}"
+    );
 
     // Nothing half-written: a JSON target in a missing folder fails and leaves nothing.
     let target = dir.join("no/such/dir/out.json");
@@ -183,7 +225,10 @@ fn bad_input_gets_a_clear_error() {
 #[test]
 fn synth_writes_a_capture_that_loads_with_its_labels() {
     let dir = scratch("synth");
-    let out = run(bin().arg("synth").arg(dir.join("s.bvh")).args(["--seed", "3"]));
+    let out = run(bin()
+        .arg("synth")
+        .arg(dir.join("s.bvh"))
+        .args(["--seed", "3"]));
     assert!(out.status.success());
     let loaded = repertoire::motion::bvh::load(&dir.join("s.bvh")).unwrap();
     assert!(loaded.warnings.is_empty());
@@ -201,8 +246,14 @@ fn bundled_sample_is_what_synth_makes() {
     assert!(out.status.success());
     let made = std::fs::read(dir.join("sample.bvh")).unwrap();
     let shipped = std::fs::read(root().join("assets/sample.bvh")).unwrap();
-    assert!(made == shipped, "assets/sample.bvh is stale: rerun `repertoire synth assets/sample.bvh`");
+    assert!(
+        made == shipped,
+        "assets/sample.bvh is stale: rerun `repertoire synth assets/sample.bvh`"
+    );
     let made = std::fs::read(dir.join("sample.labels.csv")).unwrap();
-    assert_eq!(made, std::fs::read(root().join("assets/sample.labels.csv")).unwrap());
+    assert_eq!(
+        made,
+        std::fs::read(root().join("assets/sample.labels.csv")).unwrap()
+    );
     std::fs::remove_dir_all(dir).ok();
 }

@@ -7,6 +7,7 @@
 //! ground-truth labels. [`prepare`] runs the first steps for a motion.
 
 pub mod distance;
+pub mod fasterpam;
 pub mod features;
 pub mod fitness;
 pub mod ga;
