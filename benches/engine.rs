@@ -31,6 +31,7 @@ fn fitness(k: usize) -> FitnessParams {
         omega: 0.25,
         kmedoids: KMedoidsMethod::Paper,
         objective: Objective::Paper,
+        min_medoid_secs: 1.0,
     }
 }
 

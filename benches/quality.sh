@@ -8,7 +8,10 @@
 set -euo pipefail
 cd "$(dirname "$0")/.."
 cargo build --release --quiet
-bin=target/release/repertoire
+mkdir -p target/quality
+# A copy, so that a rebuild while this runs cannot change the binary under it.
+cp target/release/repertoire target/quality/repertoire
+bin=target/quality/repertoire
 out=target/quality
 mkdir -p "$out"
 data=../shared/data

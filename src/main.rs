@@ -8,11 +8,11 @@ use anyhow::{Context, Result, bail};
 use clap::{Args, Parser, Subcommand, ValueEnum};
 use indicatif::{ProgressBar, ProgressStyle};
 
-use repertoire::analysis::fitness::{Engine, FitnessParams, Objective};
+use repertoire::analysis::fitness::{Engine, FitnessParams, Objective, SegmentMetric};
 use repertoire::analysis::ga::GaParams;
 use repertoire::analysis::kmedoids::KMedoidsMethod;
 use repertoire::analysis::scoring::{self, Labels, Scores};
-use repertoire::analysis::sweep::{self, SweepPlan, SweepProgress};
+use repertoire::analysis::sweep::{self, KSelection, SweepPlan, SweepProgress};
 use repertoire::analysis::{self, AnalysisParams};
 use repertoire::motion::{bvh, synth};
 use repertoire::report::{CaptureInfo, Classification};
@@ -73,12 +73,34 @@ enum EngineArg {
 enum KMedoidsArg {
     /// Section 4.2: first K segments as seeds, alternate until stable.
     Paper,
+    /// PAM BUILD seeds, then FasterPAM swaps.
+    FasterPam,
+}
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
+enum MetricArg {
+    /// Eq. 1: uniform time warping.
+    Utw,
+    /// Symmetric set (chamfer) distance of poses, blind to phase.
+    Chamfer,
 }
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
 enum ObjectiveArg {
     /// Eq. 5.
     Paper,
+    /// Eq. 5 with every medoid charged at least --min-medoid-secs.
+    Floored,
+}
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
+enum KSelectArg {
+    /// The highest fitness (the paper).
+    Fitness,
+    /// The highest medoid silhouette.
+    Silhouette,
+    /// The knee of E' against K (L-method).
+    Knee,
 }
 
 #[derive(Args, Clone)]
@@ -88,18 +110,19 @@ struct ClassifyArgs {
     /// The number of classes (instead of a sweep).
     #[arg(long, conflicts_with = "k_range")]
     k: Option<usize>,
-    /// The range of K to sweep, both ends included, as the paper (section 6).
-    #[arg(long, default_value = "5..20", value_parser = parse_range)]
-    k_range: (usize, usize),
+    /// The range of K to sweep, both ends included [default: 2..20; --faithful: 5..20, as the
+    /// paper's section 6].
+    #[arg(long, value_parser = parse_range)]
+    k_range: Option<(usize, usize)>,
     /// Seeded GA runs per K; the best is kept.
     #[arg(long, default_value_t = 1)]
     runs_per_k: usize,
     /// Weight w of compression against reconstruction error (Eq. 5), in (0, 1].
     #[arg(long, default_value_t = 0.25)]
     omega: f64,
-    /// Seconds between candidate cuts.
-    #[arg(long, default_value_t = 1.0)]
-    cut_every_secs: f64,
+    /// Seconds between candidate cuts [default: 0.5; --faithful: 1].
+    #[arg(long)]
+    cut_every_secs: Option<f64>,
     /// GA population.
     #[arg(long, default_value_t = 100)]
     population: usize,
@@ -121,21 +144,41 @@ struct ClassifyArgs {
     /// Evaluation engine; both give the same classification.
     #[arg(long, value_enum, default_value = "fast")]
     engine: EngineArg,
+    /// The paper's algorithm exactly (Eq. 1, its K-medoids, its velocity weight). Without it the
+    /// improved default mode runs; every option below can still be set by hand in either mode.
+    #[arg(long)]
+    faithful: bool,
     /// Run a baseline instead of the GA.
     #[arg(long, value_enum, default_value = "none")]
     baseline: Baseline,
-    /// K-medoids algorithm inside the fitness.
-    #[arg(long, value_enum, default_value = "paper")]
-    kmedoids: KMedoidsArg,
-    /// Objective scoring a clustering.
-    #[arg(long, value_enum, default_value = "paper")]
-    objective: ObjectiveArg,
+    /// K-medoids algorithm inside the fitness [default: faster-pam; --faithful: paper].
+    #[arg(long, value_enum)]
+    kmedoids: Option<KMedoidsArg>,
+    /// Segment distance [default: chamfer; --faithful: utw].
+    #[arg(long, value_enum)]
+    segment_distance: Option<MetricArg>,
+    /// Let a segment match the mirror image of another [default: true; --faithful: false].
+    #[arg(long)]
+    mirror: Option<bool>,
+    /// Objective scoring a clustering [default: floored; --faithful: paper].
+    #[arg(long, value_enum)]
+    objective: Option<ObjectiveArg>,
+    /// The least length a medoid is charged in R under the floored objective, in seconds.
+    #[arg(long, default_value_t = 1.0)]
+    min_medoid_secs: f64,
+    /// How a sweep chooses K [default: knee; --faithful: fitness].
+    #[arg(long, value_enum)]
+    k_select: Option<KSelectArg>,
+    /// Drop the last candidate cut when it leaves a tail shorter than half the spacing
+    /// [default: true; --faithful: false].
+    #[arg(long)]
+    merge_short_tail: Option<bool>,
     /// Weight of pelvis height differences, per squared leg length.
     #[arg(long, default_value_t = 1.0)]
     height_weight: f64,
-    /// Weight of the velocity term, in s².
-    #[arg(long, default_value_t = 0.01)]
-    velocity_weight: f64,
+    /// Weight of the velocity term, in s² [default: 0; --faithful: 0.01].
+    #[arg(long)]
+    velocity_weight: Option<f64>,
     /// Weight of pelvis linear velocity inside the velocity term, per squared leg length.
     #[arg(long, default_value_t = 1.0)]
     root_velocity_weight: f64,
@@ -234,27 +277,51 @@ impl ClassifyArgs {
         w.args
     }
 
+    fn mode(&self) -> &'static str {
+        if self.faithful { "faithful" } else { "default" }
+    }
+
     fn analysis_params(&self) -> AnalysisParams {
         let mut p = AnalysisParams {
             analysis_fps: self.analysis_fps,
-            cut_every_secs: self.cut_every_secs,
+            cut_every_secs: self.cut_every_secs(),
             engine: match self.engine {
                 EngineArg::Fast => Engine::Fast,
                 EngineArg::Reference => Engine::Reference,
             },
+            segment_metric: match self.segment_distance {
+                Some(MetricArg::Utw) => SegmentMetric::Utw,
+                Some(MetricArg::Chamfer) => SegmentMetric::Chamfer,
+                None if self.faithful => SegmentMetric::Utw,
+                None => SegmentMetric::Chamfer,
+            },
+            mirror: self.mirror.unwrap_or(!self.faithful),
+            merge_short_tail: self.merge_short_tail.unwrap_or(!self.faithful),
             ..Default::default()
         };
         p.features.height_weight = self.height_weight;
-        p.features.velocity_weight = self.velocity_weight;
+        p.features.velocity_weight =
+            self.velocity_weight
+                .unwrap_or(if self.faithful { 0.01 } else { 0.0 });
         p.features.root_velocity_weight = self.root_velocity_weight;
         p.features.joint_weights = self.joint_weights.iter().cloned().collect();
         p
     }
 
+    fn cut_every_secs(&self) -> f64 {
+        self.cut_every_secs
+            .unwrap_or(if self.faithful { 1.0 } else { 0.5 })
+    }
+
+    fn k_range(&self) -> (usize, usize) {
+        self.k_range
+            .unwrap_or(if self.faithful { (5, 20) } else { (2, 20) })
+    }
+
     fn ks(&self) -> Vec<usize> {
         match self.k {
             Some(k) => vec![k],
-            None => (self.k_range.0..=self.k_range.1).collect(),
+            None => (self.k_range().0..=self.k_range().1).collect(),
         }
     }
 
@@ -272,25 +339,44 @@ impl ClassifyArgs {
             k: 1,
             omega: self.omega,
             kmedoids: match self.kmedoids {
-                KMedoidsArg::Paper => KMedoidsMethod::Paper,
+                Some(KMedoidsArg::Paper) => KMedoidsMethod::Paper,
+                Some(KMedoidsArg::FasterPam) => KMedoidsMethod::FasterPam,
+                None if self.faithful => KMedoidsMethod::Paper,
+                None => KMedoidsMethod::FasterPam,
             },
             objective: match self.objective {
-                ObjectiveArg::Paper => Objective::Paper,
+                Some(ObjectiveArg::Paper) => Objective::Paper,
+                Some(ObjectiveArg::Floored) => Objective::FlooredCompression,
+                None if self.faithful => Objective::Paper,
+                None => Objective::FlooredCompression,
             },
+            min_medoid_secs: self.min_medoid_secs,
+        }
+    }
+
+    fn k_select(&self) -> KSelection {
+        match self.k_select {
+            Some(KSelectArg::Fitness) => KSelection::Fitness,
+            Some(KSelectArg::Silhouette) => KSelection::Silhouette,
+            Some(KSelectArg::Knee) => KSelection::Knee,
+            None if self.faithful => KSelection::Fitness,
+            None => KSelection::Knee,
         }
     }
 
     /// Every option, echoed into the JSON.
     fn echo(&self, analysis: &AnalysisParams, stride: usize, source_fps: f64) -> serde_json::Value {
         serde_json::json!({
-            "mode": "faithful",
+            "mode": self.mode(),
+            "segment_distance": analysis.segment_metric,
+            "mirror": analysis.mirror,
             "engine": analysis.engine,
             "baseline": self.baseline,
             "k": self.k,
-            "k_range": self.k.is_none().then_some([self.k_range.0, self.k_range.1]),
+            "k_range": self.k.is_none().then_some([self.k_range().0, self.k_range().1]),
             "runs_per_k": self.runs_per_k,
             "omega": self.omega,
-            "cut_every_secs": self.cut_every_secs,
+            "cut_every_secs": self.cut_every_secs(),
             "population": self.population,
             "generations": self.generations,
             "elites": self.elites,
@@ -301,6 +387,9 @@ impl ClassifyArgs {
             "effective_analysis_fps": source_fps / stride as f64,
             "kmedoids": self.fitness_template().kmedoids,
             "objective": self.fitness_template().objective,
+            "min_medoid_secs": self.min_medoid_secs,
+            "k_select": self.k_select(),
+            "merge_short_tail": analysis.merge_short_tail,
             "features": analysis.features,
         })
     }
@@ -331,9 +420,9 @@ fn classify(args: &ClassifyArgs) -> Result<()> {
                 "{}: the capture allows at most {max_k} segments (one per {} s of candidate \
                  cuts), fewer than the smallest K of the range {}..{}",
                 args.capture.display(),
-                args.cut_every_secs,
-                args.k_range.0,
-                args.k_range.1
+                args.cut_every_secs(),
+                args.k_range().0,
+                args.k_range().1
             );
         }
         eprintln!(
@@ -349,7 +438,9 @@ fn classify(args: &ClassifyArgs) -> Result<()> {
     let template = args.fitness_template();
     let started = Instant::now();
     let result = match args.baseline {
-        Baseline::Uniform => sweep::uniform_baseline(&prepared.problem, template, &ks)?,
+        Baseline::Uniform => {
+            sweep::uniform_baseline(&prepared.problem, template, &ks, args.k_select())?
+        }
         Baseline::None => {
             let ga = args.ga_params();
             let total = (ks.len() * args.runs_per_k.max(1) * ga.generations) as u64;
@@ -364,6 +455,7 @@ fn classify(args: &ClassifyArgs) -> Result<()> {
                     ks: ks.clone(),
                     runs_per_k: args.runs_per_k,
                     seed: args.seed,
+                    select: args.k_select(),
                 },
                 |p: SweepProgress| {
                     if (p.k, p.run) != current {
@@ -446,9 +538,9 @@ fn print_summary(c: &Classification, distinct: usize) {
         let curve: Vec<String> = c
             .sweep
             .iter()
-            .map(|p| format!("{}:{:.3}", p.k, p.best_fitness))
+            .map(|p| format!("{}:{:.3}/{:.3}", p.k, p.best_fitness, p.silhouette))
             .collect();
-        say!("sweep (K:F): {}", curve.join(" "));
+        say!("sweep (K:F/silhouette): {}", curve.join(" "));
     }
     for class in &c.classes {
         let secs: f64 = class

@@ -143,11 +143,8 @@ fn same_seed_same_json_and_eval_scores_it() {
 fn uniform_baseline_takes_every_cut() {
     let dir = scratch("baseline");
     let capture = root().join("../shared/data/cmu_exercise/13_30.bvh");
-    let c = classify(
-        &capture,
-        &["--baseline", "uniform", "--k-range", "5..7"],
-        &dir.join("u.json"),
-    );
+    let args = ["--faithful", "--baseline", "uniform", "--k-range", "5..7"];
+    let c = classify(&capture, &args, &dir.join("u.json"));
     // 2465 frames at 120 fps: 20.5 s, cuts every second, so 21 segments.
     assert_eq!(c.segments.len(), 21);
     assert_eq!(
@@ -155,6 +152,60 @@ fn uniform_baseline_takes_every_cut() {
         vec![5, 6, 7]
     );
     assert_eq!(c.stop_reason, "baseline");
+    // The default mode cuts every half second and folds the 2-frame tail into the last segment:
+    // 40 segments of 0.5 s and one slightly longer.
+    let c = classify(
+        &capture,
+        &["--baseline", "uniform", "--k", "5"],
+        &dir.join("d.json"),
+    );
+    assert_eq!(c.segments.len(), 41);
+    assert!(
+        c.segments[..40]
+            .iter()
+            .all(|s| s.end_frame - s.start_frame == 60)
+    );
+    assert_eq!(c.segments[40].end_frame - c.segments[40].start_frame, 65);
+    std::fs::remove_dir_all(dir).ok();
+}
+
+#[test]
+fn modes_echo_their_settings() {
+    let dir = scratch("modes");
+    let capture = root().join("../shared/data/cmu_exercise/13_30.bvh");
+    let short = ["--generations", "20", "--k-range", "5..6"];
+    let default = classify(&capture, &short, &dir.join("d.json"));
+    let p = &default.params;
+    assert_eq!(p["mode"], "default");
+    assert_eq!(p["segment_distance"], "chamfer");
+    assert_eq!(p["mirror"], true);
+    assert_eq!(p["kmedoids"], "faster-pam");
+    assert_eq!(p["objective"], "floored-compression");
+    assert_eq!(p["k_select"], "knee");
+    assert_eq!(p["cut_every_secs"], 0.5);
+    assert_eq!(p["features"]["velocity_weight"], 0.0);
+    let mut args = short.to_vec();
+    args.push("--faithful");
+    let faithful = classify(&capture, &args, &dir.join("f.json"));
+    let p = &faithful.params;
+    assert_eq!(p["mode"], "faithful");
+    assert_eq!(p["segment_distance"], "utw");
+    assert_eq!(p["mirror"], false);
+    assert_eq!(p["kmedoids"], "paper");
+    assert_eq!(p["objective"], "paper");
+    assert_eq!(p["k_select"], "fitness");
+    assert_eq!(p["cut_every_secs"], 1.0);
+    assert_eq!(p["features"]["velocity_weight"], 0.01);
+    // Without a range the faithful mode sweeps the paper's 5..20.
+    let out = run(bin()
+        .arg("classify")
+        .arg(&capture)
+        .args(["--faithful", "--generations", "3", "--quiet", "--json"])
+        .arg(dir.join("r.json")));
+    assert!(out.status.success());
+    let r = Classification::load(&dir.join("r.json")).unwrap();
+    assert_eq!(r.params["k_range"], serde_json::json!([5, 20]));
+    assert_eq!(r.sweep.first().unwrap().k, 5);
     std::fs::remove_dir_all(dir).ok();
 }
 
@@ -197,16 +248,16 @@ fn bad_input_gets_a_clear_error() {
     assert!(!missing.status.success());
     assert!(String::from_utf8_lossy(&missing.stderr).contains("nope.bvh"));
 
-    // K larger than a 20 s capture can hold.
+    // K larger than a 20 s capture can hold (one segment per half second in the default mode).
     let capture = root().join("../shared/data/cmu_exercise/13_30.bvh");
     let out = run(bin()
         .arg("classify")
         .arg(&capture)
-        .args(["--k", "40", "--quiet"]));
+        .args(["--k", "42", "--quiet"]));
     assert!(!out.status.success());
     let err = String::from_utf8_lossy(&out.stderr);
     assert!(
-        err.contains("K = 40") && err.contains("at most 21"),
+        err.contains("K = 42") && err.contains("at most 41"),
         "{err}"
     );
 

@@ -8,8 +8,8 @@ use std::sync::Arc;
 
 use glam::{DQuat, DVec3};
 use repertoire::analysis::distance::DistanceTable;
-use repertoire::analysis::features::{FeatureParams, PoseFeatures};
-use repertoire::analysis::fitness::{Engine, FitnessParams, Objective};
+use repertoire::analysis::features::{FeatureParams, PoseFeatures, counterparts};
+use repertoire::analysis::fitness::{Engine, FitnessParams, Objective, SegmentMetric};
 use repertoire::analysis::ga::{Ga, GaError, GaParams};
 use repertoire::analysis::kmedoids::KMedoidsMethod;
 use repertoire::analysis::sweep;
@@ -32,6 +32,7 @@ fn fitness(k: usize) -> FitnessParams {
         omega: 0.25,
         kmedoids: KMedoidsMethod::Paper,
         objective: Objective::Paper,
+        min_medoid_secs: 1.0,
     }
 }
 
@@ -187,6 +188,7 @@ fn too_many_classes_is_a_clear_error() {
             ks: vec![5, n + 1],
             runs_per_k: 1,
             seed: 1,
+            select: sweep::KSelection::Fitness,
         },
         |_| {},
     )
@@ -232,4 +234,132 @@ fn elitism_never_loses_the_best() {
         h.last().unwrap().best_fitness > h[0].best_fitness,
         "the search found nothing better"
     );
+}
+
+/// The default mode's analysis: set distance, mirroring, no short tail.
+fn default_mode(engine: Engine) -> AnalysisParams {
+    let mut p = AnalysisParams {
+        engine,
+        cut_every_secs: 0.5,
+        segment_metric: SegmentMetric::Chamfer,
+        mirror: true,
+        merge_short_tail: true,
+        ..Default::default()
+    };
+    p.features.velocity_weight = 0.0;
+    p
+}
+
+#[test]
+fn default_mode_fast_engine_equals_reference_engine() {
+    let motion = load("cmu_exercise/13_30.bvh");
+    let fitness = FitnessParams {
+        kmedoids: KMedoidsMethod::FasterPam,
+        objective: Objective::FlooredCompression,
+        ..fitness(5)
+    };
+    let mut results = Vec::new();
+    for engine in [Engine::Reference, Engine::Fast] {
+        let prepared = prepare(&motion, &default_mode(engine)).unwrap();
+        let mut ga = Ga::new(&prepared.problem, fitness, short_ga(30), 4).unwrap();
+        ga.run(|_| {});
+        let (genome, eval) = ga.best();
+        results.push((
+            genome.clone(),
+            eval.fitness.to_bits(),
+            eval.silhouette.to_bits(),
+            eval.assignment.clone(),
+            eval.medoids.clone(),
+        ));
+    }
+    assert_eq!(results[0], results[1]);
+}
+
+/// The motion mirrored through the x = 0 plane of a CMU skeleton (whose zero pose faces +z with
+/// the left side at +x): left and right joints swapped, every local rotation reflected.
+fn mirrored_cmu(motion: &Motion) -> Motion {
+    let skeleton = motion.skeleton();
+    let pairs = counterparts(skeleton);
+    let reflect = |q: DQuat| DQuat::from_xyzw(q.x, -q.y, -q.z, q.w);
+    let poses = motion
+        .poses()
+        .iter()
+        .map(|p| {
+            let mut out = p.clone();
+            for (j, &other) in pairs.iter().enumerate() {
+                out.rotations[j] = reflect(p.rotations[other]);
+            }
+            let t = p.translations[0];
+            out.translations[0] = DVec3::new(-t.x, t.y, t.z);
+            out
+        })
+        .collect();
+    Motion::new(Arc::clone(skeleton), motion.frame_time_secs(), poses).unwrap()
+}
+
+#[test]
+fn mirrored_features_are_the_features_of_the_mirrored_motion() {
+    let motion = load("cmu_exercise/13_29.bvh");
+    let params = FeatureParams::default();
+    let features = PoseFeatures::extract(&motion, 4, &params).unwrap();
+    let claimed = features.mirrored(&motion).unwrap();
+    let actual = PoseFeatures::extract(&mirrored_cmu(&motion), 4, &params).unwrap();
+    let angle = |a: DQuat, b: DQuat| repertoire::motion::euler::rotation_angle_between(a, b);
+    for (a, b) in claimed.rotations.iter().zip(&actual.rotations) {
+        assert!(angle(*a, *b) < 1e-9, "{a} vs {b}");
+    }
+    for (a, b) in claimed
+        .angular_velocities
+        .iter()
+        .zip(&actual.angular_velocities)
+    {
+        assert!((*a - *b).length() < 1e-6, "{a} vs {b}");
+    }
+    for (a, b) in claimed.root_velocities.iter().zip(&actual.root_velocities) {
+        assert!((*a - *b).length() < 1e-9, "{a} vs {b}");
+    }
+    // Mirroring twice gives the original back.
+    let twice = claimed.mirrored(&motion).unwrap();
+    for (a, b) in twice.rotations.iter().zip(&features.rotations) {
+        assert!(angle(*a, *b) < 1e-9);
+    }
+}
+
+#[test]
+fn a_left_knee_raise_matches_a_right_one_only_when_mirrored() {
+    // 13_29 alternates knee raises between about 22 s and 31 s. A stretch of left raises and the
+    // mirror image of a stretch of right raises are far closer than the plain stretches.
+    let motion = load("cmu_exercise/13_29.bvh");
+    let params = FeatureParams::default();
+    let features = PoseFeatures::extract(&motion, 4, &params).unwrap();
+    let mirrored = features.mirrored(&motion).unwrap();
+    let knee = features
+        .joint_names
+        .iter()
+        .position(|n| n == "LeftUpLeg")
+        .unwrap();
+    let c = features.weights.len();
+    // Frames (at 30 fps) where the left hip flexes most, and where the right one does (the
+    // mirrored left hip is the right hip).
+    let flex = |f: &PoseFeatures, t: usize| {
+        repertoire::motion::euler::rotation_angle_between(
+            f.rotations[t * c + knee],
+            DQuat::IDENTITY,
+        )
+    };
+    let span = 22 * 30..31 * 30;
+    let left = span
+        .clone()
+        .max_by(|&a, &b| flex(&features, a).total_cmp(&flex(&features, b)))
+        .unwrap();
+    let right = span
+        .max_by(|&a, &b| flex(&mirrored, a).total_cmp(&flex(&mirrored, b)))
+        .unwrap();
+    let plain = features.distance(left, right);
+    let kernel_a = repertoire::analysis::distance::RowKernel::new(&features);
+    let kernel_m = repertoire::analysis::distance::RowKernel::new(&mirrored);
+    let mut row = vec![0f32; features.frames];
+    kernel_a.fill_row_against(&kernel_m, left, 0, &mut row);
+    let mirror = row[right] as f64;
+    assert!(mirror < 0.5 * plain, "mirrored {mirror} vs plain {plain}");
 }

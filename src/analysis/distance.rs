@@ -67,10 +67,18 @@ impl RowKernel {
 
     /// Writes `d(a, b)` into `row[b]` for every `b` in `from..frames`.
     pub fn fill_row(&self, a: usize, from: usize, row: &mut [f32]) {
-        let out = &mut row[from..self.frames];
+        self.fill_row_against(self, a, from, row);
+    }
+
+    /// Writes the distance between frame `a` of these features and frame `b` of `other` (laid
+    /// out from features of the same skeleton and parameters) into `row[b]`, for `b` in
+    /// `from..frames`.
+    pub fn fill_row_against(&self, other: &RowKernel, a: usize, from: usize, row: &mut [f32]) {
+        let out = &mut row[from..other.frames];
         out.fill(0.0);
-        for (w, [qw, qx, qy, qz]) in &self.joints {
-            let (aw, ax, ay, az) = (qw[a], qx[a], qy[a], qz[a]);
+        for ((w, [aw, ax, ay, az]), (_, [qw, qx, qy, qz])) in self.joints.iter().zip(&other.joints)
+        {
+            let (aw, ax, ay, az) = (aw[a], ax[a], ay[a], az[a]);
             let parts = qw[from..]
                 .iter()
                 .zip(&qx[from..])
@@ -84,8 +92,8 @@ impl RowKernel {
                 *o += w * (angle * angle);
             }
         }
-        for (w, values) in &self.linear {
-            let va = values[a];
+        for ((w, mine), (_, values)) in self.linear.iter().zip(&other.linear) {
+            let va = mine[a];
             for (o, vb) in out.iter_mut().zip(&values[from..]) {
                 let d = va - vb;
                 *o += w * (d * d);

@@ -162,6 +162,14 @@ pub enum FeatureError {
     /// The motion has no frames.
     #[error("the motion has no frames")]
     NoFrames,
+    /// Mirroring needs every compared joint's counterpart compared with the same weight.
+    #[error("cannot mirror: joint {joint} and its counterpart {counterpart} differ in weight")]
+    Asymmetric {
+        /// The joint.
+        joint: String,
+        /// Its left/right counterpart.
+        counterpart: String,
+    },
 }
 
 impl FeatureParams {
@@ -295,6 +303,8 @@ pub struct PoseFeatures {
     pub weights: Vec<f64>,
     /// Names of the compared joints, in the order of `weights` (the pelvis is its tilt).
     pub joint_names: Vec<String>,
+    /// Skeleton indices of the compared joints, in the order of `weights`.
+    pub joints: Vec<usize>,
     /// Compared rotations, frame-major.
     pub rotations: Vec<DQuat>,
     /// Angular velocities in rad/s, frame-major, in each joint's local frame.
@@ -386,6 +396,7 @@ impl PoseFeatures {
                 .iter()
                 .map(|&j| skeleton.joints()[j].name.clone())
                 .collect(),
+            joints: compared.clone(),
             rotations,
             angular_velocities,
             heights,
@@ -428,6 +439,152 @@ impl PoseFeatures {
             * (self.root_velocities[a] - self.root_velocities[b]).length_squared();
         pose + self.velocity_weight * velocity
     }
+}
+
+impl PoseFeatures {
+    /// The features of the mirrored performance: every left joint swapped with its right
+    /// counterpart and every rotation reflected through the body's sagittal plane, so that a left
+    /// punch becomes a right punch. Heights are unchanged.
+    ///
+    /// BVH rotations are relative to the all-zero pose, in which every joint frame is aligned, so
+    /// a local rotation mirrors by conjugation with the reflection of the skeleton's lateral axis
+    /// (`q = (w, v)` becomes `(w, -S v)`). The pelvis tilt maps the pelvis frame to the heading
+    /// frame, whose lateral axis may differ (Bandai skeletons lie on their side in the zero
+    /// pose), so it is reflected on both sides: `T' = S_heading T S_pelvis`.
+    pub fn mirrored(&self, motion: &Motion) -> Result<PoseFeatures, FeatureError> {
+        let skeleton = motion.skeleton();
+        let pairs = counterparts(skeleton);
+        let first = motion.poses().first().ok_or(FeatureError::NoFrames)?;
+        let lateral = lateral_axis(&pairs, first);
+        let slot: Vec<Option<usize>> = (0..skeleton.len())
+            .map(|j| self.joints.iter().position(|&k| k == j))
+            .collect();
+        let c = self.joints.len();
+        let mut source = Vec::with_capacity(c);
+        for (k, &j) in self.joints.iter().enumerate() {
+            let other = slot[pairs[j]].ok_or_else(|| FeatureError::Asymmetric {
+                joint: skeleton.joints()[j].name.clone(),
+                counterpart: skeleton.joints()[pairs[j]].name.clone(),
+            })?;
+            if (self.weights[other] - self.weights[k]).abs() > 0.0 {
+                return Err(FeatureError::Asymmetric {
+                    joint: skeleton.joints()[j].name.clone(),
+                    counterpart: skeleton.joints()[pairs[j]].name.clone(),
+                });
+            }
+            source.push(other);
+        }
+        let pelvis_slot = slot[self.pelvis];
+        // The performer's lateral axis in the heading frame: the pelvis's lateral axis carried by
+        // the tilt, laid flat, averaged over the capture.
+        let mut heading_lateral = DVec3::ZERO;
+        if let Some(p) = pelvis_slot {
+            for f in 0..self.frames {
+                let v = self.rotations[f * c + p] * lateral.unit();
+                heading_lateral += DVec3::new(v.x, 0.0, v.z);
+            }
+        }
+        // Snapped to the nearest horizontal world axis when close (within 30 degrees), as it is
+        // for any rig whose zero pose stands square to the axes.
+        let heading_lateral = heading_lateral.try_normalize().unwrap_or(DVec3::X);
+        let heading_lateral = [DVec3::X, -DVec3::X, DVec3::Z, -DVec3::Z]
+            .into_iter()
+            .find(|axis| axis.dot(heading_lateral) > 30f64.to_radians().cos())
+            .unwrap_or(heading_lateral);
+        let reflect_local = |q: DQuat| {
+            let v = -reflect(DVec3::new(q.x, q.y, q.z), lateral.unit());
+            DQuat::from_xyzw(v.x, v.y, v.z, q.w)
+        };
+        let reflect_tilt = |q: DQuat| {
+            let m = glam::DMat3::from_quat(q);
+            let s_heading = glam::DMat3::IDENTITY - 2.0 * outer(heading_lateral, heading_lateral);
+            let s_pelvis = glam::DMat3::IDENTITY - 2.0 * outer(lateral.unit(), lateral.unit());
+            DQuat::from_mat3(&(s_heading * m * s_pelvis)).normalize()
+        };
+        let mut out = self.clone();
+        for f in 0..self.frames {
+            for (k, &other) in source.iter().enumerate() {
+                let from = f * c + other;
+                out.rotations[f * c + k] = if Some(k) == pelvis_slot {
+                    reflect_tilt(self.rotations[from])
+                } else {
+                    reflect_local(self.rotations[from])
+                };
+                out.angular_velocities[f * c + k] =
+                    -reflect(self.angular_velocities[from], lateral.unit());
+            }
+            out.root_velocities[f] = reflect(self.root_velocities[f], heading_lateral);
+        }
+        Ok(out)
+    }
+}
+
+/// `v` reflected through the plane normal to the unit vector `n`.
+fn reflect(v: DVec3, n: DVec3) -> DVec3 {
+    v - 2.0 * v.dot(n) * n
+}
+
+fn outer(a: DVec3, b: DVec3) -> glam::DMat3 {
+    glam::DMat3::from_cols(a * b.x, a * b.y, a * b.z)
+}
+
+/// Each joint's left/right counterpart by name (itself for joints on the midline): `Left`/`Right`
+/// anywhere in the name, a leading `L`/`R` before a capital (CMU's `LHipJoint`, `RThumb`), or a
+/// trailing `_L`/`_R`, `.L`/`.R`, `_l`/`_r`.
+pub fn counterparts(skeleton: &Skeleton) -> Vec<usize> {
+    let swap = |name: &str| -> Option<String> {
+        if name.contains("Left") {
+            return Some(name.replacen("Left", "Right", 1));
+        }
+        if name.contains("Right") {
+            return Some(name.replacen("Right", "Left", 1));
+        }
+        for (a, b) in [
+            ("_L", "_R"),
+            ("_R", "_L"),
+            (".L", ".R"),
+            (".R", ".L"),
+            ("_l", "_r"),
+            ("_r", "_l"),
+        ] {
+            if let Some(stem) = name.strip_suffix(a) {
+                return Some(format!("{stem}{b}"));
+            }
+        }
+        let mut chars = name.chars();
+        match (chars.next(), chars.next()) {
+            (Some('L'), Some(c)) if c.is_ascii_uppercase() => Some(format!("R{}", &name[1..])),
+            (Some('R'), Some(c)) if c.is_ascii_uppercase() => Some(format!("L{}", &name[1..])),
+            _ => None,
+        }
+    };
+    skeleton
+        .joints()
+        .iter()
+        .enumerate()
+        .map(|(i, j)| {
+            swap(&j.name)
+                .and_then(|other| skeleton.find(&other))
+                .unwrap_or(i)
+        })
+        .collect()
+}
+
+/// The skeleton's lateral axis in the zero pose: the axis along which paired left and right
+/// joints sit furthest apart, measured on a pose's local translations.
+pub fn lateral_axis(pairs: &[usize], pose: &Pose) -> crate::motion::Axis {
+    use crate::motion::Axis;
+    let mut spread = [0.0f64; 3];
+    for (j, &c) in pairs.iter().enumerate() {
+        if c != j {
+            let d = pose.translations[j] - pose.translations[c];
+            for (axis, s) in spread.iter_mut().enumerate() {
+                *s += d[axis].abs();
+            }
+        }
+    }
+    let best = (0..3).fold(0, |b, a| if spread[a] > spread[b] { a } else { b });
+    [Axis::X, Axis::Y, Axis::Z][best]
 }
 
 /// The rotation vector (axis times angle, radians) of a unit quaternion, taking the short way round.
@@ -508,6 +665,34 @@ mod tests {
         let (h, t) = split_heading(yaw * tilt);
         assert!(crate::motion::euler::rotation_angle_between(h, yaw) < 1e-9);
         assert!(crate::motion::euler::rotation_angle_between(t, tilt) < 1e-9);
+    }
+
+    #[test]
+    fn counterparts_pair_both_naming_schemes() {
+        use crate::motion::{Joint, Skeleton};
+        let names = [
+            "Hips",
+            "LHipJoint",
+            "LeftUpLeg",
+            "RHipJoint",
+            "RightUpLeg",
+            "UpperArm_L",
+            "UpperArm_R",
+            "Spine",
+        ];
+        let joints = names
+            .iter()
+            .enumerate()
+            .map(|(i, n)| Joint {
+                name: n.to_string(),
+                parent: (i > 0).then_some(0),
+                offset: DVec3::ZERO,
+                channels: Vec::new(),
+                end_site: None,
+            })
+            .collect();
+        let s = Skeleton::new(joints).unwrap();
+        assert_eq!(counterparts(&s), vec![0, 3, 4, 1, 2, 6, 5, 7]);
     }
 
     #[test]

@@ -11,7 +11,7 @@ use serde::{Deserialize, Serialize};
 
 use super::distance::DistanceTable;
 use super::kmedoids::{self, KMedoidsMethod};
-use super::segments::{CandidateCuts, Genome, Segment, SegmentCache, segment_distance};
+use super::segments::{CandidateCuts, CellMins, Genome, Segment, SegmentCache, segment_distance};
 
 /// How fitness evaluations are carried out. Both engines give identical results.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize, Default)]
@@ -24,6 +24,18 @@ pub enum Engine {
     Reference,
 }
 
+/// How two segments are compared.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "kebab-case")]
+pub enum SegmentMetric {
+    /// Eq. 1: uniform time warping, frame by frame.
+    #[default]
+    Utw,
+    /// The symmetric set (chamfer) distance of [`CellMins::distance`]: blind to phase, so two
+    /// stretches of the same cyclic movement match whatever their length and starting point.
+    Chamfer,
+}
+
 /// Which objective scores a clustering.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize, Default)]
 #[serde(rename_all = "kebab-case")]
@@ -31,6 +43,10 @@ pub enum Objective {
     /// Eq. 5: `F = 1 / (w R + (1 - w) E')`.
     #[default]
     Paper,
+    /// Eq. 5 with every medoid charged at least `min_medoid_secs` in `R`, so that a class spent
+    /// on a short outlier (a stumble, the last fraction of a second of a capture) costs as much
+    /// compression as one spent on a real movement.
+    FlooredCompression,
 }
 
 /// What the fitness depends on besides the segmentation.
@@ -44,6 +60,9 @@ pub struct FitnessParams {
     pub kmedoids: KMedoidsMethod,
     /// The objective.
     pub objective: Objective,
+    /// The least length a medoid is charged in `R`, in seconds, under
+    /// [`Objective::FlooredCompression`]. Default 1.0.
+    pub min_medoid_secs: f64,
 }
 
 /// A segmentation, its clustering and its scores.
@@ -57,6 +76,10 @@ pub struct Evaluation {
     pub reconstruction_error: f64,
     /// Eq. 2, the K-medoids cost.
     pub cost: f64,
+    /// The medoid silhouette, weighted by segment length: for each segment,
+    /// `(b - a) / max(a, b)` with `a` its distance to its own medoid and `b` to the nearest other
+    /// medoid; in `[-1, 1]`, higher for tighter, better separated classes. 0 when K = 1.
+    pub silhouette: f64,
     /// The segments, in time order.
     pub segments: Vec<Segment>,
     /// The medoid segment of each cluster.
@@ -74,10 +97,11 @@ pub struct Problem {
     pub cuts: CandidateCuts,
     engine: Engine,
     cache: Option<SegmentCache>,
+    cells: Option<CellMins>,
 }
 
 impl Problem {
-    /// Sets up the shared data for `engine`.
+    /// Sets up the shared data for `engine`, comparing segments by Eq. 1.
     pub fn new(table: DistanceTable, cuts: CandidateCuts, engine: Engine) -> Self {
         let cache = (engine == Engine::Fast).then(|| SegmentCache::new(&cuts));
         Self {
@@ -85,6 +109,29 @@ impl Problem {
             cuts,
             engine,
             cache,
+            cells: None,
+        }
+    }
+
+    /// Compares segments by the set distance over these cell minima instead of Eq. 1.
+    pub fn with_chamfer(mut self, cells: CellMins) -> Self {
+        self.cells = Some(cells);
+        self
+    }
+
+    /// How this problem compares segments.
+    pub fn metric(&self) -> SegmentMetric {
+        if self.cells.is_some() {
+            SegmentMetric::Chamfer
+        } else {
+            SegmentMetric::Utw
+        }
+    }
+
+    fn direct_distance(&self, a: &Segment, b: &Segment) -> f64 {
+        match &self.cells {
+            Some(cells) => cells.distance(a, b),
+            None => segment_distance(&self.table, a, b),
         }
     }
 
@@ -93,11 +140,11 @@ impl Problem {
         self.engine
     }
 
-    /// Eq. 1 for two segments.
+    /// The distance of two segments: Eq. 1, or the set distance.
     pub fn segment_distance(&self, a: &Segment, b: &Segment) -> f64 {
         match &self.cache {
-            Some(cache) => cache.distance(&self.table, a, b),
-            None => segment_distance(&self.table, a, b),
+            Some(cache) => cache.get_or(a, b, || self.direct_distance(a, b)),
+            None => self.direct_distance(a, b),
         }
     }
 
@@ -130,10 +177,14 @@ impl Problem {
             }
         };
         let frames = self.cuts.frames() as f64;
+        let floor = match params.objective {
+            Objective::Paper => 0.0,
+            Objective::FlooredCompression => params.min_medoid_secs / self.cuts.frame_time_secs(),
+        };
         let compression = clustering
             .medoids
             .iter()
-            .map(|&m| segments[m].len_frames() as f64)
+            .map(|&m| (segments[m].len_frames() as f64).max(floor))
             .sum::<f64>()
             / frames;
         let d_max = self.table.d_max();
@@ -143,8 +194,25 @@ impl Problem {
             weighted += s.len_frames() as f64 / frames * self.segment_distance(s, medoid);
         }
         let reconstruction_error = if d_max > 0.0 { weighted / d_max } else { 0.0 };
+        let mut silhouette = 0.0;
+        if clustering.medoids.len() > 1 {
+            for (i, s) in segments.iter().enumerate() {
+                let own = clustering.assignment[i];
+                let a = self.segment_distance(s, &segments[clustering.medoids[own]]);
+                let mut b = f64::INFINITY;
+                for (c, &m) in clustering.medoids.iter().enumerate() {
+                    if c != own {
+                        b = b.min(self.segment_distance(s, &segments[m]));
+                    }
+                }
+                let width = a.max(b);
+                if width > 0.0 {
+                    silhouette += s.len_frames() as f64 / frames * (b - a) / width;
+                }
+            }
+        }
         let fitness = match params.objective {
-            Objective::Paper => {
+            Objective::Paper | Objective::FlooredCompression => {
                 1.0 / (params.omega * compression + (1.0 - params.omega) * reconstruction_error)
             }
         };
@@ -153,6 +221,7 @@ impl Problem {
             compression,
             reconstruction_error,
             cost: clustering.cost,
+            silhouette,
             segments,
             medoids: clustering.medoids,
             assignment: clustering.assignment,
@@ -188,6 +257,7 @@ mod tests {
             omega: 0.25,
             kmedoids: KMedoidsMethod::Paper,
             objective: Objective::Paper,
+            min_medoid_secs: 1.0,
         }
     }
 
@@ -204,6 +274,25 @@ mod tests {
             assert_eq!(e.reconstruction_error, 0.0);
             assert_eq!(e.fitness, 4.0);
         }
+    }
+
+    #[test]
+    fn the_floor_charges_short_medoids_a_full_floor() {
+        // Cuts given frame by frame have a frame time of 1, so a floor of 3 s is 3 frames.
+        let p = Problem::new(
+            toy_table(),
+            CandidateCuts::at_frames(8, vec![2, 4, 6]),
+            Engine::Fast,
+        );
+        let mut floored = params(2);
+        floored.objective = Objective::FlooredCompression;
+        floored.min_medoid_secs = 3.0;
+        let plain = p.evaluate(&Genome::all_cuts(3), &params(2));
+        let e = p.evaluate(&Genome::all_cuts(3), &floored);
+        // Same clustering as by hand below; both medoids are 2 frames long, charged 3 each.
+        assert_eq!(e.medoids, plain.medoids);
+        assert_eq!(e.compression, 6.0 / 8.0);
+        assert_eq!(e.fitness, 1.0 / (0.25 * 0.75 + 0.75 * 0.0625));
     }
 
     #[test]

@@ -15,6 +15,9 @@ pub enum KMedoidsMethod {
     /// Section 4.2 exactly: first K segments as seeds, alternate until assignments settle.
     #[default]
     Paper,
+    /// PAM's BUILD seeds, then FasterPAM's eager swaps (Schubert and Rousseeuw 2021), which reach
+    /// a lower Eq. 2 cost; see [`super::fasterpam`].
+    FasterPam,
 }
 
 /// A clustering of `n` items into `k` clusters.
@@ -43,6 +46,10 @@ pub fn cluster(
 ) -> Clustering {
     match method {
         KMedoidsMethod::Paper => paper(n, k, d),
+        KMedoidsMethod::FasterPam => {
+            let init = super::fasterpam::build_init(n, k, d);
+            super::fasterpam::fasterpam(n, k, d, &init, 100)
+        }
     }
 }
 

@@ -23,9 +23,10 @@ use thiserror::Error;
 
 use crate::motion::Motion;
 use distance::DistanceTable;
+use distance::RowKernel;
 use features::{FeatureError, FeatureParams, PoseFeatures};
-use fitness::{Engine, Problem};
-use segments::{CandidateCuts, CutsError};
+use fitness::{Engine, Problem, SegmentMetric};
+use segments::{CandidateCuts, CellMins, CutsError};
 
 /// How a motion is prepared for the search.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -40,6 +41,14 @@ pub struct AnalysisParams {
     pub features: FeatureParams,
     /// Which engine evaluates: both give the same result.
     pub engine: Engine,
+    /// How segments are compared. Default Eq. 1 (the paper's).
+    pub segment_metric: SegmentMetric,
+    /// Whether to drop the last candidate cut when it leaves a final segment shorter than half
+    /// the spacing. Default false (the paper's).
+    pub merge_short_tail: bool,
+    /// Whether a segment also matches the mirror image of another (left and right swapped), with
+    /// the set distance only. Default false (the paper's).
+    pub mirror: bool,
 }
 
 impl Default for AnalysisParams {
@@ -49,6 +58,9 @@ impl Default for AnalysisParams {
             cut_every_secs: 1.0,
             features: FeatureParams::default(),
             engine: Engine::Fast,
+            segment_metric: SegmentMetric::Utw,
+            mirror: false,
+            merge_short_tail: false,
         }
     }
 }
@@ -65,6 +77,12 @@ pub enum AnalysisError {
     /// The cuts could not be laid out.
     #[error(transparent)]
     Cuts(#[from] CutsError),
+    /// Mirroring needs the set distance.
+    #[error("mirroring works with the set (chamfer) segment distance only")]
+    MirrorNeedsChamfer,
+    /// The thread pool for the reference engine could not start.
+    #[error("could not start a thread pool: {0}")]
+    Threads(String),
     /// The distance table would not fit in memory.
     #[error(
         "{frames} analysis frames need a {gib:.1} GiB distance table: lower --analysis-fps \
@@ -116,8 +134,24 @@ pub fn analysis_stride(source_fps: f64, analysis_fps: f64) -> usize {
     (source_fps / analysis_fps).round().max(1.0) as usize
 }
 
-/// Features, distance table and candidate cuts for a motion.
+/// Features, distance table and candidate cuts for a motion. The reference engine does all of it
+/// on one thread.
 pub fn prepare(motion: &Motion, params: &AnalysisParams) -> Result<Prepared, AnalysisError> {
+    match params.engine {
+        Engine::Fast => prepare_here(motion, params),
+        Engine::Reference => rayon::ThreadPoolBuilder::new()
+            .num_threads(1)
+            .thread_name(|i| format!("reference-{i}"))
+            .build()
+            .map_err(|e| AnalysisError::Threads(e.to_string()))?
+            .install(|| prepare_here(motion, params)),
+    }
+}
+
+fn prepare_here(motion: &Motion, params: &AnalysisParams) -> Result<Prepared, AnalysisError> {
+    if params.mirror && params.segment_metric != SegmentMetric::Chamfer {
+        return Err(AnalysisError::MirrorNeedsChamfer);
+    }
     if !(params.analysis_fps.is_finite() && params.analysis_fps > 0.0) {
         return Err(AnalysisError::BadRate(params.analysis_fps));
     }
@@ -138,19 +172,38 @@ pub fn prepare(motion: &Motion, params: &AnalysisParams) -> Result<Prepared, Ana
         Engine::Fast => DistanceTable::build_parallel(&features),
         Engine::Reference => DistanceTable::build_reference(&features),
     };
-    let table_time = started.elapsed();
+    let mut table_time = started.elapsed();
     let analysis_frame_time_secs = motion.frame_time_secs() * stride as f64;
     let cuts = CandidateCuts::regular(
         features.frames,
         analysis_frame_time_secs,
         params.cut_every_secs,
     )?;
+    let cuts = if params.merge_short_tail {
+        cuts.without_short_tail()
+    } else {
+        cuts
+    };
+    let mut problem = Problem::new(table, cuts, params.engine);
+    if params.segment_metric == SegmentMetric::Chamfer {
+        let started = Instant::now();
+        let cells = if params.mirror {
+            let mirrored = features.mirrored(motion)?;
+            let (plain, mirror) = (RowKernel::new(&features), RowKernel::new(&mirrored));
+            let row = move |a: usize, out: &mut [f32]| plain.fill_row_against(&mirror, a, 0, out);
+            CellMins::new(&problem.table, &problem.cuts, Some(&row))
+        } else {
+            CellMins::new(&problem.table, &problem.cuts, None)
+        };
+        problem = problem.with_chamfer(cells);
+        table_time += started.elapsed();
+    }
     Ok(Prepared {
         stride,
         source_frames: motion.len_frames(),
         analysis_frame_time_secs,
         features,
-        problem: Problem::new(table, cuts, params.engine),
+        problem,
         features_time,
         table_time,
     })

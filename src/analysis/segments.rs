@@ -33,6 +33,7 @@ pub struct CandidateCuts {
     frames: usize,
     cuts: Vec<usize>,
     spacing_secs: f64,
+    frame_time_secs: f64,
 }
 
 impl CandidateCuts {
@@ -64,7 +65,20 @@ impl CandidateCuts {
             frames,
             cuts,
             spacing_secs: every_secs,
+            frame_time_secs,
         })
+    }
+
+    /// The same cuts without the last one when it leaves a final segment shorter than half the
+    /// spacing, which would otherwise be a fraction of a second of the performer stopping.
+    pub fn without_short_tail(mut self) -> Self {
+        if let Some(&last) = self.cuts.last() {
+            let tail_secs = (self.frames - last) as f64 * self.frame_time_secs;
+            if tail_secs < 0.5 * self.spacing_secs {
+                self.cuts.pop();
+            }
+        }
+        self
     }
 
     /// Cuts at the given frames, which are sorted, deduplicated and clipped to `(0, frames)`.
@@ -76,7 +90,13 @@ impl CandidateCuts {
             frames,
             cuts,
             spacing_secs: f64::NAN,
+            frame_time_secs: 1.0,
         }
+    }
+
+    /// Seconds per analysis frame (1 for cuts given frame by frame).
+    pub fn frame_time_secs(&self) -> f64 {
+        self.frame_time_secs
     }
 
     /// Seconds between regular cuts (NaN for cuts given frame by frame).
@@ -201,12 +221,133 @@ pub fn segment_distance(table: &DistanceTable, a: &Segment, b: &Segment) -> f64 
     sum / l as f64
 }
 
+/// Writes `d(a, mirror(b))` into `row[b]` for every frame `b`, given `a`.
+pub type MirrorRow<'a> = dyn Fn(usize, &mut [f32]) + Sync + 'a;
+
+/// For every analysis frame and every cell between consecutive candidate boundaries, the least
+/// pose distance from the frame to any frame of the cell; optionally also to the mirrored frames.
+/// Segments are unions of cells, so these minima give the set distance below exactly. A sparse
+/// table over the cells of each frame answers "least distance from this frame to a run of cells"
+/// in two look-ups, so one segment pair costs `O(frames of both)` instead of `O(frames²)`.
+///
+/// # Invariants
+/// `mins` holds `levels` layers of `frames * cells` values; layer `l` at `(f, c)` is the least
+/// distance from frame `f` to cells `c .. c + 2^l` (where those exist). `mirror_mins` likewise.
+#[derive(Clone, Debug)]
+pub struct CellMins {
+    cells: usize,
+    frames: usize,
+    mins: Vec<f32>,
+    mirror_mins: Option<Vec<f32>>,
+}
+
+/// Adds the sparse-table layers above layer 0 (which holds `frames * cells` values).
+fn sparse_layers(mut layer0: Vec<f32>, frames: usize, cells: usize) -> Vec<f32> {
+    let levels = usize::BITS as usize - cells.max(1).leading_zeros() as usize;
+    let size = frames * cells;
+    layer0.resize(size * levels, f32::INFINITY);
+    for l in 1..levels {
+        let half = 1 << (l - 1);
+        let (lower, upper) = layer0.split_at_mut(size * l);
+        let prev = &lower[size * (l - 1)..];
+        let this = &mut upper[..size];
+        for f in 0..frames {
+            for c in 0..cells {
+                let right = if c + half < cells {
+                    prev[f * cells + c + half]
+                } else {
+                    f32::INFINITY
+                };
+                this[f * cells + c] = prev[f * cells + c].min(right);
+            }
+        }
+    }
+    layer0
+}
+
+impl CellMins {
+    /// Builds the minima from the table, and from mirrored rows when `mirror_row(a, row)` is given
+    /// (it must write `d(a, mirror(b))` for every `b`).
+    pub fn new(
+        table: &DistanceTable,
+        cuts: &CandidateCuts,
+        mirror_row: Option<&MirrorRow<'_>>,
+    ) -> Self {
+        use rayon::prelude::*;
+        let n = table.frames();
+        let cells = cuts.max_segments();
+        let bounds: Vec<(usize, usize)> = (0..cells)
+            .map(|c| (cuts.boundary_frame(c), cuts.boundary_frame(c + 1)))
+            .collect();
+        let reduce = |row: &[f32], out: &mut [f32]| {
+            for (o, &(a, b)) in out.iter_mut().zip(&bounds) {
+                *o = row[a..b].iter().fold(f32::INFINITY, |m, &v| m.min(v));
+            }
+        };
+        let mut mins = vec![0f32; n * cells];
+        mins.par_chunks_mut(cells.max(1))
+            .enumerate()
+            .for_each(|(a, out)| reduce(table.row(a), out));
+        let mirror_mins = mirror_row.map(|mirror_row| {
+            let mut mins = vec![0f32; n * cells];
+            mins.par_chunks_mut(cells.max(1)).enumerate().for_each_init(
+                || vec![0f32; n],
+                |row, (a, out)| {
+                    mirror_row(a, row);
+                    reduce(row, out);
+                },
+            );
+            sparse_layers(mins, n, cells)
+        });
+        Self {
+            cells,
+            frames: n,
+            mins: sparse_layers(mins, n, cells),
+            mirror_mins,
+        }
+    }
+
+    /// Whether mirrored minima are present.
+    pub fn has_mirror(&self) -> bool {
+        self.mirror_mins.is_some()
+    }
+
+    /// The mean over the frames of `a` of the least distance to any frame of `b`.
+    fn directed(&self, mins: &[f32], a: &Segment, b: &Segment) -> f64 {
+        let (c0, c1) = (b.start_boundary as usize, b.end_boundary as usize);
+        let cells = self.cells;
+        let len = c1 - c0;
+        let level = (usize::BITS - 1 - len.leading_zeros()) as usize;
+        let layer = &mins[level * self.frames * cells..][..self.frames * cells];
+        let (left, right) = (c0, c1 - (1 << level));
+        let mut sum = 0.0;
+        for f in a.start_frame..a.end_frame {
+            sum += layer[f * cells + left].min(layer[f * cells + right]) as f64;
+        }
+        sum / a.len_frames().max(1) as f64
+    }
+
+    /// The symmetric set distance of two segments (a chamfer distance on poses):
+    /// `½ (mean over a of the nearest pose in b + mean over b of the nearest pose in a)`, and with
+    /// mirroring the smaller of that and the same for `b` mirrored.
+    pub fn distance(&self, a: &Segment, b: &Segment) -> f64 {
+        let plain = 0.5 * (self.directed(&self.mins, a, b) + self.directed(&self.mins, b, a));
+        match &self.mirror_mins {
+            None => plain,
+            Some(m) => {
+                let mirrored = 0.5 * (self.directed(m, a, b) + self.directed(m, b, a));
+                plain.min(mirrored)
+            }
+        }
+    }
+}
+
 /// The most entries the dense cache may hold (8 bytes each: 128 MiB).
 const DENSE_CACHE_LIMIT: usize = 1 << 24;
 
-/// A cache of Eq. 1 values for every pair of segments that candidate cuts can make, shared by all
-/// threads and all GA runs on the same capture. Values are computed by [`segment_distance`] on first
-/// use, so a cached value is the very number a direct computation gives.
+/// A cache of segment distances for every pair of segments that candidate cuts can make, shared by
+/// all threads and all GA runs on the same capture. Values are computed on first use by the same
+/// function a direct computation calls, so a cached value is the very number it gives.
 pub struct SegmentCache {
     segments: usize,
     store: Store,
@@ -246,8 +387,9 @@ impl SegmentCache {
         b * (b - 1) / 2 + a
     }
 
-    /// Eq. 1 for two segments, from the cache or computed and stored.
-    pub fn distance(&self, table: &DistanceTable, a: &Segment, b: &Segment) -> f64 {
+    /// The distance of two segments from the cache, or computed by `compute` and stored. The
+    /// cache serves one segment distance only: every call must pass the same function.
+    pub fn get_or(&self, a: &Segment, b: &Segment, compute: impl FnOnce() -> f64) -> f64 {
         let (i, j) = {
             let (i, j) = (Self::segment_id(a), Self::segment_id(b));
             if i <= j { (i, j) } else { (j, i) }
@@ -263,7 +405,7 @@ impl SegmentCache {
                 if bits != EMPTY {
                     return f64::from_bits(bits);
                 }
-                let d = segment_distance(table, a, b);
+                let d = compute();
                 // Two threads may both compute a missing value; they store the same number.
                 slot.store(d.to_bits(), Ordering::Relaxed);
                 d
@@ -274,7 +416,7 @@ impl SegmentCache {
                 if let Some(&d) = lock(shard).get(&key) {
                     return d;
                 }
-                let d = segment_distance(table, a, b);
+                let d = compute();
                 lock(shard).insert(key, d);
                 d
             }
@@ -356,6 +498,85 @@ mod tests {
         assert_eq!(segment_distance(&t, &seg(2, 6), &seg(2, 6)), 0.0);
     }
 
+    /// The set distance straight from its definition, over full tables.
+    fn brute_chamfer(d: &dyn Fn(usize, usize) -> f64, a: &Segment, b: &Segment) -> f64 {
+        let directed = |x: &Segment, y: &Segment| {
+            (x.start_frame..x.end_frame)
+                .map(|i| {
+                    (y.start_frame..y.end_frame)
+                        .map(|j| d(i, j))
+                        .fold(f64::INFINITY, f64::min)
+                })
+                .sum::<f64>()
+                / x.len_frames() as f64
+        };
+        0.5 * (directed(a, b) + directed(b, a))
+    }
+
+    #[test]
+    fn cell_minima_give_the_set_distance_exactly() {
+        use rand::{RngExt, SeedableRng};
+        let n = 23;
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(9);
+        let mut plain = vec![0f32; n * n];
+        let mut mirror = vec![0f32; n * n];
+        for a in 0..n {
+            for b in a..n {
+                let v = if a == b {
+                    0.0
+                } else {
+                    rng.random_range(0..100) as f32
+                };
+                plain[a * n + b] = v;
+                plain[b * n + a] = v;
+                let m = rng.random_range(0..100) as f32;
+                mirror[a * n + b] = m;
+                mirror[b * n + a] = m;
+            }
+        }
+        let table = DistanceTable::from_values(n, plain.clone()).unwrap();
+        let cuts = CandidateCuts::at_frames(n, vec![3, 4, 9, 12, 17, 20]);
+        let row = |a: usize, out: &mut [f32]| out.copy_from_slice(&mirror[a * n..(a + 1) * n]);
+        let with_mirror = CellMins::new(&table, &cuts, Some(&row));
+        let without = CellMins::new(&table, &cuts, None);
+        let all = cuts.decode(&Genome::all_cuts(cuts.bits()));
+        // Every segment the cuts can make: from boundary i to boundary j.
+        let mut segments = Vec::new();
+        for i in 0..all.len() {
+            for j in i..all.len() {
+                segments.push(Segment {
+                    start_frame: all[i].start_frame,
+                    end_frame: all[j].end_frame,
+                    start_boundary: all[i].start_boundary,
+                    end_boundary: all[j].end_boundary,
+                });
+            }
+        }
+        let d = |a: usize, b: usize| plain[a * n + b] as f64;
+        let dm = |a: usize, b: usize| mirror[a * n + b] as f64;
+        for a in &segments {
+            for b in &segments {
+                let exact = brute_chamfer(&d, a, b);
+                assert!((without.distance(a, b) - exact).abs() < 1e-9, "{a:?} {b:?}");
+                let exact_m = exact.min(brute_chamfer(&dm, a, b));
+                assert!(
+                    (with_mirror.distance(a, b) - exact_m).abs() < 1e-9,
+                    "{a:?} {b:?}"
+                );
+            }
+        }
+    }
+
+    #[test]
+    fn a_short_tail_merges_into_the_last_segment() {
+        let cuts = CandidateCuts::regular(95, 0.1, 1.0).unwrap();
+        assert_eq!(cuts.cuts().last(), Some(&90));
+        // The tail [90, 95) is 0.5 s: not shorter than half the spacing, so it stays.
+        assert_eq!(cuts.clone().without_short_tail().cuts().last(), Some(&90));
+        let cuts = CandidateCuts::regular(93, 0.1, 1.0).unwrap();
+        assert_eq!(cuts.without_short_tail().cuts().last(), Some(&80));
+    }
+
     #[test]
     fn cache_returns_the_direct_value() {
         let t = line_table(10);
@@ -368,8 +589,9 @@ mod tests {
         for a in &s {
             for b in &s {
                 let direct = segment_distance(&t, a, b);
-                assert_eq!(cache.distance(&t, a, b).to_bits(), direct.to_bits());
-                assert_eq!(cache.distance(&t, a, b).to_bits(), direct.to_bits());
+                let cached = || cache.get_or(a, b, || segment_distance(&t, a, b));
+                assert_eq!(cached().to_bits(), direct.to_bits());
+                assert_eq!(cached().to_bits(), direct.to_bits());
             }
         }
     }

@@ -52,6 +52,34 @@ pub struct SweepPoint {
     pub k: usize,
     /// The best fitness over the runs at this K.
     pub best_fitness: f64,
+    /// The silhouette of that run's clustering.
+    pub silhouette: f64,
+    /// That run's compression `R`.
+    pub compression: f64,
+    /// That run's reconstruction error `E'`.
+    pub reconstruction_error: f64,
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn l_method_finds_the_corner_of_two_lines() {
+        // Steep until x = 4, flat after: the knee is at index 2 (x = 4).
+        let xs = [2.0, 3.0, 4.0, 5.0, 6.0, 7.0, 8.0];
+        let ys = [10.0, 7.0, 4.0, 3.8, 3.6, 3.4, 3.2];
+        assert_eq!(l_method_knee(&xs, &ys), Some(2));
+        assert_eq!(l_method_knee(&xs[..3], &ys[..3]), None);
+    }
+
+    #[test]
+    fn run_seeds_do_not_depend_on_the_range() {
+        assert_eq!(run_seed(1, 8, 0), run_seed(1, 8, 0));
+        assert_ne!(run_seed(1, 8, 0), run_seed(1, 9, 0));
+        assert_ne!(run_seed(1, 8, 0), run_seed(1, 8, 1));
+        assert_ne!(run_seed(1, 8, 0), run_seed(2, 8, 0));
+    }
 }
 
 /// The outcome of a sweep: the best run of every K and the chosen one.
@@ -59,8 +87,10 @@ pub struct SweepPoint {
 pub struct SweepResult {
     /// The best run at each K, in increasing K.
     pub best_per_k: Vec<RunResult>,
-    /// Index into `best_per_k` of the chosen K (highest fitness, ties to the smaller K).
+    /// Index into `best_per_k` of the chosen K (highest score, ties to the smaller K).
     pub chosen: usize,
+    /// How it was chosen.
+    pub select: KSelection,
 }
 
 impl SweepResult {
@@ -76,18 +106,43 @@ impl SweepResult {
             .map(|r| SweepPoint {
                 k: r.k,
                 best_fitness: r.best.fitness,
+                silhouette: r.best.silhouette,
+                compression: r.best.compression,
+                reconstruction_error: r.best.reconstruction_error,
             })
             .collect()
     }
 
-    fn from_runs(best_per_k: Vec<RunResult>) -> Self {
+    fn from_runs(best_per_k: Vec<RunResult>, select: KSelection) -> Self {
+        if select == KSelection::Knee {
+            let ks: Vec<f64> = best_per_k.iter().map(|r| r.k as f64).collect();
+            let errors: Vec<f64> = best_per_k
+                .iter()
+                .map(|r| r.best.reconstruction_error)
+                .collect();
+            if let Some(chosen) = l_method_knee(&ks, &errors) {
+                return Self {
+                    best_per_k,
+                    chosen,
+                    select,
+                };
+            }
+        }
+        let score = |r: &RunResult| match select {
+            KSelection::Fitness | KSelection::Knee => r.best.fitness,
+            KSelection::Silhouette => r.best.silhouette,
+        };
         let mut chosen = 0;
         for (i, r) in best_per_k.iter().enumerate() {
-            if r.best.fitness > best_per_k[chosen].best.fitness {
+            if score(r) > score(&best_per_k[chosen]) {
                 chosen = i;
             }
         }
-        Self { best_per_k, chosen }
+        Self {
+            best_per_k,
+            chosen,
+            select,
+        }
     }
 }
 
@@ -102,6 +157,55 @@ pub struct SweepProgress {
     pub report: GenerationReport,
 }
 
+/// How the sweep chooses K from its runs.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "kebab-case")]
+pub enum KSelection {
+    /// The highest fitness (section 6 of the paper).
+    #[default]
+    Fitness,
+    /// The highest medoid silhouette of the best run at each K (Kaufman and Rousseeuw's criterion
+    /// for K-medoids), which compares clusterings with different K on one scale.
+    Silhouette,
+    /// The knee of the reconstruction error `E'` against K, found by the L-method of Salvador and
+    /// Chan (2004): the K that splits the curve into the two straight lines fitting it best. Past
+    /// the knee another class only splits a movement; before it, classes still merge movements.
+    /// Needs at least four K; with fewer it falls back to [`KSelection::Fitness`].
+    Knee,
+}
+
+/// The knee of a curve by the L-method: the index `c` (not the first or last) minimising
+/// `|left| rmse(left) + |right| rmse(right)` of straight-line fits to points `0..=c` and `c..`.
+/// Ties go to the smaller index. `None` for fewer than four points.
+pub fn l_method_knee(xs: &[f64], ys: &[f64]) -> Option<usize> {
+    let n = xs.len().min(ys.len());
+    if n < 4 {
+        return None;
+    }
+    let fit = |x: &[f64], y: &[f64]| -> f64 {
+        let m = x.len() as f64;
+        let (mx, my) = (x.iter().sum::<f64>() / m, y.iter().sum::<f64>() / m);
+        let sxx: f64 = x.iter().map(|a| (a - mx).powi(2)).sum();
+        let sxy: f64 = x.iter().zip(y).map(|(a, b)| (a - mx) * (b - my)).sum();
+        let slope = if sxx > 0.0 { sxy / sxx } else { 0.0 };
+        let sse: f64 = x
+            .iter()
+            .zip(y)
+            .map(|(a, b)| (my + slope * (a - mx) - b).powi(2))
+            .sum();
+        (sse / m).sqrt()
+    };
+    let mut best: Option<(f64, usize)> = None;
+    for c in 1..n - 1 {
+        let total =
+            (c + 1) as f64 * fit(&xs[..=c], &ys[..=c]) + (n - c) as f64 * fit(&xs[c..n], &ys[c..n]);
+        if best.is_none_or(|(b, _)| total < b) {
+            best = Some((total, c));
+        }
+    }
+    best.map(|(_, c)| c)
+}
+
 /// What a sweep runs: which K, how many seeded runs each, under which seed.
 #[derive(Clone, Debug, PartialEq)]
 pub struct SweepPlan {
@@ -111,6 +215,8 @@ pub struct SweepPlan {
     pub runs_per_k: usize,
     /// The user's seed; each run's seed is [`run_seed`] of it.
     pub seed: u64,
+    /// How K is chosen.
+    pub select: KSelection,
 }
 
 /// Runs the GA `runs_per_k` times for every K of the plan and chooses K. `template` gives every
@@ -127,6 +233,7 @@ pub fn sweep(
         ks,
         runs_per_k,
         seed,
+        select,
     } = plan;
     let (runs_per_k, seed) = (*runs_per_k, *seed);
     for &k in ks {
@@ -166,7 +273,7 @@ pub fn sweep(
         }
         best_per_k.extend(best);
     }
-    Ok(SweepResult::from_runs(best_per_k))
+    Ok(SweepResult::from_runs(best_per_k, *select))
 }
 
 /// The two-phase baseline: take every candidate cut, cluster the resulting uniform segments with
@@ -175,6 +282,7 @@ pub fn uniform_baseline(
     problem: &Problem,
     template: FitnessParams,
     ks: &[usize],
+    select: KSelection,
 ) -> Result<SweepResult, GaError> {
     for &k in ks {
         check_fitness(problem, &FitnessParams { k, ..template })?;
@@ -196,5 +304,5 @@ pub fn uniform_baseline(
             }
         })
         .collect();
-    Ok(SweepResult::from_runs(best_per_k))
+    Ok(SweepResult::from_runs(best_per_k, select))
 }
