@@ -170,7 +170,7 @@ struct ClassifyArgs {
     #[arg(long, value_enum)]
     k_select: Option<KSelectArg>,
     /// Drop the last candidate cut when it leaves a tail shorter than half the spacing
-    /// [default: true; --faithful: false].
+    /// [default: false in both modes: measured to make no difference].
     #[arg(long)]
     merge_short_tail: Option<bool>,
     /// Weight of pelvis height differences, per squared leg length.
@@ -296,7 +296,7 @@ impl ClassifyArgs {
                 None => SegmentMetric::Chamfer,
             },
             mirror: self.mirror.unwrap_or(!self.faithful),
-            merge_short_tail: self.merge_short_tail.unwrap_or(!self.faithful),
+            merge_short_tail: self.merge_short_tail.unwrap_or(false),
             ..Default::default()
         };
         p.features.height_weight = self.height_weight;

@@ -152,13 +152,17 @@ fn uniform_baseline_takes_every_cut() {
         vec![5, 6, 7]
     );
     assert_eq!(c.stop_reason, "baseline");
-    // The default mode cuts every half second and folds the 2-frame tail into the last segment:
-    // 40 segments of 0.5 s and one slightly longer.
-    let c = classify(
-        &capture,
-        &["--baseline", "uniform", "--k", "5"],
-        &dir.join("d.json"),
-    );
+    // The default mode cuts every half second; asked to, it folds the 2-frame tail into the last
+    // segment: 40 segments of 0.5 s and one slightly longer.
+    let args = [
+        "--baseline",
+        "uniform",
+        "--k",
+        "5",
+        "--merge-short-tail",
+        "true",
+    ];
+    let c = classify(&capture, &args, &dir.join("d.json"));
     assert_eq!(c.segments.len(), 41);
     assert!(
         c.segments[..40]
@@ -184,6 +188,7 @@ fn modes_echo_their_settings() {
     assert_eq!(p["k_select"], "knee");
     assert_eq!(p["cut_every_secs"], 0.5);
     assert_eq!(p["features"]["velocity_weight"], 0.0);
+    assert_eq!(p["merge_short_tail"], false);
     let mut args = short.to_vec();
     args.push("--faithful");
     let faithful = classify(&capture, &args, &dir.join("f.json"));
@@ -253,11 +258,11 @@ fn bad_input_gets_a_clear_error() {
     let out = run(bin()
         .arg("classify")
         .arg(&capture)
-        .args(["--k", "42", "--quiet"]));
+        .args(["--k", "43", "--quiet"]));
     assert!(!out.status.success());
     let err = String::from_utf8_lossy(&out.stderr);
     assert!(
-        err.contains("K = 42") && err.contains("at most 41"),
+        err.contains("K = 43") && err.contains("at most 42"),
         "{err}"
     );
 

@@ -150,20 +150,33 @@ impl DistanceTable {
     /// [`DistanceTable::build_reference`] to the last bit, because the kernel is symmetric to the
     /// last bit (every term is a square of a difference, added in a fixed order).
     pub fn build_parallel(features: &PoseFeatures) -> Self {
-        let kernel = RowKernel::new(features);
-        let n = features.frames;
+        Self::build_between(features, features)
+    }
+
+    /// The table of distances from the frames of `a` to the frames of `b`, for a `b` such that
+    /// `d(a_i, b_j) = d(a_j, b_i)`, as when `b` is the mirror image of `a`: each unordered pair is
+    /// computed once, in parallel, with `i <= j`, and mirrored. (The diagonal is computed too:
+    /// a pose and its mirror image are not at distance zero.)
+    pub fn build_between(a: &PoseFeatures, b: &PoseFeatures) -> Self {
+        let (ka, kb) = (RowKernel::new(a), RowKernel::new(b));
+        let same = std::ptr::eq(a, b);
+        let n = a.frames;
         let mut values = vec![0f32; n * n];
         values
             .par_chunks_mut(n.max(1))
             .enumerate()
-            .for_each(|(a, row)| kernel.fill_row(a, a + 1, row));
+            .for_each(|(i, row)| {
+                // A table of a against itself has a zero diagonal; skip computing it.
+                let from = if same { i + 1 } else { i };
+                ka.fill_row_against(&kb, i, from, row);
+            });
         // Mirror the upper triangle in blocks, so both sides stay in cache.
         const BLOCK: usize = 64;
         for ab in (0..n).step_by(BLOCK) {
             for bb in (ab..n).step_by(BLOCK) {
-                for a in ab..(ab + BLOCK).min(n) {
-                    for b in bb.max(a + 1)..(bb + BLOCK).min(n) {
-                        values[b * n + a] = values[a * n + b];
+                for i in ab..(ab + BLOCK).min(n) {
+                    for j in bb.max(i + 1)..(bb + BLOCK).min(n) {
+                        values[j * n + i] = values[i * n + j];
                     }
                 }
             }
@@ -183,7 +196,7 @@ impl DistanceTable {
         valid.then(|| Self::wrap(frames, values))
     }
 
-    fn wrap(frames: usize, values: Vec<f32>) -> Self {
+    pub(crate) fn wrap(frames: usize, values: Vec<f32>) -> Self {
         let d_max = values.iter().fold(0f32, |m, &v| m.max(v)) as f64;
         Self {
             frames,

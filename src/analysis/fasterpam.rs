@@ -183,33 +183,7 @@ fn finish(
     d: &impl Fn(usize, usize) -> f64,
     iterations: usize,
 ) -> Clustering {
-    let mut own = vec![None; n];
-    for (c, &m) in medoids.iter().enumerate() {
-        own[m] = Some(c);
-    }
-    let mut cost = 0.0;
-    let assignment = (0..n)
-        .map(|i| {
-            if let Some(c) = own[i] {
-                return c;
-            }
-            let mut best = (f64::INFINITY, 0);
-            for (c, &m) in medoids.iter().enumerate() {
-                let dist = d(i, m);
-                if dist < best.0 {
-                    best = (dist, c);
-                }
-            }
-            cost += d(i, medoids[best.1]);
-            best.1
-        })
-        .collect();
-    Clustering {
-        medoids,
-        assignment,
-        cost,
-        iterations,
-    }
+    super::kmedoids::clustering_for(medoids, n, d, iterations)
 }
 
 /// The nearest and second-nearest medoid of one item, as cluster indices.

@@ -157,25 +157,41 @@ impl Problem {
     /// Clusters and scores a segmentation given as segments.
     pub fn evaluate_segments(&self, segments: Vec<Segment>, params: &FitnessParams) -> Evaluation {
         let n = segments.len();
-        let clustering = match self.engine {
-            Engine::Reference => {
-                let d = |i: usize, j: usize| self.segment_distance(&segments[i], &segments[j]);
-                kmedoids::cluster(params.kmedoids, n, params.k, &d)
-            }
-            Engine::Fast => {
+        match (self.engine, &self.cache) {
+            (Engine::Fast, Some(cache)) => {
                 // One matrix per evaluation, filled from the shared cache.
+                let slots = cache.slots(&segments);
                 let mut m = vec![0.0; n * n];
                 for i in 0..n {
                     for j in i + 1..n {
-                        let v = self.segment_distance(&segments[i], &segments[j]);
+                        let (a, b) = (&segments[i], &segments[j]);
+                        let v = cache.get_slotted((a, slots[i]), (b, slots[j]), || {
+                            self.direct_distance(a, b)
+                        });
                         m[i * n + j] = v;
                         m[j * n + i] = v;
                     }
                 }
-                let d = |i: usize, j: usize| m[i * n + j];
-                kmedoids::cluster(params.kmedoids, n, params.k, &d)
+                self.score(segments, params, &|i, j| m[i * n + j])
             }
-        };
+            _ => {
+                // The reference engine computes every distance where it is needed.
+                let own = segments.clone();
+                let direct = |i: usize, j: usize| self.direct_distance(&own[i], &own[j]);
+                self.score(segments, params, &direct)
+            }
+        }
+    }
+
+    /// Clusters the segments with the distance `d` between segment indices, then scores them.
+    fn score(
+        &self,
+        segments: Vec<Segment>,
+        params: &FitnessParams,
+        d: &impl Fn(usize, usize) -> f64,
+    ) -> Evaluation {
+        let n = segments.len();
+        let clustering = kmedoids::cluster(params.kmedoids, n, params.k, d);
         let frames = self.cuts.frames() as f64;
         let floor = match params.objective {
             Objective::Paper => 0.0,
@@ -190,19 +206,19 @@ impl Problem {
         let d_max = self.table.d_max();
         let mut weighted = 0.0;
         for (i, s) in segments.iter().enumerate() {
-            let medoid = &segments[clustering.medoids[clustering.assignment[i]]];
-            weighted += s.len_frames() as f64 / frames * self.segment_distance(s, medoid);
+            let medoid = clustering.medoids[clustering.assignment[i]];
+            weighted += s.len_frames() as f64 / frames * d(i, medoid);
         }
         let reconstruction_error = if d_max > 0.0 { weighted / d_max } else { 0.0 };
         let mut silhouette = 0.0;
         if clustering.medoids.len() > 1 {
             for (i, s) in segments.iter().enumerate() {
                 let own = clustering.assignment[i];
-                let a = self.segment_distance(s, &segments[clustering.medoids[own]]);
+                let a = d(i, clustering.medoids[own]);
                 let mut b = f64::INFINITY;
                 for (c, &m) in clustering.medoids.iter().enumerate() {
                     if c != own {
-                        b = b.min(self.segment_distance(s, &segments[m]));
+                        b = b.min(d(i, m));
                     }
                 }
                 let width = a.max(b);

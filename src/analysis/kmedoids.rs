@@ -79,6 +79,19 @@ pub fn paper(n: usize, k: usize, d: &impl Fn(usize, usize) -> f64) -> Clustering
             *medoid = best.1;
         }
     }
+    debug_assert_eq!(assignment, assign(n, &medoids, d));
+    clustering_for(medoids, n, d, iterations)
+}
+
+/// The clustering of `n` items by `medoids`: each item's nearest medoid (ties to the lower
+/// cluster, medoids in their own) and the Eq. 2 cost.
+pub(crate) fn clustering_for(
+    medoids: Vec<usize>,
+    n: usize,
+    d: &impl Fn(usize, usize) -> f64,
+    iterations: usize,
+) -> Clustering {
+    let assignment = assign(n, &medoids, d);
     let cost = (0..n).map(|i| d(i, medoids[assignment[i]])).sum();
     Clustering {
         medoids,

@@ -23,7 +23,6 @@ use thiserror::Error;
 
 use crate::motion::Motion;
 use distance::DistanceTable;
-use distance::RowKernel;
 use features::{FeatureError, FeatureParams, PoseFeatures};
 use fitness::{Engine, Problem, SegmentMetric};
 use segments::{CandidateCuts, CellMins, CutsError};
@@ -188,10 +187,8 @@ fn prepare_here(motion: &Motion, params: &AnalysisParams) -> Result<Prepared, An
     if params.segment_metric == SegmentMetric::Chamfer {
         let started = Instant::now();
         let cells = if params.mirror {
-            let mirrored = features.mirrored(motion)?;
-            let (plain, mirror) = (RowKernel::new(&features), RowKernel::new(&mirrored));
-            let row = move |a: usize, out: &mut [f32]| plain.fill_row_against(&mirror, a, 0, out);
-            CellMins::new(&problem.table, &problem.cuts, Some(&row))
+            let mirrored = DistanceTable::build_between(&features, &features.mirrored(motion)?);
+            CellMins::new(&problem.table, &problem.cuts, Some(&mirrored))
         } else {
             CellMins::new(&problem.table, &problem.cuts, None)
         };

@@ -221,9 +221,6 @@ pub fn segment_distance(table: &DistanceTable, a: &Segment, b: &Segment) -> f64 
     sum / l as f64
 }
 
-/// Writes `d(a, mirror(b))` into `row[b]` for every frame `b`, given `a`.
-pub type MirrorRow<'a> = dyn Fn(usize, &mut [f32]) + Sync + 'a;
-
 /// For every analysis frame and every cell between consecutive candidate boundaries, the least
 /// pose distance from the frame to any frame of the cell; optionally also to the mirrored frames.
 /// Segments are unions of cells, so these minima give the set distance below exactly. A sparse
@@ -266,12 +263,12 @@ fn sparse_layers(mut layer0: Vec<f32>, frames: usize, cells: usize) -> Vec<f32> 
 }
 
 impl CellMins {
-    /// Builds the minima from the table, and from mirrored rows when `mirror_row(a, row)` is given
-    /// (it must write `d(a, mirror(b))` for every `b`).
+    /// Builds the minima from the table, and from the mirrored table (`d(a, mirror(b))` at
+    /// `(a, b)`) when it is given.
     pub fn new(
         table: &DistanceTable,
         cuts: &CandidateCuts,
-        mirror_row: Option<&MirrorRow<'_>>,
+        mirror: Option<&DistanceTable>,
     ) -> Self {
         use rayon::prelude::*;
         let n = table.frames();
@@ -288,21 +285,19 @@ impl CellMins {
         mins.par_chunks_mut(cells.max(1))
             .enumerate()
             .for_each(|(a, out)| reduce(table.row(a), out));
-        let mirror_mins = mirror_row.map(|mirror_row| {
+        let layer0 = |table: &DistanceTable| {
             let mut mins = vec![0f32; n * cells];
-            mins.par_chunks_mut(cells.max(1)).enumerate().for_each_init(
-                || vec![0f32; n],
-                |row, (a, out)| {
-                    mirror_row(a, row);
-                    reduce(row, out);
-                },
-            );
+            mins.par_chunks_mut(cells.max(1))
+                .enumerate()
+                .for_each(|(a, out)| reduce(table.row(a), out));
             sparse_layers(mins, n, cells)
-        });
+        };
+        let mins = layer0(table);
+        let mirror_mins = mirror.map(layer0);
         Self {
             cells,
             frames: n,
-            mins: sparse_layers(mins, n, cells),
+            mins,
             mirror_mins,
         }
     }
@@ -342,39 +337,96 @@ impl CellMins {
     }
 }
 
-/// The most entries the dense cache may hold (8 bytes each: 128 MiB).
+/// The most pair slots the dense part of the cache may hold (8 bytes each: 128 MiB).
 const DENSE_CACHE_LIMIT: usize = 1 << 24;
 
-/// A cache of segment distances for every pair of segments that candidate cuts can make, shared by
+/// A cache of segment distances for the pairs of segments that candidate cuts can make, shared by
 /// all threads and all GA runs on the same capture. Values are computed on first use by the same
 /// function a direct computation calls, so a cached value is the very number it gives.
+///
+/// Each segment gets a *slot*. When every possible segment fits (short captures), its slot is
+/// computed from its boundaries; otherwise slots are handed out as segments are first seen, up to
+/// a capacity. Pairs of slotted segments live in a dense triangular array of atomics; pairs with
+/// an unslotted segment go to a hashed overflow. Where a value is stored never changes what it is.
 pub struct SegmentCache {
     segments: usize,
-    store: Store,
+    index: SlotIndex,
+    dense: Vec<AtomicU64>,
+    overflow: Vec<Mutex<HashMap<u64, f64, BuildMix>>>,
 }
 
-enum Store {
-    /// One slot per unordered pair; `EMPTY` marks a slot not yet computed.
-    Dense(Vec<AtomicU64>),
-    /// For captures with too many candidate segments for a dense array.
-    Sharded(Vec<Mutex<HashMap<u64, f64>>>),
+enum SlotIndex {
+    /// Slot = the segment's own index among all possible segments.
+    Arithmetic,
+    /// Slots handed out in order of first sight, up to `capacity`.
+    Assigned {
+        ids: std::sync::RwLock<HashMap<u64, u32, BuildMix>>,
+        capacity: usize,
+    },
 }
 
-/// A NaN bit pattern that Eq. 1 never produces, marking an empty dense slot.
+/// A cheap hasher for the cache's integer keys (a multiply and a rotate, as in FxHash): the keys
+/// are indices the cache makes itself, so no defence against crafted collisions is needed.
+#[derive(Clone, Copy, Default)]
+struct BuildMix;
+
+struct Mix(u64);
+
+impl std::hash::BuildHasher for BuildMix {
+    type Hasher = Mix;
+    fn build_hasher(&self) -> Mix {
+        Mix(0)
+    }
+}
+
+impl std::hash::Hasher for Mix {
+    fn finish(&self) -> u64 {
+        self.0
+    }
+    fn write(&mut self, bytes: &[u8]) {
+        for &b in bytes {
+            self.write_u64(b as u64);
+        }
+    }
+    fn write_u64(&mut self, v: u64) {
+        self.0 = (self.0.rotate_left(5) ^ v).wrapping_mul(0x517C_C1B7_2722_0A95);
+    }
+}
+
+/// Shards of the hashed overflow: enough that two threads rarely meet on one lock.
+const SHARDS: usize = 256;
+
+/// A NaN bit pattern that no segment distance produces, marking an empty dense slot.
 const EMPTY: u64 = u64::MAX;
+
+fn triangle(i: usize, j: usize) -> usize {
+    let (i, j) = if i <= j { (i, j) } else { (j, i) };
+    j * (j + 1) / 2 + i
+}
 
 impl SegmentCache {
     /// A cache for the segments of `cuts`.
     pub fn new(cuts: &CandidateCuts) -> Self {
         let n = cuts.max_segments();
         let segments = n * (n + 1) / 2;
-        let pairs = segments.saturating_mul(segments + 1) / 2;
-        let store = if pairs <= DENSE_CACHE_LIMIT {
-            Store::Dense((0..pairs).map(|_| AtomicU64::new(EMPTY)).collect())
+        let (index, slots) = if segments.saturating_mul(segments + 1) / 2 <= DENSE_CACHE_LIMIT {
+            (SlotIndex::Arithmetic, segments)
         } else {
-            Store::Sharded((0..64).map(|_| Mutex::new(HashMap::new())).collect())
+            // The most slots whose pairs fit the dense limit.
+            let capacity = ((2.0 * DENSE_CACHE_LIMIT as f64).sqrt() as usize).saturating_sub(1);
+            let ids = std::sync::RwLock::new(HashMap::with_hasher(BuildMix));
+            (SlotIndex::Assigned { ids, capacity }, capacity)
         };
-        Self { segments, store }
+        Self {
+            segments,
+            index,
+            dense: (0..slots * (slots + 1) / 2)
+                .map(|_| AtomicU64::new(EMPTY))
+                .collect(),
+            overflow: (0..SHARDS)
+                .map(|_| Mutex::new(HashMap::with_hasher(BuildMix)))
+                .collect(),
+        }
     }
 
     /// How many distinct segments candidate cuts can make.
@@ -387,44 +439,87 @@ impl SegmentCache {
         b * (b - 1) / 2 + a
     }
 
-    /// The distance of two segments from the cache, or computed by `compute` and stored. The
-    /// cache serves one segment distance only: every call must pass the same function.
-    pub fn get_or(&self, a: &Segment, b: &Segment, compute: impl FnOnce() -> f64) -> f64 {
-        let (i, j) = {
-            let (i, j) = (Self::segment_id(a), Self::segment_id(b));
-            if i <= j { (i, j) } else { (j, i) }
-        };
-        if i == j {
+    /// The slot of each segment (`None` when the slots are all taken).
+    pub fn slots(&self, segments: &[Segment]) -> Vec<Option<u32>> {
+        match &self.index {
+            SlotIndex::Arithmetic => segments
+                .iter()
+                .map(|s| Some(Self::segment_id(s) as u32))
+                .collect(),
+            SlotIndex::Assigned { ids, capacity } => segments
+                .iter()
+                .map(|s| {
+                    let key = Self::segment_id(s) as u64;
+                    if let Some(&id) = read(ids).get(&key) {
+                        return Some(id);
+                    }
+                    let mut ids = write(ids);
+                    let next = ids.len();
+                    if let Some(&id) = ids.get(&key) {
+                        Some(id)
+                    } else if next < *capacity {
+                        ids.insert(key, next as u32);
+                        Some(next as u32)
+                    } else {
+                        None
+                    }
+                })
+                .collect(),
+        }
+    }
+
+    /// The distance of two segments with the given slots, from the cache or computed by `compute`
+    /// and stored. The cache serves one segment distance only: every call must pass the same
+    /// function.
+    pub fn get_slotted(
+        &self,
+        (a, slot_a): (&Segment, Option<u32>),
+        (b, slot_b): (&Segment, Option<u32>),
+        compute: impl FnOnce() -> f64,
+    ) -> f64 {
+        let (ia, ib) = (Self::segment_id(a), Self::segment_id(b));
+        if ia == ib {
             return 0.0;
         }
-        let pair = j * (j + 1) / 2 + i;
-        match &self.store {
-            Store::Dense(slots) => {
-                let slot = &slots[pair];
-                let bits = slot.load(Ordering::Relaxed);
-                if bits != EMPTY {
-                    return f64::from_bits(bits);
-                }
-                let d = compute();
-                // Two threads may both compute a missing value; they store the same number.
-                slot.store(d.to_bits(), Ordering::Relaxed);
-                d
+        if let (Some(sa), Some(sb)) = (slot_a, slot_b) {
+            let slot = &self.dense[triangle(sa as usize, sb as usize)];
+            let bits = slot.load(Ordering::Relaxed);
+            if bits != EMPTY {
+                return f64::from_bits(bits);
             }
-            Store::Sharded(shards) => {
-                let key = pair as u64;
-                let shard = &shards[(key.wrapping_mul(0x9E37_79B9_7F4A_7C15) >> 58) as usize];
-                if let Some(&d) = lock(shard).get(&key) {
-                    return d;
-                }
-                let d = compute();
-                lock(shard).insert(key, d);
-                d
-            }
+            let d = compute();
+            // Two threads may both compute a missing value; they store the same number.
+            slot.store(d.to_bits(), Ordering::Relaxed);
+            return d;
         }
+        let key = triangle(ia, ib) as u64;
+        let shard =
+            &self.overflow[(key.wrapping_mul(0x9E37_79B9_7F4A_7C15) >> 56) as usize % SHARDS];
+        if let Some(&d) = lock(shard).get(&key) {
+            return d;
+        }
+        let d = compute();
+        lock(shard).insert(key, d);
+        d
+    }
+
+    /// The distance of two segments, from the cache or computed by `compute` and stored.
+    pub fn get_or(&self, a: &Segment, b: &Segment, compute: impl FnOnce() -> f64) -> f64 {
+        let slots = self.slots(&[*a, *b]);
+        self.get_slotted((a, slots[0]), (b, slots[1]), compute)
     }
 }
 
-/// Locks a shard; a poisoned lock still holds valid numbers, so it is used as it is.
+fn read<T>(l: &std::sync::RwLock<T>) -> std::sync::RwLockReadGuard<'_, T> {
+    l.read().unwrap_or_else(|e| e.into_inner())
+}
+
+fn write<T>(l: &std::sync::RwLock<T>) -> std::sync::RwLockWriteGuard<'_, T> {
+    l.write().unwrap_or_else(|e| e.into_inner())
+}
+
+/// Locks a shard; a poisoned lock still holds valid numbers, so it is used as it is (likewise
+/// for `read` and `write`).
 fn lock<T>(m: &Mutex<T>) -> std::sync::MutexGuard<'_, T> {
     m.lock().unwrap_or_else(|e| e.into_inner())
 }
@@ -535,9 +630,10 @@ mod tests {
             }
         }
         let table = DistanceTable::from_values(n, plain.clone()).unwrap();
+        // A mirrored table has no zero diagonal, so it is built without that check.
+        let mirrored = DistanceTable::wrap(n, mirror.clone());
         let cuts = CandidateCuts::at_frames(n, vec![3, 4, 9, 12, 17, 20]);
-        let row = |a: usize, out: &mut [f32]| out.copy_from_slice(&mirror[a * n..(a + 1) * n]);
-        let with_mirror = CellMins::new(&table, &cuts, Some(&row));
+        let with_mirror = CellMins::new(&table, &cuts, Some(&mirrored));
         let without = CellMins::new(&table, &cuts, None);
         let all = cuts.decode(&Genome::all_cuts(cuts.bits()));
         // Every segment the cuts can make: from boundary i to boundary j.
