@@ -10,7 +10,7 @@ use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use repertoire::analysis::distance::DistanceTable;
 use repertoire::analysis::features::{FeatureParams, PoseFeatures};
-use repertoire::analysis::fitness::{Engine, FitnessParams, Objective};
+use repertoire::analysis::fitness::{Engine, FitnessParams, Objective, SegmentMetric};
 use repertoire::analysis::ga::{Ga, GaParams, repair};
 use repertoire::analysis::kmedoids::KMedoidsMethod;
 use repertoire::analysis::segments::Genome;
@@ -32,6 +32,33 @@ fn fitness(k: usize) -> FitnessParams {
         kmedoids: KMedoidsMethod::Paper,
         objective: Objective::Paper,
         min_medoid_secs: 1.0,
+    }
+}
+
+/// The analysis of a mode: the paper's (`faithful`) or the default mode's.
+fn analysis(engine: Engine, default_mode: bool) -> AnalysisParams {
+    let mut p = AnalysisParams {
+        engine,
+        ..Default::default()
+    };
+    if default_mode {
+        p.cut_every_secs = 0.5;
+        p.segment_metric = SegmentMetric::Chamfer;
+        p.mirror = true;
+        p.features.velocity_weight = 0.0;
+    }
+    p
+}
+
+fn fitness_for(k: usize, default_mode: bool) -> FitnessParams {
+    if default_mode {
+        FitnessParams {
+            kmedoids: KMedoidsMethod::FasterPam,
+            objective: Objective::FlooredCompression,
+            ..fitness(k)
+        }
+    } else {
+        fitness(k)
     }
 }
 
@@ -57,12 +84,16 @@ fn table(c: &mut Criterion) {
 fn evaluation(c: &mut Criterion) {
     let motion = capture();
     let mut group = c.benchmark_group("fitness_evaluation");
-    for engine in [Engine::Fast, Engine::Reference] {
-        let params = AnalysisParams {
-            engine,
-            ..Default::default()
-        };
+    for (engine, default_mode) in [
+        (Engine::Fast, false),
+        (Engine::Reference, false),
+        (Engine::Fast, true),
+        (Engine::Reference, true),
+    ] {
+        let mode = if default_mode { "default" } else { "faithful" };
+        let params = analysis(engine, default_mode);
         let prepared = prepare(&motion, &params).unwrap_or_else(|e| panic!("{e}"));
+        let fitness = |k| fitness_for(k, default_mode);
         let mut rng = ChaCha8Rng::seed_from_u64(1);
         let genomes: Vec<Genome> = (0..64)
             .map(|_| {
@@ -80,7 +111,7 @@ fn evaluation(c: &mut Criterion) {
             black_box(prepared.problem.evaluate(g, &fitness(8)));
         }
         let mut i = 0;
-        group.bench_function(format!("{engine:?}_k8_30fps").to_lowercase(), |b| {
+        group.bench_function(format!("{mode}_{engine:?}_k8_30fps").to_lowercase(), |b| {
             b.iter(|| {
                 i = (i + 1) % genomes.len();
                 black_box(prepared.problem.evaluate(&genomes[i], &fitness(8)))
@@ -94,19 +125,23 @@ fn generation(c: &mut Criterion) {
     let motion = capture();
     let mut group = c.benchmark_group("ga_generation");
     group.sample_size(10);
-    for engine in [Engine::Fast, Engine::Reference] {
-        let params = AnalysisParams {
-            engine,
-            ..Default::default()
-        };
+    for (engine, default_mode) in [
+        (Engine::Fast, false),
+        (Engine::Reference, false),
+        (Engine::Fast, true),
+        (Engine::Reference, true),
+    ] {
+        let mode = if default_mode { "default" } else { "faithful" };
+        let params = analysis(engine, default_mode);
         let prepared = prepare(&motion, &params).unwrap_or_else(|e| panic!("{e}"));
+        let fitness = |k| fitness_for(k, default_mode);
         let ga_params = GaParams {
             generations: 500,
             patience: None,
             ..GaParams::default()
         };
         // Early generations: the population is still diverse, the costliest part of a run.
-        group.bench_function(format!("{engine:?}_k8_30fps").to_lowercase(), |b| {
+        group.bench_function(format!("{mode}_{engine:?}_k8_30fps").to_lowercase(), |b| {
             b.iter_batched(
                 || {
                     Ga::new(&prepared.problem, fitness(8), ga_params.clone(), 1)
