@@ -445,8 +445,9 @@ fn classify(args: &ClassifyArgs) -> Result<()> {
             let ga = args.ga_params();
             let total = (ks.len() * args.runs_per_k.max(1) * ga.generations) as u64;
             let bar = progress_bar(args.quiet, total);
-            let mut done_before = 0u64;
-            let mut current = (0usize, 0usize);
+            // Each run owns G generations of the bar, whether or not it stops early.
+            let mut runs_started = 0u64;
+            let mut current = None;
             let result = sweep::sweep(
                 &prepared.problem,
                 template,
@@ -458,14 +459,11 @@ fn classify(args: &ClassifyArgs) -> Result<()> {
                     select: args.k_select(),
                 },
                 |p: SweepProgress| {
-                    if (p.k, p.run) != current {
-                        // A run that stopped early leaves its remaining generations unspent.
-                        done_before = done_before
-                            .max(bar.position())
-                            .div_ceil(ga.generations as u64)
-                            * ga.generations as u64;
-                        current = (p.k, p.run);
+                    if current != Some((p.k, p.run)) {
+                        current = Some((p.k, p.run));
+                        runs_started += 1;
                     }
+                    let done_before = (runs_started - 1) * ga.generations as u64;
                     bar.set_position(done_before + p.report.generation as u64);
                     bar.set_message(format!("K={} best F={:.4}", p.k, p.report.best_fitness));
                 },
