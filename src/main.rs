@@ -536,9 +536,20 @@ fn print_summary(c: &Classification, distinct: usize) {
         let curve: Vec<String> = c
             .sweep
             .iter()
-            .map(|p| format!("{}:{:.3}/{:.3}", p.k, p.best_fitness, p.silhouette))
+            .map(|p| {
+                format!(
+                    "{}:{:.3}/{:.4}",
+                    p.k, p.best_fitness, p.reconstruction_error
+                )
+            })
             .collect();
-        say!("sweep (K:F/silhouette): {}", curve.join(" "));
+        say!("sweep (K:F/E'): {}", curve.join(" "));
+        let how = match c.params["k_select"].as_str() {
+            Some("knee") => "the knee of E' against K (L-method)",
+            Some("silhouette") => "the highest silhouette",
+            _ => "the highest F",
+        };
+        say!("K = {} chosen by {how}", c.k);
     }
     for class in &c.classes {
         let secs: f64 = class
