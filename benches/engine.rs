@@ -35,6 +35,14 @@ fn fitness(k: usize) -> FitnessParams {
     }
 }
 
+/// Every engine in both modes (`true` for the default mode).
+const MODES: [(Engine, bool); 4] = [
+    (Engine::Fast, false),
+    (Engine::Reference, false),
+    (Engine::Fast, true),
+    (Engine::Reference, true),
+];
+
 /// The analysis of a mode: the paper's (`faithful`) or the default mode's.
 fn analysis(engine: Engine, default_mode: bool) -> AnalysisParams {
     let mut p = AnalysisParams {
@@ -84,12 +92,7 @@ fn table(c: &mut Criterion) {
 fn evaluation(c: &mut Criterion) {
     let motion = capture();
     let mut group = c.benchmark_group("fitness_evaluation");
-    for (engine, default_mode) in [
-        (Engine::Fast, false),
-        (Engine::Reference, false),
-        (Engine::Fast, true),
-        (Engine::Reference, true),
-    ] {
+    for (engine, default_mode) in MODES {
         let mode = if default_mode { "default" } else { "faithful" };
         let params = analysis(engine, default_mode);
         let prepared = prepare(&motion, &params).unwrap_or_else(|e| panic!("{e}"));
@@ -125,12 +128,7 @@ fn generation(c: &mut Criterion) {
     let motion = capture();
     let mut group = c.benchmark_group("ga_generation");
     group.sample_size(10);
-    for (engine, default_mode) in [
-        (Engine::Fast, false),
-        (Engine::Reference, false),
-        (Engine::Fast, true),
-        (Engine::Reference, true),
-    ] {
+    for (engine, default_mode) in MODES {
         let mode = if default_mode { "default" } else { "faithful" };
         let params = analysis(engine, default_mode);
         let prepared = prepare(&motion, &params).unwrap_or_else(|e| panic!("{e}"));
