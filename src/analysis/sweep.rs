@@ -1,5 +1,7 @@
-//! The choice of K (section 6): run the GA for every K in a range, a few seeded runs each, and take
-//! the K whose best run scores highest, keeping the whole score-against-K curve (Figure 3, right).
+//! The choice of K (section 6): run the GA for every K in a range, a few seeded runs each, keep the
+//! best run of each K and the whole score-against-K curve (Figure 3, right), and choose K by the
+//! highest fitness (the paper), the highest silhouette, or the knee of the reconstruction error
+//! ([`KSelection`]).
 //! Also the two-phase baseline the paper argues against: every candidate cut taken, then the same
 //! K-medoids.
 
@@ -209,7 +211,7 @@ pub fn l_method_knee(xs: &[f64], ys: &[f64]) -> Option<usize> {
 /// What a sweep runs: which K, how many seeded runs each, under which seed.
 #[derive(Clone, Debug, PartialEq)]
 pub struct SweepPlan {
-    /// The K values, in the order they run.
+    /// The K values, in the order they run; increasing, for [`KSelection::Knee`] to read a curve.
     pub ks: Vec<usize>,
     /// Seeded GA runs per K; the best is kept. At least 1.
     pub runs_per_k: usize,
