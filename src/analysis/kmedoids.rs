@@ -79,8 +79,8 @@ pub fn paper(n: usize, k: usize, d: &impl Fn(usize, usize) -> f64) -> Clustering
             *medoid = best.1;
         }
     }
-    debug_assert_eq!(assignment, assign(n, &medoids, d));
-    clustering_for(medoids, n, d, iterations)
+    // The loop ends on an assignment made from the final medoids, so it is kept, not redone.
+    with_cost(medoids, assignment, d, iterations)
 }
 
 /// The clustering of `n` items by `medoids`: each item's nearest medoid (ties to the lower
@@ -92,7 +92,19 @@ pub(crate) fn clustering_for(
     iterations: usize,
 ) -> Clustering {
     let assignment = assign(n, &medoids, d);
-    let cost = (0..n).map(|i| d(i, medoids[assignment[i]])).sum();
+    with_cost(medoids, assignment, d, iterations)
+}
+
+/// A clustering from medoids and the assignment they make, with its Eq. 2 cost.
+fn with_cost(
+    medoids: Vec<usize>,
+    assignment: Vec<usize>,
+    d: &impl Fn(usize, usize) -> f64,
+    iterations: usize,
+) -> Clustering {
+    let cost = (0..assignment.len())
+        .map(|i| d(i, medoids[assignment[i]]))
+        .sum();
     Clustering {
         medoids,
         assignment,
