@@ -11,6 +11,7 @@ use indicatif::{ProgressBar, ProgressStyle};
 use repertoire::analysis::fitness::{Engine, FitnessParams, Objective, SegmentMetric};
 use repertoire::analysis::ga::GaParams;
 use repertoire::analysis::kmedoids::KMedoidsMethod;
+use repertoire::analysis::mode::{Mode, RunSettings, clip_ks};
 use repertoire::analysis::scoring::{self, Labels, Scores};
 use repertoire::analysis::sweep::{self, KSelection, SweepPlan, SweepProgress};
 use repertoire::analysis::{self, AnalysisParams};
@@ -278,80 +279,86 @@ impl ClassifyArgs {
     }
 
     fn mode(&self) -> &'static str {
-        if self.faithful { "faithful" } else { "default" }
+        self.base().mode.name()
+    }
+
+    /// The mode's defaults with this command line's common options applied.
+    fn base(&self) -> RunSettings {
+        let mode = if self.faithful {
+            Mode::Faithful
+        } else {
+            Mode::Default
+        };
+        let d = RunSettings::for_mode(mode);
+        RunSettings {
+            k: self.k,
+            k_range: self.k_range.unwrap_or(d.k_range),
+            runs_per_k: self.runs_per_k,
+            omega: self.omega,
+            cut_every_secs: self.cut_every_secs.unwrap_or(d.cut_every_secs),
+            population: self.population,
+            generations: self.generations,
+            elites: self.elites,
+            patience: self.patience,
+            seed: self.seed,
+            analysis_fps: self.analysis_fps,
+            ..d
+        }
     }
 
     fn analysis_params(&self) -> AnalysisParams {
         let mut p = AnalysisParams {
-            analysis_fps: self.analysis_fps,
-            cut_every_secs: self.cut_every_secs(),
             engine: match self.engine {
                 EngineArg::Fast => Engine::Fast,
                 EngineArg::Reference => Engine::Reference,
             },
-            segment_metric: match self.segment_distance {
-                Some(MetricArg::Utw) => SegmentMetric::Utw,
-                Some(MetricArg::Chamfer) => SegmentMetric::Chamfer,
-                None if self.faithful => SegmentMetric::Utw,
-                None => SegmentMetric::Chamfer,
-            },
-            mirror: self.mirror.unwrap_or(!self.faithful),
-            merge_short_tail: self.merge_short_tail.unwrap_or(false),
-            ..Default::default()
+            ..self.base().analysis_params()
         };
+        if let Some(m) = self.segment_distance {
+            p.segment_metric = match m {
+                MetricArg::Utw => SegmentMetric::Utw,
+                MetricArg::Chamfer => SegmentMetric::Chamfer,
+            };
+        }
+        p.mirror = self.mirror.unwrap_or(p.mirror);
+        p.merge_short_tail = self.merge_short_tail.unwrap_or(p.merge_short_tail);
         p.features.height_weight = self.height_weight;
-        p.features.velocity_weight =
-            self.velocity_weight
-                .unwrap_or(if self.faithful { 0.01 } else { 0.0 });
+        p.features.velocity_weight = self.velocity_weight.unwrap_or(p.features.velocity_weight);
         p.features.root_velocity_weight = self.root_velocity_weight;
         p.features.joint_weights = self.joint_weights.iter().cloned().collect();
         p
     }
 
     fn cut_every_secs(&self) -> f64 {
-        self.cut_every_secs
-            .unwrap_or(if self.faithful { 1.0 } else { 0.5 })
+        self.base().cut_every_secs
     }
 
     fn k_range(&self) -> (usize, usize) {
-        self.k_range
-            .unwrap_or(if self.faithful { (5, 20) } else { (2, 20) })
-    }
-
-    fn ks(&self) -> Vec<usize> {
-        match self.k {
-            Some(k) => vec![k],
-            None => (self.k_range().0..=self.k_range().1).collect(),
-        }
+        self.base().k_range
     }
 
     fn ga_params(&self) -> GaParams {
-        GaParams {
-            population: self.population,
-            generations: self.generations,
-            elites: self.elites,
-            patience: (self.patience > 0).then_some(self.patience),
-        }
+        self.base().ga_params()
     }
 
     fn fitness_template(&self) -> FitnessParams {
-        FitnessParams {
-            k: 1,
-            omega: self.omega,
-            kmedoids: match self.kmedoids {
-                Some(KMedoidsArg::Paper) => KMedoidsMethod::Paper,
-                Some(KMedoidsArg::FasterPam) => KMedoidsMethod::FasterPam,
-                None if self.faithful => KMedoidsMethod::Paper,
-                None => KMedoidsMethod::FasterPam,
-            },
-            objective: match self.objective {
-                Some(ObjectiveArg::Paper) => Objective::Paper,
-                Some(ObjectiveArg::Floored) => Objective::FlooredCompression,
-                None if self.faithful => Objective::Paper,
-                None => Objective::FlooredCompression,
-            },
+        let mut t = FitnessParams {
             min_medoid_secs: self.min_medoid_secs,
+            ..self.base().fitness_template()
+        };
+        if let Some(m) = self.kmedoids {
+            t.kmedoids = match m {
+                KMedoidsArg::Paper => KMedoidsMethod::Paper,
+                KMedoidsArg::FasterPam => KMedoidsMethod::FasterPam,
+            };
         }
+        if let Some(o) = self.objective {
+            t.objective = match o {
+                ObjectiveArg::Paper => Objective::Paper,
+                ObjectiveArg::Floored => Objective::FlooredCompression,
+            };
+        }
+        t
     }
 
     fn k_select(&self) -> KSelection {
@@ -359,8 +366,7 @@ impl ClassifyArgs {
             Some(KSelectArg::Fitness) => KSelection::Fitness,
             Some(KSelectArg::Silhouette) => KSelection::Silhouette,
             Some(KSelectArg::Knee) => KSelection::Knee,
-            None if self.faithful => KSelection::Fitness,
-            None => KSelection::Knee,
+            None => self.base().k_select(),
         }
     }
 
@@ -410,31 +416,13 @@ fn classify(args: &ClassifyArgs) -> Result<()> {
     timings.push(("features", prepared.features_time));
     timings.push(("distance table", prepared.table_time));
 
-    let ks = args.ks();
     let max_k = prepared.problem.cuts.max_segments();
     // A sweep is clipped to what the capture can hold; a K the user names is not.
-    let ks: Vec<usize> = if args.k.is_none() && ks.iter().any(|&k| k > max_k) {
-        let clipped: Vec<usize> = ks.iter().copied().filter(|&k| k <= max_k).collect();
-        if clipped.is_empty() {
-            bail!(
-                "{}: the capture allows at most {max_k} segments (one per {} s of candidate \
-                 cuts), fewer than the smallest K of the range {}..{}",
-                args.capture.display(),
-                args.cut_every_secs(),
-                args.k_range().0,
-                args.k_range().1
-            );
-        }
-        eprintln!(
-            "warning: {}: the capture allows at most {max_k} segments, so K is swept over {}..{}",
-            args.capture.display(),
-            clipped[0],
-            max_k
-        );
-        clipped
-    } else {
-        ks
-    };
+    let (ks, warning) = clip_ks(args.k, args.k_range(), max_k, args.cut_every_secs())
+        .with_context(|| args.capture.display().to_string())?;
+    if let Some(w) = warning {
+        eprintln!("warning: {}: {w}", args.capture.display());
+    }
     let template = args.fitness_template();
     let started = Instant::now();
     let result = match args.baseline {

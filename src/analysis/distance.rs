@@ -158,10 +158,24 @@ impl DistanceTable {
     /// computed once, in parallel, with `i <= j`, and mirrored. (The diagonal is computed too:
     /// a pose and its mirror image are not at distance zero.)
     pub fn build_between(a: &PoseFeatures, b: &PoseFeatures) -> Self {
+        Self::build_between_reporting(a, b, &|_| {})
+    }
+
+    /// [`DistanceTable::build_between`], calling `progress` with the fraction of the work done
+    /// (0 to 1) about a hundred times along the way, from the worker threads.
+    pub fn build_between_reporting(
+        a: &PoseFeatures,
+        b: &PoseFeatures,
+        progress: &(dyn Fn(f64) + Sync),
+    ) -> Self {
         let (ka, kb) = (RowKernel::new(a), RowKernel::new(b));
         let same = std::ptr::eq(a, b);
         let n = a.frames;
         let mut values = vec![0f32; n * n];
+        // Row i costs n - i pair distances; report by pairs done, not rows.
+        let total = (n * (n + 1) / 2).max(1);
+        let step = (total / 100).max(1);
+        let done = std::sync::atomic::AtomicUsize::new(0);
         values
             .par_chunks_mut(n.max(1))
             .enumerate()
@@ -169,6 +183,10 @@ impl DistanceTable {
                 // A table of a against itself has a zero diagonal; skip computing it.
                 let from = if same { i + 1 } else { i };
                 ka.fill_row_against(&kb, i, from, row);
+                let before = done.fetch_add(n - i, std::sync::atomic::Ordering::Relaxed);
+                if (before + n - i) / step != before / step {
+                    progress((before + n - i) as f64 / total as f64);
+                }
             });
         // Mirror the upper triangle in blocks, so both sides stay in cache.
         const BLOCK: usize = 64;

@@ -79,6 +79,9 @@ pub enum GaError {
     /// K is zero.
     #[error("K must be at least 1")]
     ZeroClasses,
+    /// A sweep was asked to run no K at all.
+    #[error("the sweep has no K to run")]
+    EmptySweep,
     /// The weight w lies outside (0, 1].
     #[error(
         "w = {0} must lie in (0, 1]: at w = 0 the fitness of a perfect reconstruction is infinite"

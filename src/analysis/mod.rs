@@ -12,6 +12,7 @@ pub mod features;
 pub mod fitness;
 pub mod ga;
 pub mod kmedoids;
+pub mod mode;
 pub mod scoring;
 pub mod segments;
 pub mod sweep;
@@ -136,18 +137,35 @@ pub fn analysis_stride(source_fps: f64, analysis_fps: f64) -> usize {
 /// Features, distance table and candidate cuts for a motion. The reference engine does all of it
 /// on one thread.
 pub fn prepare(motion: &Motion, params: &AnalysisParams) -> Result<Prepared, AnalysisError> {
-    match params.engine {
-        Engine::Fast => prepare_here(motion, params),
+    prepare_reporting(motion, params, &|_| {})
+}
+
+/// [`prepare`], calling `progress` with the fraction done (0 to 1) as the table fills, from any
+/// thread. The fast engine only: the reference engine reports the start and the end.
+pub fn prepare_reporting(
+    motion: &Motion,
+    params: &AnalysisParams,
+    progress: &(dyn Fn(f64) + Sync),
+) -> Result<Prepared, AnalysisError> {
+    progress(0.0);
+    let prepared = match params.engine {
+        Engine::Fast => prepare_here(motion, params, progress),
         Engine::Reference => rayon::ThreadPoolBuilder::new()
             .num_threads(1)
             .thread_name(|i| format!("reference-{i}"))
             .build()
             .map_err(|e| AnalysisError::Threads(e.to_string()))?
-            .install(|| prepare_here(motion, params)),
-    }
+            .install(|| prepare_here(motion, params, &|_| {})),
+    }?;
+    progress(1.0);
+    Ok(prepared)
 }
 
-fn prepare_here(motion: &Motion, params: &AnalysisParams) -> Result<Prepared, AnalysisError> {
+fn prepare_here(
+    motion: &Motion,
+    params: &AnalysisParams,
+    progress: &(dyn Fn(f64) + Sync),
+) -> Result<Prepared, AnalysisError> {
     if params.mirror && params.segment_metric != SegmentMetric::Chamfer {
         return Err(AnalysisError::MirrorNeedsChamfer);
     }
@@ -166,9 +184,18 @@ fn prepare_here(motion: &Motion, params: &AnalysisParams) -> Result<Prepared, An
     let started = Instant::now();
     let features = PoseFeatures::extract(motion, stride, &params.features)?;
     let features_time = started.elapsed();
+    // The table (and its mirrored twin) is nearly all of the time: share the bar between them.
+    let (table_share, base) = if params.mirror {
+        (0.47, 0.05)
+    } else {
+        (0.93, 0.05)
+    };
+    progress(base);
     let started = Instant::now();
     let table = match params.engine {
-        Engine::Fast => DistanceTable::build_parallel(&features),
+        Engine::Fast => DistanceTable::build_between_reporting(&features, &features, &|f| {
+            progress(base + table_share * f)
+        }),
         Engine::Reference => DistanceTable::build_reference(&features),
     };
     let mut table_time = started.elapsed();
@@ -187,7 +214,10 @@ fn prepare_here(motion: &Motion, params: &AnalysisParams) -> Result<Prepared, An
     if params.segment_metric == SegmentMetric::Chamfer {
         let started = Instant::now();
         let cells = if params.mirror {
-            let mirrored = DistanceTable::build_between(&features, &features.mirrored(motion)?);
+            let mirror = features.mirrored(motion)?;
+            let mirrored = DistanceTable::build_between_reporting(&features, &mirror, &|f| {
+                progress(base + table_share * (1.0 + f))
+            });
             CellMins::new(&problem.table, &problem.cuts, Some(&mirrored))
         } else {
             CellMins::new(&problem.table, &problem.cuts, None)

@@ -230,52 +230,165 @@ pub fn sweep(
     plan: &SweepPlan,
     mut progress: impl FnMut(SweepProgress),
 ) -> Result<SweepResult, GaError> {
-    ga.check()?;
-    let SweepPlan {
-        ks,
-        runs_per_k,
-        seed,
-        select,
-    } = plan;
-    let (runs_per_k, seed) = (*runs_per_k, *seed);
-    for &k in ks {
-        check_fitness(problem, &FitnessParams { k, ..template })?;
+    let mut sweeper = Sweeper::new(problem, template, ga, plan)?;
+    while let Some(step) = sweeper.step()? {
+        progress(step);
     }
-    let mut best_per_k = Vec::with_capacity(ks.len());
-    for &k in ks {
-        let fitness = FitnessParams { k, ..template };
-        let mut best: Option<RunResult> = None;
-        for run in 0..runs_per_k.max(1) {
-            let seed = run_seed(seed, k, run);
-            let mut search = Ga::new(problem, fitness, ga.clone(), seed)?;
-            search.run(|report| {
-                progress(SweepProgress {
-                    k,
-                    run,
-                    report: *report,
-                })
-            });
-            let (genome, eval) = search.best();
-            let result = RunResult {
-                k,
-                run,
-                seed,
-                genome: genome.clone(),
-                best: eval.clone(),
-                history: search.history().to_vec(),
-                stop_reason: search.stop_reason(),
-                distinct_evaluations: search.distinct_evaluations(),
+    sweeper.finish().ok_or(GaError::EmptySweep)
+}
+
+/// A sweep stepped by its caller, one generation at a time: what [`sweep`] runs, and what the
+/// app's worker drives so it can report, pause and stop between generations.
+pub struct Sweeper<'a> {
+    problem: &'a Problem,
+    template: FitnessParams,
+    ga: GaParams,
+    plan: SweepPlan,
+    /// Index into `plan.ks` of the K running now.
+    k_index: usize,
+    /// The run at that K.
+    run: usize,
+    current: Option<Ga<'a>>,
+    best_at_k: Option<RunResult>,
+    best_per_k: Vec<RunResult>,
+}
+
+impl<'a> Sweeper<'a> {
+    /// Checks every parameter and K against the problem; runs nothing yet.
+    pub fn new(
+        problem: &'a Problem,
+        template: FitnessParams,
+        ga: &GaParams,
+        plan: &SweepPlan,
+    ) -> Result<Self, GaError> {
+        ga.check()?;
+        if plan.ks.is_empty() {
+            return Err(GaError::EmptySweep);
+        }
+        for &k in &plan.ks {
+            check_fitness(problem, &FitnessParams { k, ..template })?;
+        }
+        Ok(Self {
+            problem,
+            template,
+            ga: ga.clone(),
+            plan: SweepPlan {
+                runs_per_k: plan.runs_per_k.max(1),
+                ..plan.clone()
+            },
+            k_index: 0,
+            run: 0,
+            current: None,
+            best_at_k: None,
+            best_per_k: Vec::with_capacity(plan.ks.len()),
+        })
+    }
+
+    /// Runs one generation (the first call of a run draws and scores its generation 0) and says
+    /// what it did; `None` once every run is done.
+    pub fn step(&mut self) -> Result<Option<SweepProgress>, GaError> {
+        loop {
+            let Some(&k) = self.plan.ks.get(self.k_index) else {
+                return Ok(None);
             };
-            if best
+            let run = self.run;
+            match &mut self.current {
+                None => {
+                    let seed = run_seed(self.plan.seed, k, run);
+                    let fitness = FitnessParams { k, ..self.template };
+                    let ga = Ga::new(self.problem, fitness, self.ga.clone(), seed)?;
+                    let report = ga.history()[0];
+                    self.current = Some(ga);
+                    return Ok(Some(SweepProgress { k, run, report }));
+                }
+                Some(ga) => {
+                    if let Some(report) = ga.step() {
+                        return Ok(Some(SweepProgress { k, run, report }));
+                    }
+                    self.finish_run(k, run);
+                }
+            }
+        }
+    }
+
+    /// Ends the run in progress and moves on to the next run or K.
+    fn finish_run(&mut self, k: usize, run: usize) {
+        let Some(ga) = self.current.take() else {
+            return;
+        };
+        let result = run_result(&ga, k, run, run_seed(self.plan.seed, k, run));
+        if self
+            .best_at_k
+            .as_ref()
+            .is_none_or(|b| result.best.fitness > b.best.fitness)
+        {
+            self.best_at_k = Some(result);
+        }
+        self.run += 1;
+        if self.run >= self.plan.runs_per_k {
+            self.best_per_k.extend(self.best_at_k.take());
+            self.run = 0;
+            self.k_index += 1;
+        }
+    }
+
+    /// The run in progress, if any: its K, run index and GA.
+    pub fn current(&self) -> Option<(usize, usize, &Ga<'a>)> {
+        let ga = self.current.as_ref()?;
+        Some((self.plan.ks[self.k_index], self.run, ga))
+    }
+
+    /// The best run of every K finished so far, in the order run.
+    pub fn finished(&self) -> &[RunResult] {
+        &self.best_per_k
+    }
+
+    /// The number of GA runs the plan holds, and how many have finished.
+    pub fn runs(&self) -> (usize, usize) {
+        let total = self.plan.ks.len() * self.plan.runs_per_k;
+        let done = self.k_index * self.plan.runs_per_k + self.run;
+        (total, done.min(total))
+    }
+
+    /// The plan being run.
+    pub fn plan(&self) -> &SweepPlan {
+        &self.plan
+    }
+
+    /// Chooses K among the runs finished so far. A sweep stopped early keeps its finished K and
+    /// the best of a run cut short; `None` if nothing has run.
+    pub fn finish(mut self) -> Option<SweepResult> {
+        if let Some((k, run, ga)) = self.current() {
+            let result = run_result(ga, k, run, run_seed(self.plan.seed, k, run));
+            if self
+                .best_at_k
                 .as_ref()
                 .is_none_or(|b| result.best.fitness > b.best.fitness)
             {
-                best = Some(result);
+                self.best_at_k = Some(result);
             }
         }
-        best_per_k.extend(best);
+        self.best_per_k.extend(self.best_at_k.take());
+        if self.best_per_k.is_empty() {
+            return None;
+        }
+        Some(SweepResult::from_runs(self.best_per_k, self.plan.select))
     }
-    Ok(SweepResult::from_runs(best_per_k, *select))
+}
+
+/// The outcome of a GA run as it stands.
+pub fn run_result(ga: &Ga<'_>, k: usize, run: usize, seed: u64) -> RunResult {
+    let (genome, eval) = ga.best();
+    RunResult {
+        k,
+        run,
+        seed,
+        genome: genome.clone(),
+        best: eval.clone(),
+        history: ga.history().to_vec(),
+        stop_reason: ga.stop_reason(),
+        distinct_evaluations: ga.distinct_evaluations(),
+    }
 }
 
 /// The two-phase baseline: take every candidate cut, cluster the resulting uniform segments with

@@ -1,0 +1,421 @@
+//! The GA worker thread and its message protocol.
+//!
+//! [`Worker::start`] spawns a thread named `ga-worker` that prepares a capture (features and the
+//! distance table, reporting progress), then steps a [`Sweeper`] one generation at a time and
+//! streams [`Event`]s back over a bounded channel, calling a waker after each so a UI can repaint.
+//! The receiver is polled with `try_recv`; nothing here ever waits on it except for back-pressure
+//! on a full channel, which only slows the worker.
+//!
+//! Delivery rules:
+//! - Generation reports are never dropped but may be **coalesced**: when the channel is full they
+//!   wait in the worker and go out together in one [`Event::Generations`].
+//! - A new best classification ([`Event::Best`]), a finished K, the end and a failure are always
+//!   delivered (the worker waits for room), after every generation report before them.
+//!
+//! Control: [`Command`]s pause, resume and stop between generations; dropping the [`Worker`]
+//! sets its cancel flag (as puffin's `Client` does) and the thread ends at the next generation.
+//! Only immutable `Arc`s cross the thread boundary.
+
+use std::path::PathBuf;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::mpsc::{self, Receiver, Sender, SyncSender, TryRecvError, TrySendError};
+use std::sync::{Arc, Mutex};
+use std::thread::JoinHandle;
+use std::time::{Duration, Instant};
+
+use crate::analysis::ga::GenerationReport;
+use crate::analysis::mode::RunSettings;
+use crate::analysis::sweep::{RunResult, SweepPoint, Sweeper};
+use crate::analysis::{self, Prepared};
+use crate::motion::Motion;
+use crate::report::{CaptureInfo, Classification};
+
+/// Something that wakes the receiving side (a UI's `request_repaint`).
+pub type Waker = Arc<dyn Fn() + Send + Sync>;
+
+/// Events can queue up to this many before generation reports start to coalesce.
+pub const CHANNEL_CAPACITY: usize = 64;
+
+/// What the UI tells the worker.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Command {
+    /// Hold between generations.
+    Pause,
+    /// Carry on after [`Command::Pause`].
+    Resume,
+    /// Finish now: the result so far is reported as [`Event::Finished`] with `stopped` set.
+    Stop,
+}
+
+/// One generation of one run, with where it stands in the whole sweep.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Progress {
+    /// The K of the run.
+    pub k: usize,
+    /// The run's index at this K.
+    pub run: usize,
+    /// The generation's report.
+    pub report: GenerationReport,
+    /// GA runs finished before this one.
+    pub runs_done: usize,
+    /// GA runs in the sweep.
+    pub runs_total: usize,
+    /// Generations per run, `G` (a run may stop earlier).
+    pub generations: usize,
+}
+
+impl Progress {
+    /// The fraction of the sweep done, counting every run as `G` generations (so it is a lower
+    /// bound: runs that stall early jump ahead).
+    pub fn fraction(&self) -> f64 {
+        let per_run = self.generations.max(1) as f64;
+        let done = self.runs_done as f64 + (self.report.generation as f64 / per_run).min(1.0);
+        (done / self.runs_total.max(1) as f64).clamp(0.0, 1.0)
+    }
+}
+
+/// What the worker reports.
+#[derive(Clone, Debug)]
+pub enum Event {
+    /// Preparing the capture: the fraction done (0 to 1).
+    Preparing(f64),
+    /// The capture is ready and the search starts.
+    Prepared {
+        /// The K the sweep will run.
+        ks: Vec<usize>,
+        /// Candidate cuts.
+        cuts: usize,
+        /// Analysis frames.
+        analysis_frames: usize,
+        /// Seconds spent preparing.
+        secs: f64,
+        /// Set when the K range was clipped to the capture.
+        warning: Option<String>,
+    },
+    /// Generation reports, oldest first; more than one when they were coalesced.
+    Generations(Vec<Progress>),
+    /// A better classification at the K running now.
+    Best(Arc<Classification>),
+    /// A K finished: its point of the score-against-K curve and its best classification.
+    KFinished(SweepPoint, Arc<Classification>),
+    /// The search ended.
+    Finished {
+        /// The chosen classification, with the whole sweep curve; `None` if stopped before any
+        /// generation ran.
+        result: Option<Arc<Classification>>,
+        /// Whether the user stopped it.
+        stopped: bool,
+        /// Seconds the search took.
+        secs: f64,
+    },
+    /// Preparing or running failed; the message says why.
+    Failed(String),
+}
+
+/// What a run needs.
+#[derive(Clone)]
+pub struct Job {
+    /// The capture.
+    pub motion: Arc<Motion>,
+    /// Where it came from, for the result's `capture.path`.
+    pub path: PathBuf,
+    /// The run's settings.
+    pub settings: RunSettings,
+}
+
+/// A running worker. Dropping it stops the thread at its next generation.
+pub struct Worker {
+    commands: Sender<Command>,
+    events: Receiver<Event>,
+    cancel: Arc<AtomicBool>,
+    thread: Option<JoinHandle<()>>,
+}
+
+impl Worker {
+    /// Starts the `ga-worker` thread on `job`; `wake` is called after every event sent.
+    pub fn start(job: Job, wake: Waker) -> std::io::Result<Self> {
+        let (commands, command_rx) = mpsc::channel();
+        let (event_tx, events) = mpsc::sync_channel(CHANNEL_CAPACITY);
+        let cancel = Arc::new(AtomicBool::new(false));
+        let flag = cancel.clone();
+        let thread = std::thread::Builder::new()
+            .name("ga-worker".into())
+            .spawn(move || {
+                let mut out = Outbox {
+                    tx: event_tx,
+                    pending: Vec::new(),
+                    wake,
+                };
+                run(&job, &command_rx, &flag, &mut out);
+            })?;
+        Ok(Self {
+            commands,
+            events,
+            cancel,
+            thread: Some(thread),
+        })
+    }
+
+    /// Sends a command; ignored once the worker has ended.
+    pub fn send(&self, command: Command) {
+        let _ = self.commands.send(command);
+    }
+
+    /// The next event, if one is waiting. Never blocks.
+    pub fn try_recv(&self) -> Option<Event> {
+        self.events.try_recv().ok()
+    }
+
+    /// Waits up to `timeout` for the next event (for tests and the command line; a UI polls
+    /// [`Worker::try_recv`]).
+    pub fn recv_timeout(&self, timeout: Duration) -> Option<Event> {
+        self.events.recv_timeout(timeout).ok()
+    }
+
+    /// Whether the thread has ended.
+    pub fn is_finished(&self) -> bool {
+        self.thread.as_ref().is_none_or(|t| t.is_finished())
+    }
+}
+
+impl Drop for Worker {
+    fn drop(&mut self) {
+        self.cancel.store(true, Ordering::Relaxed);
+        // The thread is not joined: it may be deep in a table build, and the UI must not wait.
+        // It sees the flag at its next generation, and its sends fail once `events` is gone.
+        drop(self.thread.take());
+    }
+}
+
+/// The worker's side of the event channel.
+struct Outbox {
+    tx: SyncSender<Event>,
+    pending: Vec<Progress>,
+    wake: Waker,
+}
+
+impl Outbox {
+    /// Queues a generation report, sending it (with any held back) if there is room.
+    fn generation(&mut self, p: Progress) -> Result<(), Gone> {
+        self.pending.push(p);
+        let batch = std::mem::take(&mut self.pending);
+        match self.tx.try_send(Event::Generations(batch)) {
+            Ok(()) => {
+                (self.wake)();
+                Ok(())
+            }
+            Err(TrySendError::Full(Event::Generations(batch))) => {
+                self.pending = batch;
+                Ok(())
+            }
+            Err(TrySendError::Full(_)) => Ok(()),
+            Err(TrySendError::Disconnected(_)) => Err(Gone),
+        }
+    }
+
+    /// Sends an event that must arrive, after every report held back; waits for room.
+    fn must(&mut self, event: Event) -> Result<(), Gone> {
+        if !self.pending.is_empty() {
+            let batch = std::mem::take(&mut self.pending);
+            self.tx.send(Event::Generations(batch)).map_err(|_| Gone)?;
+        }
+        self.tx.send(event).map_err(|_| Gone)?;
+        (self.wake)();
+        Ok(())
+    }
+}
+
+/// The receiver has gone: the worker can stop.
+struct Gone;
+
+fn run(job: &Job, commands: &Receiver<Command>, cancel: &AtomicBool, out: &mut Outbox) {
+    let started = Instant::now();
+    let analysis_params = job.settings.analysis_params();
+    // Table progress comes from rayon's threads; forward it from here, at most every 50 ms.
+    let latest = Mutex::new(None::<f64>);
+    let done = AtomicBool::new(false);
+    let prepared = std::thread::scope(|scope| {
+        let forward = std::thread::Builder::new()
+            .name("ga-progress".into())
+            .spawn_scoped(scope, || {
+                let mut sent = -1.0;
+                while !done.load(Ordering::Relaxed) {
+                    std::thread::sleep(Duration::from_millis(50));
+                    let f = latest.lock().ok().and_then(|l| *l);
+                    if let Some(f) = f
+                        && f > sent
+                    {
+                        sent = f;
+                        // A full channel only means the UI has not caught up: skip this one.
+                        if out.tx.try_send(Event::Preparing(f)).is_ok() {
+                            (out.wake)();
+                        }
+                    }
+                }
+            });
+        let result = analysis::prepare_reporting(&job.motion, &analysis_params, &|f| {
+            if let Ok(mut l) = latest.lock() {
+                *l = Some(f);
+            }
+        });
+        done.store(true, Ordering::Relaxed);
+        if let Ok(forward) = forward {
+            let _ = forward.join();
+        }
+        result
+    });
+    let prepared = match prepared {
+        Ok(p) => p,
+        Err(e) => {
+            let _ = out.must(Event::Failed(format!("{}: {e}", job.path.display())));
+            return;
+        }
+    };
+    let _ = search(job, &prepared, started, commands, cancel, out);
+}
+
+fn search(
+    job: &Job,
+    prepared: &Prepared,
+    started: Instant,
+    commands: &Receiver<Command>,
+    cancel: &AtomicBool,
+    out: &mut Outbox,
+) -> Result<(), Gone> {
+    let settings = &job.settings;
+    let max_k = prepared.problem.cuts.max_segments();
+    let (plan, warning) = match settings.plan(max_k) {
+        Ok(p) => p,
+        Err(e) => return out.must(Event::Failed(format!("{}: {e}", job.path.display()))),
+    };
+    let template = settings.fitness_template();
+    let mut sweeper = match Sweeper::new(&prepared.problem, template, &settings.ga_params(), &plan)
+    {
+        Ok(s) => s,
+        Err(e) => return out.must(Event::Failed(format!("{}: {e}", job.path.display()))),
+    };
+    out.must(Event::Prepared {
+        ks: plan.ks.clone(),
+        cuts: prepared.problem.cuts.bits(),
+        analysis_frames: prepared.problem.cuts.frames(),
+        secs: started.elapsed().as_secs_f64(),
+        warning,
+    })?;
+    let searching = Instant::now();
+    let capture = CaptureInfo {
+        path: job.path.display().to_string(),
+        frames: job.motion.len_frames(),
+        frame_time_secs: job.motion.frame_time_secs(),
+    };
+    let mut params = serde_json::to_value(settings).unwrap_or_default();
+    params["analysis_stride"] = serde_json::json!(prepared.stride);
+    let classify = |run: &RunResult, sweep: Vec<SweepPoint>, running: bool| {
+        let mut c = Classification::new(capture.clone(), prepared, run, sweep, params.clone());
+        if running {
+            c.stop_reason = "running".into();
+        }
+        Arc::new(c)
+    };
+    let mut paused = false;
+    let mut stopped = false;
+    let mut finished_seen = 0;
+    loop {
+        // Commands first: a paused worker blocks here, and only here.
+        loop {
+            let command = if paused {
+                commands.recv().map_err(|_| TryRecvError::Disconnected)
+            } else {
+                commands.try_recv()
+            };
+            match command {
+                Ok(Command::Pause) => paused = true,
+                Ok(Command::Resume) => paused = false,
+                Ok(Command::Stop) => {
+                    stopped = true;
+                    break;
+                }
+                Err(TryRecvError::Empty) => break,
+                Err(TryRecvError::Disconnected) => return Err(Gone),
+            }
+        }
+        if cancel.load(Ordering::Relaxed) {
+            return Err(Gone);
+        }
+        if stopped {
+            break;
+        }
+        let step = match sweeper.step() {
+            Ok(Some(step)) => step,
+            Ok(None) => break,
+            Err(e) => return out.must(Event::Failed(format!("{}: {e}", job.path.display()))),
+        };
+        report_finished(&sweeper, &mut finished_seen, &classify, out)?;
+        let (runs_total, runs_done) = sweeper.runs();
+        out.generation(Progress {
+            k: step.k,
+            run: step.run,
+            report: step.report,
+            runs_done,
+            runs_total,
+            generations: settings.generations,
+        })?;
+        if step.report.improved
+            && let Some((k, run, ga)) = sweeper.current()
+        {
+            let seed = crate::analysis::sweep::run_seed(plan.seed, k, run);
+            let result = crate::analysis::sweep::run_result(ga, k, run, seed);
+            out.must(Event::Best(classify(&result, Vec::new(), true)))?;
+        }
+    }
+    report_finished(&sweeper, &mut finished_seen, &classify, out)?;
+    let secs = searching.elapsed().as_secs_f64();
+    let result = sweeper.finish().map(|r| {
+        let chosen = r.chosen().clone();
+        classify(&chosen, r.curve(), false)
+    });
+    out.must(Event::Finished {
+        result,
+        stopped,
+        secs,
+    })
+}
+
+/// Sends [`Event::KFinished`] for every K the sweeper finished since `seen`.
+fn report_finished(
+    sweeper: &Sweeper<'_>,
+    seen: &mut usize,
+    classify: &dyn Fn(&RunResult, Vec<SweepPoint>, bool) -> Arc<Classification>,
+    out: &mut Outbox,
+) -> Result<(), Gone> {
+    while *seen < sweeper.finished().len() {
+        let run = &sweeper.finished()[*seen];
+        let point = SweepPoint {
+            k: run.k,
+            best_fitness: run.best.fitness,
+            silhouette: run.best.silhouette,
+            compression: run.best.compression,
+            reconstruction_error: run.best.reconstruction_error,
+        };
+        out.must(Event::KFinished(point, classify(run, vec![point], false)))?;
+        *seen += 1;
+    }
+    Ok(())
+}
+
+/// Runs a job to the end on this thread's worker and collects every event: for tests and the
+/// command line's checks. Gives up after `timeout`.
+pub fn run_to_end(job: Job, timeout: Duration) -> Vec<Event> {
+    let Ok(worker) = Worker::start(job, Arc::new(|| {})) else {
+        return Vec::new();
+    };
+    let deadline = Instant::now() + timeout;
+    let mut events = Vec::new();
+    while let Some(e) = worker.recv_timeout(deadline.saturating_duration_since(Instant::now())) {
+        let last = matches!(e, Event::Finished { .. } | Event::Failed(_));
+        events.push(e);
+        if last {
+            break;
+        }
+    }
+    events
+}

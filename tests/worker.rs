@@ -1,0 +1,212 @@
+//! The `ga-worker` protocol: every generation report arrives once and in order even when the
+//! receiver falls behind (coalesced, never dropped), the latest best is the final result, pause
+//! holds the search, stop ends it with the result so far, and a sweep reports each K.
+
+#![allow(clippy::unwrap_used)] // Integration tests: a failed unwrap is a failed test.
+
+use std::path::PathBuf;
+use std::sync::Arc;
+use std::sync::atomic::{AtomicUsize, Ordering};
+use std::time::Duration;
+
+use repertoire::analysis::mode::RunSettings;
+use repertoire::analysis::sweep::{self, SweepPlan};
+use repertoire::motion::synth::{self, SynthParams};
+use repertoire::worker::{self, Command, Event, Job, Progress, Worker};
+
+fn job(k: Option<usize>, generations: usize, patience: usize) -> Job {
+    let capture = synth::generate(&SynthParams {
+        seed: 3,
+        fps: 30.0,
+        duration_secs: 30.0,
+    })
+    .unwrap();
+    Job {
+        motion: Arc::new(capture.motion),
+        path: PathBuf::from("synth-30s.bvh"),
+        settings: RunSettings {
+            k,
+            k_range: (2, 4),
+            population: 20,
+            elites: 2,
+            generations,
+            patience,
+            seed: 7,
+            ..Default::default()
+        },
+    }
+}
+
+fn generations(events: &[Event]) -> Vec<Progress> {
+    events
+        .iter()
+        .filter_map(|e| match e {
+            Event::Generations(g) => Some(g.clone()),
+            _ => None,
+        })
+        .flatten()
+        .collect()
+}
+
+const LONG: Duration = Duration::from_secs(120);
+
+#[test]
+fn a_slow_reader_gets_every_generation_once_and_the_latest_best() {
+    let wakes = Arc::new(AtomicUsize::new(0));
+    let counter = wakes.clone();
+    let w = Worker::start(
+        job(Some(4), 300, 0),
+        Arc::new(move || {
+            counter.fetch_add(1, Ordering::Relaxed);
+        }),
+    )
+    .unwrap();
+    // Fall behind on purpose: let the channel fill before reading anything.
+    std::thread::sleep(Duration::from_secs(3));
+    let mut events = Vec::new();
+    while let Some(e) = w.recv_timeout(LONG) {
+        let last = matches!(e, Event::Finished { .. } | Event::Failed(_));
+        events.push(e);
+        if last {
+            break;
+        }
+    }
+    let gens = generations(&events);
+    let numbers: Vec<usize> = gens.iter().map(|p| p.report.generation).collect();
+    assert_eq!(numbers, (0..=300).collect::<Vec<_>>());
+    // The reader fell behind, so some reports must have come batched.
+    let batched = events
+        .iter()
+        .any(|e| matches!(e, Event::Generations(g) if g.len() > 1));
+    assert!(batched, "no coalescing although the reader fell behind");
+    assert!(wakes.load(Ordering::Relaxed) > 0);
+
+    let last_best = events
+        .iter()
+        .rev()
+        .find_map(|e| match e {
+            Event::Best(c) => Some(c.clone()),
+            _ => None,
+        })
+        .unwrap();
+    let Some(Event::Finished {
+        result: Some(result),
+        stopped: false,
+        ..
+    }) = events.last()
+    else {
+        panic!("no result: {:?}", events.last());
+    };
+    assert_eq!(result.k, 4);
+    assert_eq!(result.fitness, last_best.fitness);
+    assert_eq!(result.segments, last_best.segments);
+    assert_eq!(last_best.stop_reason, "running");
+    assert_eq!(result.stop_reason, "generations");
+    // The best fitness reported never falls.
+    assert!(
+        gens.windows(2)
+            .all(|w| w[1].report.best_fitness >= w[0].report.best_fitness)
+    );
+}
+
+#[test]
+fn pause_holds_the_search_and_stop_returns_the_result_so_far() {
+    let w = Worker::start(job(Some(3), 100_000, 0), Arc::new(|| {})).unwrap();
+    // Wait for the search to start.
+    loop {
+        match w.recv_timeout(LONG).unwrap() {
+            Event::Generations(_) => break,
+            Event::Failed(e) => panic!("{e}"),
+            _ => {}
+        }
+    }
+    w.send(Command::Pause);
+    // Drain what was sent before the pause took effect (at most one more generation).
+    let mut before = Vec::new();
+    while let Some(e) = w.recv_timeout(Duration::from_millis(500)) {
+        before.push(e);
+    }
+    let held = w.recv_timeout(Duration::from_millis(500));
+    assert!(held.is_none(), "the paused worker sent {held:?}");
+    w.send(Command::Resume);
+    assert!(matches!(
+        w.recv_timeout(LONG).unwrap(),
+        Event::Generations(_) | Event::Best(_)
+    ));
+    w.send(Command::Stop);
+    let mut last = None;
+    while let Some(e) = w.recv_timeout(LONG) {
+        if let Event::Finished { result, stopped, .. } = e {
+            last = Some((result, stopped));
+            break;
+        }
+    }
+    let (result, stopped) = last.unwrap();
+    assert!(stopped);
+    assert_eq!(result.unwrap().k, 3);
+    // The thread ends by itself.
+    for _ in 0..100 {
+        if w.is_finished() {
+            break;
+        }
+        std::thread::sleep(Duration::from_millis(50));
+    }
+    assert!(w.is_finished());
+}
+
+#[test]
+fn a_sweep_reports_every_k_and_matches_the_engine_sweep() {
+    let job = job(None, 40, 0);
+    let events = worker::run_to_end(job.clone(), LONG);
+    let ks: Vec<usize> = events
+        .iter()
+        .filter_map(|e| match e {
+            Event::KFinished(p, _) => Some(p.k),
+            _ => None,
+        })
+        .collect();
+    assert_eq!(ks, vec![2, 3, 4]);
+    assert!(
+        events
+            .iter()
+            .any(|e| matches!(e, Event::Preparing(f) if *f >= 0.0))
+            || events.iter().any(|e| matches!(e, Event::Prepared { .. }))
+    );
+    let Some(Event::Finished {
+        result: Some(result),
+        ..
+    }) = events.last()
+    else {
+        panic!("{:?}", events.last());
+    };
+    assert_eq!(result.sweep.len(), 3);
+
+    // The same search through the engine's own sweep gives the same classes.
+    let s = &job.settings;
+    let prepared = repertoire::analysis::prepare(&job.motion, &s.analysis_params()).unwrap();
+    let direct = sweep::sweep(
+        &prepared.problem,
+        s.fitness_template(),
+        &s.ga_params(),
+        &SweepPlan {
+            ks: vec![2, 3, 4],
+            runs_per_k: 1,
+            seed: s.seed,
+            select: s.k_select(),
+        },
+        |_| {},
+    )
+    .unwrap();
+    assert_eq!(result.k, direct.chosen().k);
+    assert_eq!(result.fitness, direct.chosen().best.fitness);
+}
+
+#[test]
+fn a_k_too_large_fails_with_a_message() {
+    let events = worker::run_to_end(job(Some(500), 10, 0), LONG);
+    let Some(Event::Failed(message)) = events.last() else {
+        panic!("{:?}", events.last());
+    };
+    assert!(message.contains("synth-30s.bvh"), "{message}");
+    assert!(message.contains("K = 500"), "{message}");
+}
