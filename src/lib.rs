@@ -14,6 +14,11 @@
 //! None of these modules touch a window or a GPU: they are pure, seeded and benchmarkable.
 
 pub mod analysis;
+pub mod files;
 pub mod motion;
 pub mod report;
+#[cfg(feature = "gui")]
+pub mod render;
+#[cfg(feature = "gui")]
+pub mod ui;
 pub mod worker;

@@ -1,0 +1,216 @@
+//! Class pictures: the strip of one segment framed for a picture of a given size, and the class
+//! sheet (the paper's Figure 2): one row per class, its medoid's strip first and then a few other
+//! members, with a swatch of the class colour at the left.
+
+use eframe::egui_wgpu::wgpu;
+
+use super::geometry::{
+    Camera, Scene, StripStyle, class_color, fit_orthographic, strip_scene, strip_view_direction,
+};
+use super::gpu::{Look, Picture, RenderError, Renderer, Target, read_back};
+use crate::motion::Motion;
+use crate::report::Classification;
+
+/// The background of strips and sheets (linear), a warm paper white.
+pub const PAPER: [f32; 4] = [0.87, 0.85, 0.80, 1.0];
+
+/// Outline width of strips, in pixels.
+pub const OUTLINE_PX: f32 = 1.8;
+
+/// The look of strips: paper background, a dark outline `outline_width` world units wide.
+pub fn strip_look(outline_width: f32) -> Look {
+    Look {
+        background: PAPER,
+        outline_width,
+        outline_color: [0.02, 0.02, 0.03, 1.0],
+    }
+}
+
+/// A strip of frames `start..end` in the colour of `class`, with the camera that frames it in a
+/// `width` by `height` picture.
+pub fn strip(
+    motion: &Motion,
+    start: usize,
+    end: usize,
+    class: usize,
+    width: u32,
+    height: u32,
+) -> (Scene, Camera, Look) {
+    let style = StripStyle {
+        fade_to: PAPER,
+        ..Default::default()
+    };
+    let scene = strip_scene(motion, start, end, class_color(class), &style);
+    let bounds = scene
+        .bounds()
+        .unwrap_or((glam::Vec3::ZERO, glam::Vec3::ONE));
+    let camera = fit_orthographic(bounds, strip_view_direction(), width, height, 0.06);
+    // World units per pixel, from how far apart a unit step projects: keeps the outline
+    // [`OUTLINE_PX`] wide whatever the capture's units and the picture's size.
+    let a = camera.to_pixels(bounds.0, width, height);
+    let b = camera.to_pixels(bounds.0 + glam::Vec3::Y, width, height);
+    let per_unit = match (a, b) {
+        (Some(a), Some(b)) => ((a.0 - b.0).powi(2) + (a.1 - b.1).powi(2)).sqrt(),
+        _ => 1.0,
+    };
+    let look = strip_look(OUTLINE_PX / per_unit.max(1e-6));
+    (scene, camera, look)
+}
+
+/// Renders a strip into a new target.
+#[allow(clippy::too_many_arguments)] // a picture needs all of these
+pub fn render_strip(
+    renderer: &Renderer,
+    device: &wgpu::Device,
+    queue: &wgpu::Queue,
+    motion: &Motion,
+    (start, end): (usize, usize),
+    class: usize,
+    width: u32,
+    height: u32,
+) -> Result<(Target, Camera), RenderError> {
+    let target = Target::new(device, width, height)?;
+    let (scene, camera, look) = strip(motion, start, end, class, width, height);
+    renderer.render(device, queue, &target, &scene, &camera, &look);
+    Ok((target, camera))
+}
+
+/// Up to `count` members of a class other than its medoid, spread over its members in time:
+/// indices into `classification.segments`.
+pub fn other_members(c: &Classification, class: usize, count: usize) -> Vec<usize> {
+    let Some(cl) = c.classes.get(class) else {
+        return Vec::new();
+    };
+    let others: Vec<usize> = cl
+        .members
+        .iter()
+        .copied()
+        .filter(|&m| m != cl.medoid_segment)
+        .collect();
+    if others.len() <= count {
+        return others;
+    }
+    (0..count)
+        .map(|i| others[i * (others.len() - 1) / (count - 1).max(1)])
+        .collect()
+}
+
+/// The sizes of a class sheet.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct SheetLayout {
+    /// Width of the medoid's strip, pixels.
+    pub medoid_width: u32,
+    /// Width of each other member's strip, pixels.
+    pub member_width: u32,
+    /// Height of every row, pixels.
+    pub row_height: u32,
+    /// Other members shown per class.
+    pub members: usize,
+    /// Gap between pictures and around the sheet, pixels.
+    pub gap: u32,
+    /// Width of the class-colour swatch at the left of a row.
+    pub swatch: u32,
+}
+
+impl Default for SheetLayout {
+    fn default() -> Self {
+        Self {
+            medoid_width: 520,
+            member_width: 300,
+            row_height: 150,
+            members: 3,
+            gap: 8,
+            swatch: 14,
+        }
+    }
+}
+
+impl SheetLayout {
+    /// The sheet's size for `classes` rows.
+    pub fn size(&self, classes: usize) -> (u32, u32) {
+        let width = self.gap
+            + self.swatch
+            + self.gap
+            + self.medoid_width
+            + self.members as u32 * (self.gap + self.member_width)
+            + self.gap;
+        let height = self.gap + classes.max(1) as u32 * (self.row_height + self.gap);
+        (width, height)
+    }
+}
+
+/// Renders the whole repertoire as one picture (the paper's Figure 2).
+pub fn class_sheet(
+    renderer: &Renderer,
+    device: &wgpu::Device,
+    queue: &wgpu::Queue,
+    motion: &Motion,
+    c: &Classification,
+    layout: &SheetLayout,
+) -> Result<Picture, RenderError> {
+    let (width, height) = layout.size(c.classes.len());
+    let to8 = |v: f32| {
+        let s = if v <= 0.003_130_8 {
+            v * 12.92
+        } else {
+            1.055 * v.powf(1.0 / 2.4) - 0.055
+        };
+        (s * 255.0).round().clamp(0.0, 255.0) as u8
+    };
+    let paper = [to8(PAPER[0]), to8(PAPER[1]), to8(PAPER[2]), 255];
+    let mut sheet = Picture {
+        width,
+        height,
+        rgba: paper.repeat((width * height) as usize),
+    };
+    for (row, class) in c.classes.iter().enumerate() {
+        let y = layout.gap + row as u32 * (layout.row_height + layout.gap);
+        let [r, g, b] = super::geometry::class_color_srgb(class.id);
+        fill(&mut sheet, layout.gap, y, layout.swatch, layout.row_height, [r, g, b, 255]);
+        let mut x = layout.gap + layout.swatch + layout.gap;
+        let mut segments = vec![(class.medoid_segment, layout.medoid_width)];
+        segments.extend(
+            other_members(c, class.id, layout.members)
+                .into_iter()
+                .map(|m| (m, layout.member_width)),
+        );
+        for (segment, w) in segments {
+            let s = c.segments[segment];
+            let (target, _) = render_strip(
+                renderer,
+                device,
+                queue,
+                motion,
+                (s.start_frame, s.end_frame),
+                class.id,
+                w,
+                layout.row_height,
+            )?;
+            let picture = read_back(device, queue, &target)?;
+            blit(&mut sheet, &picture, x, y);
+            x += w + layout.gap;
+        }
+    }
+    Ok(sheet)
+}
+
+fn fill(p: &mut Picture, x0: u32, y0: u32, w: u32, h: u32, color: [u8; 4]) {
+    for y in y0..(y0 + h).min(p.height) {
+        for x in x0..(x0 + w).min(p.width) {
+            let i = ((y * p.width + x) * 4) as usize;
+            p.rgba[i..i + 4].copy_from_slice(&color);
+        }
+    }
+}
+
+fn blit(dst: &mut Picture, src: &Picture, x0: u32, y0: u32) {
+    for y in 0..src.height {
+        if y0 + y >= dst.height {
+            break;
+        }
+        let w = src.width.min(dst.width.saturating_sub(x0));
+        let s = (y * src.width * 4) as usize;
+        let d = (((y0 + y) * dst.width + x0) * 4) as usize;
+        dst.rgba[d..d + (w * 4) as usize].copy_from_slice(&src.rgba[s..s + (w * 4) as usize]);
+    }
+}

@@ -1,0 +1,30 @@
+//! The desktop app: eframe with the wgpu renderer.
+//!
+//! [`app`] holds the state and the frame loop, [`panels`] draws it, [`pictures`] renders class
+//! strips and the viewport on eframe's wgpu device, [`settings`] persists recent files and
+//! parameters. The GA runs on the `ga-worker` thread of [`crate::worker`]; the UI only polls it.
+
+pub mod app;
+pub mod panels;
+pub mod pictures;
+pub mod settings;
+
+pub use app::{ReApp, Startup};
+
+/// Opens the window and runs until it is closed.
+pub fn run(startup: Startup) -> anyhow::Result<()> {
+    let options = eframe::NativeOptions {
+        viewport: eframe::egui::ViewportBuilder::default()
+            .with_title("Repertoire")
+            .with_inner_size([1280.0, 800.0])
+            .with_drag_and_drop(true),
+        renderer: eframe::Renderer::Wgpu,
+        ..Default::default()
+    };
+    eframe::run_native(
+        "Repertoire",
+        options,
+        Box::new(move |cc| Ok(Box::new(ReApp::new(cc, startup)))),
+    )
+    .map_err(|e| anyhow::anyhow!("the window could not run: {e}"))
+}

@@ -1,0 +1,724 @@
+//! The panels. Each reads the app's state and pushes [`Action`]s; the app applies them after the
+//! pass. Only the parameters panel edits state directly (its own settings).
+
+use eframe::egui::{self, Color32, RichText, Sense, Vec2};
+use egui_plot::{Legend, Line, Plot, PlotPoints, Points, VLine};
+
+use super::app::{Action, Playback, ReApp, RunStatus};
+use super::pictures::StripKey;
+use crate::analysis::mode::{Mode, RunSettings};
+use crate::render::geometry::{self, Scene, class_color_srgb};
+use crate::render::gpu::Look;
+use crate::render::sheet::other_members;
+use crate::report::Classification;
+
+/// The colour of class `i` for egui.
+pub fn class_color32(i: usize) -> Color32 {
+    let [r, g, b] = class_color_srgb(i);
+    Color32::from_rgb(r, g, b)
+}
+
+/// Draws every panel.
+pub fn show(app: &mut ReApp, ui: &mut egui::Ui, actions: &mut Vec<Action>) {
+    if let Some(p) = &mut app.pictures {
+        p.begin_frame();
+    }
+    egui::Panel::top("menu").show(ui, |ui| menu_ui(app, ui, actions));
+    egui::Panel::left("parameters")
+        .resizable(false)
+        .exact_size(250.0)
+        .show(ui, |ui| {
+            egui::ScrollArea::vertical().show(ui, |ui| parameters_ui(app, ui, actions));
+        });
+    egui::Panel::right("plots")
+        .resizable(true)
+        .default_size(360.0)
+        .show(ui, |ui| plots_ui(app, ui, actions));
+    egui::Panel::bottom("band")
+        .exact_size(64.0)
+        .show(ui, |ui| band_ui(app, ui, actions));
+    egui::CentralPanel::default_margins().show(ui, |ui| {
+        let height = (ui.available_height() * 0.48).max(180.0);
+        ui.allocate_ui(Vec2::new(ui.available_width(), height), |ui| {
+            viewport_ui(app, ui, actions)
+        });
+        ui.separator();
+        gallery_ui(app, ui, actions);
+    });
+}
+
+fn menu_ui(app: &mut ReApp, ui: &mut egui::Ui, actions: &mut Vec<Action>) {
+    egui::MenuBar::new().ui(ui, |ui| {
+        ui.menu_button("File", |ui| {
+            if ui.button("Open…").clicked() {
+                actions.push(Action::OpenDialog);
+            }
+            ui.menu_button("Open recent", |ui| {
+                if app.persisted.recent.is_empty() {
+                    ui.label("(none yet)");
+                }
+                for path in &app.persisted.recent {
+                    if ui.button(path.display().to_string()).clicked() {
+                        actions.push(Action::Open(path.clone()));
+                    }
+                }
+            });
+            ui.separator();
+            let has_result = app.shown().is_some();
+            if ui
+                .add_enabled(has_result, egui::Button::new("Export class sheet (PNG)…"))
+                .clicked()
+            {
+                actions.push(Action::ExportSheetDialog);
+            }
+            if ui
+                .add_enabled(has_result, egui::Button::new("Save classification (JSON)…"))
+                .clicked()
+            {
+                actions.push(Action::SaveResultDialog);
+            }
+        });
+        ui.separator();
+        match &app.capture {
+            Some(c) => {
+                let m = &c.motion;
+                ui.label(RichText::new(file_name(&c.path)).strong());
+                ui.label(format!(
+                    "{} frames · {:.0} fps · {:.1} s · {} joints",
+                    m.len_frames(),
+                    m.fps(),
+                    m.duration_secs(),
+                    m.skeleton().len()
+                ));
+            }
+            None => {
+                ui.label("no capture open");
+            }
+        }
+        if let Some((path, _)) = &app.loading {
+            ui.separator();
+            ui.spinner();
+            ui.label(format!("loading {}…", file_name(path)));
+        }
+    });
+    if let Some(m) = &app.message {
+        let (fill, text) = if m.error {
+            (Color32::from_rgb(120, 30, 30), "Error: ")
+        } else {
+            (Color32::from_rgb(40, 70, 110), "")
+        };
+        egui::Frame::new()
+            .fill(fill)
+            .inner_margin(6.0)
+            .show(ui, |ui| {
+                ui.horizontal(|ui| {
+                    ui.label(RichText::new(format!("{text}{}", m.text)).color(Color32::WHITE));
+                    if ui.small_button("Dismiss").clicked() {
+                        actions.push(Action::DismissMessage);
+                    }
+                });
+            });
+    }
+}
+
+fn file_name(p: &std::path::Path) -> String {
+    p.file_name()
+        .map(|n| n.to_string_lossy().into_owned())
+        .unwrap_or_else(|| p.display().to_string())
+}
+
+fn parameters_ui(app: &mut ReApp, ui: &mut egui::Ui, actions: &mut Vec<Action>) {
+    let active = app.run.as_ref().is_some_and(|r| r.is_active());
+    ui.heading("Parameters");
+    ui.add_enabled_ui(!active, |ui| {
+        let s = &mut app.persisted.run;
+        ui.horizontal(|ui| {
+            ui.label("Mode");
+            let before = s.mode;
+            egui::ComboBox::from_id_salt("mode")
+                .selected_text(match s.mode {
+                    Mode::Default => "Default (improved)",
+                    Mode::Faithful => "Faithful (the paper)",
+                })
+                .show_ui(ui, |ui| {
+                    ui.selectable_value(&mut s.mode, Mode::Default, "Default (improved)");
+                    ui.selectable_value(&mut s.mode, Mode::Faithful, "Faithful (the paper)");
+                });
+            if s.mode != before {
+                // Each mode has its own defaults; keep the user's seed and K choice.
+                let (seed, k) = (s.seed, s.k);
+                *s = RunSettings {
+                    seed,
+                    k,
+                    ..RunSettings::for_mode(s.mode)
+                };
+            }
+        });
+        let mut auto = s.k.is_none();
+        ui.checkbox(&mut auto, "Choose K automatically");
+        if auto {
+            s.k = None;
+            ui.horizontal(|ui| {
+                ui.label("K from");
+                ui.add(egui::DragValue::new(&mut s.k_range.0).range(1..=60));
+                ui.label("to");
+                ui.add(egui::DragValue::new(&mut s.k_range.1).range(1..=60));
+            });
+            if s.k_range.1 < s.k_range.0 {
+                s.k_range.1 = s.k_range.0;
+            }
+        } else {
+            let mut k = s.k.unwrap_or(6);
+            ui.horizontal(|ui| {
+                ui.label("K");
+                ui.add(egui::DragValue::new(&mut k).range(1..=200));
+            });
+            s.k = Some(k);
+        }
+        egui::Grid::new("numbers").num_columns(2).show(ui, |ui| {
+            ui.label("w");
+            ui.add(egui::Slider::new(&mut s.omega, 0.01..=1.0).fixed_decimals(2));
+            ui.end_row();
+            ui.label("Cut every (s)");
+            ui.add(
+                egui::DragValue::new(&mut s.cut_every_secs)
+                    .range(0.1..=10.0)
+                    .speed(0.05)
+                    .fixed_decimals(2),
+            );
+            ui.end_row();
+            ui.label("Population");
+            ui.add(egui::DragValue::new(&mut s.population).range(2..=5000));
+            ui.end_row();
+            ui.label("Generations");
+            ui.add(egui::DragValue::new(&mut s.generations).range(1..=100_000));
+            ui.end_row();
+            ui.label("Elites");
+            ui.add(egui::DragValue::new(&mut s.elites).range(0..=4999));
+            ui.end_row();
+            ui.label("Patience");
+            ui.add(egui::DragValue::new(&mut s.patience).range(0..=100_000))
+                .on_hover_text("Stop a run after this many generations without improvement (0: never)");
+            ui.end_row();
+            ui.label("Seed");
+            ui.add(egui::DragValue::new(&mut s.seed));
+            ui.end_row();
+            ui.label("Analysis fps");
+            ui.add(
+                egui::DragValue::new(&mut s.analysis_fps)
+                    .range(1.0..=240.0)
+                    .speed(0.5),
+            );
+            ui.end_row();
+        });
+        if s.elites >= s.population {
+            s.elites = s.population - 1;
+        }
+    });
+    ui.add_space(6.0);
+    let status = app.run.as_ref().map(|r| r.status.clone());
+    ui.horizontal(|ui| {
+        let has_capture = app.capture.is_some();
+        if ui
+            .add_enabled(has_capture && !active, egui::Button::new("Run"))
+            .clicked()
+        {
+            actions.push(Action::Run);
+        }
+        match status {
+            Some(RunStatus::Running) | Some(RunStatus::Preparing(_)) => {
+                if ui.button("Pause").clicked() {
+                    actions.push(Action::Pause);
+                }
+            }
+            Some(RunStatus::Paused) => {
+                if ui.button("Resume").clicked() {
+                    actions.push(Action::Resume);
+                }
+            }
+            _ => {
+                ui.add_enabled(false, egui::Button::new("Pause"));
+            }
+        }
+        if ui
+            .add_enabled(active, egui::Button::new("Stop"))
+            .clicked()
+        {
+            actions.push(Action::Stop);
+        }
+    });
+    progress_ui(app, ui);
+    if let Some(c) = app.shown() {
+        ui.separator();
+        ui.label(format!(
+            "K = {}   F = {:.4}\nR = {:.4}   E' = {:.4}\n{} segments",
+            c.k,
+            c.fitness,
+            c.compression,
+            c.reconstruction_error,
+            c.segments.len()
+        ));
+    }
+    if let Some((median, p95, _)) = app.frame_times.summary() {
+        ui.separator();
+        ui.label(
+            RichText::new(format!(
+                "UI frame during runs: median {median:.1} ms, p95 {p95:.1} ms"
+            ))
+            .small(),
+        );
+    }
+}
+
+fn progress_ui(app: &ReApp, ui: &mut egui::Ui) {
+    let Some(run) = &app.run else {
+        return;
+    };
+    match &run.status {
+        RunStatus::Preparing(f) => {
+            ui.label("Preparing the distance table…");
+            ui.add(egui::ProgressBar::new(*f as f32).show_percentage());
+        }
+        RunStatus::Running | RunStatus::Paused => {
+            if let Some(p) = run.latest {
+                let eta = run
+                    .eta_secs()
+                    .map(|s| format!(", at most {} left", fmt_secs(s)))
+                    .unwrap_or_default();
+                ui.label(format!(
+                    "K = {} (run {} of {}), generation {}{eta}",
+                    p.k,
+                    p.runs_done + 1,
+                    p.runs_total,
+                    p.report.generation
+                ));
+                ui.add(egui::ProgressBar::new(p.fraction() as f32).show_percentage());
+            }
+            if run.status == RunStatus::Paused {
+                ui.label("Paused");
+            }
+        }
+        RunStatus::Finished => {
+            ui.label(format!(
+                "Finished in {}",
+                fmt_secs(run.search_secs.unwrap_or(0.0))
+            ));
+        }
+        RunStatus::Stopped => {
+            ui.label("Stopped: showing the best so far");
+        }
+        RunStatus::Failed(_) => {
+            ui.colored_label(Color32::LIGHT_RED, "The run failed (see above)");
+        }
+        RunStatus::Idle => {}
+    }
+    if let Some(w) = &run.warning {
+        ui.label(RichText::new(w).small());
+    }
+}
+
+fn fmt_secs(s: f64) -> String {
+    if s >= 90.0 {
+        format!("{:.0} min {:02.0} s", (s / 60.0).floor(), s % 60.0)
+    } else {
+        format!("{s:.1} s")
+    }
+}
+
+fn plots_ui(app: &ReApp, ui: &mut egui::Ui, actions: &mut Vec<Action>) {
+    let Some(run) = &app.run else {
+        ui.label("Plots appear when a run starts.");
+        return;
+    };
+    let height = ((ui.available_height() - 60.0) / 3.0).max(100.0);
+    let k_now = run.latest.map(|p| p.k);
+    ui.label(RichText::new(match k_now {
+        Some(k) => format!("Fitness per generation (K = {k})"),
+        None => "Fitness per generation".to_string(),
+    }).strong());
+    Plot::new("fitness")
+        .height(height)
+        .legend(Legend::default())
+        .x_axis_label("generation")
+        .allow_scroll(false)
+        .show(ui, |plot| {
+            let best: PlotPoints = run.history.iter().map(|h| [h[0], h[1]]).collect();
+            let mean: PlotPoints = run.history.iter().map(|h| [h[0], h[2]]).collect();
+            plot.line(Line::new("best", best).color(Color32::from_rgb(31, 119, 180)));
+            plot.line(Line::new("mean", mean).color(Color32::from_rgb(255, 127, 14)));
+        });
+
+    let sweeping = run.ks.len() > 1;
+    if sweeping {
+        ui.label(RichText::new("Best per K (click a point to show it)").strong());
+        let chosen = run.result.as_ref().map(|r| r.k);
+        let response = Plot::new("sweep")
+            .height(height)
+            .legend(Legend::default())
+            .x_axis_label("K")
+            .allow_scroll(false)
+            .show(ui, |plot| {
+                let f: Vec<[f64; 2]> = run
+                    .sweep
+                    .iter()
+                    .map(|p| [p.k as f64, p.best_fitness])
+                    .collect();
+                plot.line(Line::new("best F", PlotPoints::from(f.clone())));
+                plot.points(Points::new("", PlotPoints::from(f)).radius(3.0));
+                if let Some(k) = chosen {
+                    plot.vline(VLine::new(format!("chosen K = {k}"), k as f64).color(Color32::RED));
+                }
+                plot.pointer_coordinate()
+            });
+        if response.response.clicked()
+            && let Some(at) = response.inner
+        {
+            let k = at.x.round() as usize;
+            if run.per_k.contains_key(&k) {
+                actions.push(Action::ShowK(Some(k)));
+            }
+        }
+        ui.label(RichText::new("R and E' per K").strong());
+        Plot::new("quality")
+            .height(height)
+            .legend(Legend::default())
+            .x_axis_label("K")
+            .allow_scroll(false)
+            .show(ui, |plot| {
+                let r: PlotPoints = run
+                    .sweep
+                    .iter()
+                    .map(|p| [p.k as f64, p.compression])
+                    .collect();
+                let e: PlotPoints = run
+                    .sweep
+                    .iter()
+                    .map(|p| [p.k as f64, p.reconstruction_error])
+                    .collect();
+                plot.line(Line::new("R (compression)", r));
+                plot.line(Line::new("E' (reconstruction error)", e));
+                if let Some(k) = chosen {
+                    plot.vline(VLine::new("", k as f64).color(Color32::RED));
+                }
+            });
+    } else {
+        ui.label(RichText::new("R and E' of each new best").strong());
+        Plot::new("quality")
+            .height(height)
+            .legend(Legend::default())
+            .x_axis_label("generation")
+            .allow_scroll(false)
+            .show(ui, |plot| {
+                let r: PlotPoints = run.quality.iter().map(|q| [q[0], q[1]]).collect();
+                let e: PlotPoints = run.quality.iter().map(|q| [q[0], q[2]]).collect();
+                plot.line(Line::new("R (compression)", r));
+                plot.line(Line::new("E' (reconstruction error)", e));
+            });
+    }
+    if app.show_k.is_some() && ui.button("Show the chosen K again").clicked() {
+        actions.push(Action::ShowK(None));
+    }
+}
+
+/// The whole capture as a strip coloured by class; click a segment to play it.
+fn band_ui(app: &ReApp, ui: &mut egui::Ui, actions: &mut Vec<Action>) {
+    let Some(capture) = &app.capture else {
+        return;
+    };
+    let frames = capture.motion.len_frames().max(1);
+    let shown = app.shown();
+    ui.horizontal(|ui| {
+        ui.label(RichText::new("Capture").strong());
+        match shown {
+            Some(c) => ui.label(format!(
+                "{} segments in {} classes{}",
+                c.segments.len(),
+                c.classes.len(),
+                if c.stop_reason == "running" { " (best so far)" } else { "" }
+            )),
+            None => ui.label("no classes yet"),
+        };
+    });
+    let (rect, response) =
+        ui.allocate_exact_size(Vec2::new(ui.available_width(), 28.0), Sense::click());
+    let painter = ui.painter_at(rect);
+    painter.rect_filled(rect, 2.0, Color32::from_gray(70));
+    let x_of = |f: usize| rect.left() + rect.width() * f as f32 / frames as f32;
+    if let Some(c) = shown {
+        for s in &c.segments {
+            let r = egui::Rect::from_x_y_ranges(x_of(s.start_frame)..=x_of(s.end_frame), rect.y_range());
+            painter.rect_filled(r, 0.0, class_color32(s.class));
+            painter.line_segment(
+                [r.left_top(), r.left_bottom()],
+                egui::Stroke::new(1.0, Color32::from_black_alpha(120)),
+            );
+        }
+    }
+    if let Some(p) = &app.playback {
+        let x = x_of(p.frame());
+        painter.line_segment(
+            [egui::pos2(x, rect.top()), egui::pos2(x, rect.bottom())],
+            egui::Stroke::new(2.0, Color32::WHITE),
+        );
+    }
+    let at = response
+        .hover_pos()
+        .map(|pos| (((pos.x - rect.left()) / rect.width()) * frames as f32) as usize);
+    if let (Some(c), Some(frame)) = (shown, at)
+        && let Some(s) = c
+            .segments
+            .iter()
+            .find(|s| (s.start_frame..s.end_frame).contains(&frame))
+    {
+        let fps = capture.motion.fps();
+        let response = response.on_hover_text(format!(
+            "class {} · frames {}..{} ({:.1}-{:.1} s)",
+            s.class,
+            s.start_frame,
+            s.end_frame,
+            s.start_frame as f64 / fps,
+            s.end_frame as f64 / fps
+        ));
+        if response.clicked() {
+            actions.push(Action::Play(Playback::new(
+                s.start_frame,
+                s.end_frame,
+                format!("class {} segment, frames {}..{}", s.class, s.start_frame, s.end_frame),
+            )));
+        }
+    }
+}
+
+/// The class gallery: each class's medoid strip and a few other members.
+fn gallery_ui(app: &mut ReApp, ui: &mut egui::Ui, actions: &mut Vec<Action>) {
+    let Some(c) = app.shown().cloned() else {
+        ui.label("The classes appear here as the search finds them.");
+        return;
+    };
+    let Some(capture) = &app.capture else {
+        return;
+    };
+    let motion = capture.motion.clone();
+    let fps = motion.fps();
+    let title = if c.stop_reason == "running" {
+        format!("Classes (K = {}, best so far)", c.k)
+    } else {
+        format!("Classes (K = {})", c.k)
+    };
+    ui.label(RichText::new(title).strong());
+    egui::ScrollArea::vertical()
+        .auto_shrink([false, false])
+        .show(ui, |ui| {
+            for class in &c.classes {
+                let secs: f64 = class
+                    .members
+                    .iter()
+                    .map(|&i| (c.segments[i].end_frame - c.segments[i].start_frame) as f64 / fps)
+                    .sum();
+                ui.horizontal(|ui| {
+                    let (swatch, _) = ui.allocate_exact_size(Vec2::new(10.0, 96.0), Sense::hover());
+                    ui.painter().rect_filled(swatch, 2.0, class_color32(class.id));
+                    ui.vertical(|ui| {
+                        ui.set_width(96.0);
+                        ui.label(RichText::new(format!("Class {}", class.id)).strong());
+                        ui.label(format!("{} segments\n{secs:.1} s", class.members.len()));
+                        if ui
+                            .small_button("Play all")
+                            .on_hover_text("Play every member of the class in turn")
+                            .clicked()
+                        {
+                            let ranges = class
+                                .members
+                                .iter()
+                                .map(|&m| (c.segments[m].start_frame, c.segments[m].end_frame))
+                                .collect();
+                            actions.push(Action::Play(Playback::list(
+                                ranges,
+                                format!("class {} (all {} members)", class.id, class.members.len()),
+                            )));
+                        }
+                    });
+                    // Sizes in steps of 20 px, so resizing the window re-renders strips rarely.
+                    let room = (ui.available_width() - 3.0 * ui.spacing().item_spacing.x).max(200.0);
+                    let medoid_width = ((room * 0.4 / 20.0).floor() * 20.0) as u32;
+                    let member_width = ((room * 0.2 / 20.0).floor() * 20.0) as u32;
+                    let mut strips = vec![(class.medoid_segment, medoid_width, "medoid")];
+                    strips.extend(
+                        other_members(&c, class.id, 3)
+                            .into_iter()
+                            .map(|m| (m, member_width, "member")),
+                    );
+                    for (segment, width, kind) in strips {
+                        let s = c.segments[segment];
+                        let key = StripKey {
+                            start: s.start_frame,
+                            end: s.end_frame,
+                            class: class.id,
+                            width,
+                            height: 96,
+                        };
+                        let size = Vec2::new(width as f32, 96.0);
+                        let texture = app.pictures.as_mut().and_then(|p| p.strip(&motion, key));
+                        let response = match texture {
+                            Some(id) => ui.add(
+                                egui::Image::new((id, size)).sense(Sense::click()),
+                            ),
+                            None => {
+                                let (rect, response) = ui.allocate_exact_size(size, Sense::click());
+                                ui.painter().rect_filled(rect, 2.0, Color32::from_gray(60));
+                                ui.painter().text(
+                                    rect.center(),
+                                    egui::Align2::CENTER_CENTER,
+                                    format!("{kind} {}..{}", s.start_frame, s.end_frame),
+                                    egui::FontId::proportional(12.0),
+                                    class_color32(class.id),
+                                );
+                                response
+                            }
+                        };
+                        let response = response.on_hover_text(format!(
+                            "class {} {kind}: frames {}..{} ({:.1} s); click to play",
+                            class.id,
+                            s.start_frame,
+                            s.end_frame,
+                            (s.end_frame - s.start_frame) as f64 / fps
+                        ));
+                        if response.clicked() {
+                            actions.push(Action::Play(Playback::new(
+                                s.start_frame,
+                                s.end_frame,
+                                format!("class {} {kind}, frames {}..{}", class.id, s.start_frame, s.end_frame),
+                            )));
+                        }
+                    }
+                });
+                ui.add_space(4.0);
+            }
+        });
+}
+
+/// The class of a frame in a classification.
+fn class_at(c: &Classification, frame: usize) -> Option<usize> {
+    c.segments
+        .iter()
+        .find(|s| (s.start_frame..s.end_frame).contains(&frame))
+        .map(|s| s.class)
+}
+
+/// The 3D viewport: the playing pose on a ground grid, orbit with the mouse, transport below.
+fn viewport_ui(app: &mut ReApp, ui: &mut egui::Ui, actions: &mut Vec<Action>) {
+    let Some(capture) = &app.capture else {
+        ui.centered_and_justified(|ui| ui.label("Open a capture (File > Open, or drop a .bvh file here)"));
+        return;
+    };
+    let motion = capture.motion.clone();
+    let frame = app.playback.as_ref().map_or(0, |p| p.frame());
+    let label = app.playback.as_ref().map_or(String::new(), |p| p.label.clone());
+    ui.horizontal(|ui| {
+        ui.label(RichText::new("Viewport").strong());
+        ui.label(format!("{label} · frame {frame}"));
+    });
+    let transport_height = 28.0;
+    let size = Vec2::new(
+        ui.available_width(),
+        (ui.available_height() - transport_height).max(80.0),
+    );
+    let (rect, response) = ui.allocate_exact_size(size, Sense::click_and_drag());
+    if response.dragged() {
+        let d = response.drag_delta();
+        app.orbit.yaw -= d.x * 0.01;
+        app.orbit.pitch = (app.orbit.pitch + d.y * 0.01).clamp(-0.2, 1.4);
+    }
+    if response.hovered() {
+        let scroll = ui.input(|i| i.smooth_scroll_delta.y);
+        if scroll != 0.0 {
+            app.orbit.distance = (app.orbit.distance * (1.0 - scroll * 0.002)).clamp(
+                0.5 * capture.figure_height,
+                40.0 * capture.figure_height,
+            );
+        }
+    }
+    let pose = &motion.poses()[frame.min(motion.len_frames().saturating_sub(1))];
+    let color = app
+        .shown()
+        .and_then(|c| class_at(c, frame))
+        .map_or(geometry::srgb(200, 200, 200), geometry::class_color);
+    let root = pose.translations[0].as_vec3();
+    app.orbit.target = glam::Vec3::new(
+        root.x,
+        capture.floor + 0.5 * capture.figure_height,
+        root.z,
+    );
+    let mut scene = Scene::default();
+    let radius = geometry::bone_radius(capture.figure_height as f64);
+    geometry::add_pose(
+        &mut scene,
+        motion.skeleton(),
+        pose,
+        (glam::DQuat::IDENTITY, glam::DVec3::ZERO),
+        radius,
+        color,
+    );
+    let step = capture.figure_height / 4.0;
+    let centre = glam::Vec3::new(
+        (root.x / (4.0 * step)).round() * 4.0 * step,
+        0.0,
+        (root.z / (4.0 * step)).round() * 4.0 * step,
+    );
+    scene.add_grid(centre, capture.floor, step, 24, geometry::srgb(150, 156, 166));
+    let ppp = ui.ctx().pixels_per_point();
+    let (w, h) = (
+        (rect.width() * ppp).round().max(1.0) as u32,
+        (rect.height() * ppp).round().max(1.0) as u32,
+    );
+    let camera = app.orbit.camera(w, h);
+    let look = Look {
+        background: geometry::srgb(92, 98, 110),
+        outline_width: 0.012 * capture.figure_height,
+        outline_color: [0.0, 0.0, 0.0, 1.0],
+    };
+    match app.pictures.as_mut().and_then(|p| p.viewport(&scene, &camera, &look, w, h)) {
+        Some(id) => {
+            ui.painter().image(
+                id,
+                rect,
+                egui::Rect::from_min_max(egui::pos2(0.0, 0.0), egui::pos2(1.0, 1.0)),
+                Color32::WHITE,
+            );
+        }
+        None => {
+            ui.painter().rect_filled(rect, 0.0, Color32::from_gray(40));
+            ui.painter().text(
+                rect.center(),
+                egui::Align2::CENTER_CENTER,
+                "no graphics device",
+                egui::FontId::proportional(14.0),
+                Color32::GRAY,
+            );
+        }
+    }
+    ui.horizontal(|ui| {
+        let Some(p) = &mut app.playback else {
+            return;
+        };
+        let label = if p.playing { "Pause" } else { "Play" };
+        if ui.button(label).on_hover_text("Play or pause").clicked() {
+            p.playing = !p.playing;
+        }
+        let (start, end) = p.range();
+        let mut f = p.frame();
+        let slider = ui.add(
+            egui::Slider::new(&mut f, start..=end - 1)
+                .text("frame")
+                .clamping(egui::SliderClamping::Always),
+        );
+        if slider.changed() {
+            p.position = f as f64;
+            p.playing = false;
+        }
+        ui.label(format!("{:.2} s", f as f64 / motion.fps()));
+        if ui.button("Whole capture").clicked() {
+            actions.push(Action::Play(Playback::new(0, motion.len_frames(), "whole capture")));
+        }
+    });
+}

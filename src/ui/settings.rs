@@ -1,0 +1,116 @@
+//! What the app remembers between runs: recent files and the last run settings, as JSON in the
+//! user's config folder (`$REPERTOIRE_CONFIG_DIR`, else `$XDG_CONFIG_HOME/repertoire`, else
+//! `~/.config/repertoire`). Kept apart from runtime state; unknown or missing fields take their
+//! defaults, and an unreadable file is set aside rather than lost.
+
+use std::path::{Path, PathBuf};
+
+use serde::{Deserialize, Serialize};
+
+use crate::analysis::mode::RunSettings;
+
+/// Recent files kept.
+pub const RECENT_MAX: usize = 10;
+
+/// The persisted state.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+#[serde(default)]
+pub struct Persisted {
+    /// Most recent first, no repeats, at most [`RECENT_MAX`].
+    pub recent: Vec<PathBuf>,
+    /// The settings of the last run.
+    pub run: RunSettings,
+}
+
+impl Persisted {
+    /// Puts `path` first in the recent list.
+    pub fn touch(&mut self, path: &Path) {
+        let path = std::fs::canonicalize(path).unwrap_or_else(|_| path.to_path_buf());
+        self.recent.retain(|p| p != &path);
+        self.recent.insert(0, path);
+        self.recent.truncate(RECENT_MAX);
+    }
+}
+
+/// The config folder.
+pub fn config_dir() -> Option<PathBuf> {
+    if let Some(dir) = std::env::var_os("REPERTOIRE_CONFIG_DIR") {
+        return Some(PathBuf::from(dir));
+    }
+    if let Some(dir) = std::env::var_os("XDG_CONFIG_HOME").filter(|d| !d.is_empty()) {
+        return Some(PathBuf::from(dir).join("repertoire"));
+    }
+    std::env::var_os("HOME").map(|h| PathBuf::from(h).join(".config").join("repertoire"))
+}
+
+/// The settings file in `dir`.
+pub fn settings_path(dir: &Path) -> PathBuf {
+    dir.join("settings.json")
+}
+
+/// Reads the settings; a missing file gives the defaults, an unreadable one is renamed to
+/// `settings.json.bad` (so nothing is lost) and gives the defaults with a message saying so.
+pub fn load(dir: &Path) -> (Persisted, Option<String>) {
+    let path = settings_path(dir);
+    let text = match std::fs::read_to_string(&path) {
+        Ok(t) => t,
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound => return (Persisted::default(), None),
+        Err(e) => return (Persisted::default(), Some(format!("{}: {e}", path.display()))),
+    };
+    match serde_json::from_str(&text) {
+        Ok(p) => (p, None),
+        Err(e) => {
+            let bad = path.with_extension("json.bad");
+            let _ = std::fs::rename(&path, &bad);
+            (
+                Persisted::default(),
+                Some(format!(
+                    "{}: {e}; the file was moved to {} and defaults are used",
+                    path.display(),
+                    bad.display()
+                )),
+            )
+        }
+    }
+}
+
+/// Writes the settings atomically, creating the folder.
+pub fn save(dir: &Path, p: &Persisted) -> std::io::Result<()> {
+    std::fs::create_dir_all(dir)?;
+    let text = serde_json::to_string_pretty(p).map_err(std::io::Error::other)?;
+    crate::files::write_atomic(&settings_path(dir), text.as_bytes())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn recent_files_survive_a_restart_most_recent_first() {
+        let dir = std::env::temp_dir().join(format!("repertoire-settings-{}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&dir);
+        let (mut p, message) = load(&dir);
+        assert_eq!((p.clone(), message), (Persisted::default(), None));
+        for name in ["a.bvh", "b.bvh", "a.bvh"] {
+            p.touch(Path::new(name));
+        }
+        p.run.seed = 42;
+        save(&dir, &p).unwrap();
+        let (again, message) = load(&dir);
+        assert!(message.is_none());
+        assert_eq!(again.run.seed, 42);
+        let names: Vec<_> = again
+            .recent
+            .iter()
+            .map(|p| p.file_name().unwrap().to_string_lossy().into_owned())
+            .collect();
+        assert_eq!(names, ["a.bvh", "b.bvh"]);
+
+        std::fs::write(settings_path(&dir), "{ not json").unwrap();
+        let (fallback, message) = load(&dir);
+        assert_eq!(fallback, Persisted::default());
+        assert!(message.unwrap().contains("settings.json"));
+        assert!(dir.join("settings.json.bad").exists());
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
+}

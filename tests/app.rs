@@ -1,0 +1,225 @@
+//! The app driven through egui_kittest: Run starts the worker and its events fill the gallery,
+//! band and plots; Stop stops it; a bad file dropped on the window shows its error and keeps the
+//! capture open; recent files survive a restart; with wgpu the gallery shows rendered strips.
+
+#![cfg(feature = "gui")]
+#![allow(clippy::unwrap_used)] // Integration tests: a failed unwrap is a failed test.
+
+use std::path::{Path, PathBuf};
+use std::sync::Arc;
+use std::time::{Duration, Instant};
+
+use eframe::egui;
+use egui_kittest::Harness;
+use egui_kittest::kittest::Queryable;
+use repertoire::motion::bvh;
+use repertoire::motion::synth::{self, SynthParams};
+use repertoire::ui::app::{Action, ReApp, RunStatus, Startup};
+
+fn temp_dir(name: &str) -> PathBuf {
+    let dir = std::env::temp_dir().join(format!("repertoire-app-{name}-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    dir
+}
+
+/// A 30 s synthetic capture written as BVH.
+fn capture(dir: &Path) -> PathBuf {
+    let c = synth::generate(&SynthParams {
+        seed: 5,
+        fps: 30.0,
+        duration_secs: 30.0,
+    })
+    .unwrap();
+    let path = dir.join("short.bvh");
+    bvh::save(&c.motion, &path).unwrap();
+    path
+}
+
+fn startup(dir: &Path, capture: PathBuf) -> Startup {
+    Startup {
+        capture: Some(capture),
+        screenshot: None,
+        after_generations: 0,
+        autorun: false,
+        config_dir: Some(dir.join("config")),
+    }
+}
+
+/// Steps the harness until `done` holds, failing after a minute.
+fn step_until(harness: &mut Harness<'_, ReApp>, what: &str, done: impl Fn(&ReApp) -> bool) {
+    let deadline = Instant::now() + Duration::from_secs(60);
+    while !done(harness.state()) {
+        assert!(Instant::now() < deadline, "timed out waiting for {what}");
+        harness.step();
+        std::thread::sleep(Duration::from_millis(10));
+    }
+}
+
+fn headless(startup: Startup) -> Harness<'static, ReApp> {
+    Harness::builder()
+        .with_size(egui::vec2(1280.0, 800.0))
+        .build_ui_state(|ui, app: &mut ReApp| app.frame(ui), ReApp::headless(startup))
+}
+
+#[derive(Debug)]
+struct Dropped(PathBuf);
+
+impl egui::DroppedFile for Dropped {
+    fn path(&self) -> &Path {
+        &self.0
+    }
+    fn bytes(&self) -> Result<Vec<u8>, String> {
+        std::fs::read(&self.0).map_err(|e| e.to_string())
+    }
+}
+
+#[test]
+fn run_fills_gallery_and_plots_and_stop_stops_it() {
+    let dir = temp_dir("run");
+    let path = capture(&dir);
+    let mut harness = headless(startup(&dir, path.clone()));
+    step_until(&mut harness, "the capture", |a| a.capture.is_some());
+    harness.state_mut().persisted.run.k = Some(3);
+    harness.state_mut().persisted.run.generations = 100_000;
+    harness.state_mut().persisted.run.patience = 0;
+    harness.state_mut().persisted.run.population = 30;
+    harness.state_mut().persisted.run.elites = 3;
+    harness.run_steps(2);
+
+    harness.get_by_label("Run").click();
+    harness.step();
+    assert!(harness.state().run.is_some(), "Run did not start a worker");
+    step_until(&mut harness, "generations and a best", |a| {
+        let r = a.run.as_ref().unwrap();
+        r.history.len() >= 20 && r.live.is_some()
+    });
+    harness.run_steps(2);
+    // The gallery lists every class of the live best, and the band's caption counts them.
+    let live = harness.state().run.as_ref().unwrap().live.clone().unwrap();
+    assert_eq!(live.k, 3);
+    for class in 0..3 {
+        harness.get_by_label(&format!("Class {class}"));
+    }
+    harness.get_by_label_contains("segments in 3 classes");
+    harness.get_by_label("Fitness per generation (K = 3)");
+    let history = harness.state().run.as_ref().unwrap().history.clone();
+    assert!(history.windows(2).all(|w| w[1][0] > w[0][0] && w[1][1] >= w[0][1]));
+
+    harness.get_by_label("Stop").click();
+    step_until(&mut harness, "the stop", |a| {
+        a.run.as_ref().unwrap().status == RunStatus::Stopped
+    });
+    let run = harness.state().run.as_ref().unwrap();
+    let result = run.result.clone().unwrap();
+    assert_eq!(result.k, 3);
+    assert!(run.worker.is_none());
+    // The result is at least as good as every best shown while running.
+    assert!(result.fitness >= live.fitness);
+    harness.run_steps(2);
+    harness.get_by_label("Stopped: showing the best so far");
+}
+
+#[test]
+fn a_bad_file_dropped_on_the_window_shows_its_error_and_keeps_the_capture() {
+    let dir = temp_dir("bad");
+    let path = capture(&dir);
+    let mut harness = headless(startup(&dir, path.clone()));
+    step_until(&mut harness, "the capture", |a| a.capture.is_some());
+    let frames = harness.state().capture.as_ref().unwrap().motion.len_frames();
+
+    let text = std::fs::read_to_string(&path).unwrap();
+    let broken = text.replacen("CHANNELS 3 Zrotation", "CHANNELS 3 Wrotation", 1);
+    assert_ne!(broken, text);
+    let bad = dir.join("broken.bvh");
+    std::fs::write(&bad, broken).unwrap();
+    harness
+        .input_mut()
+        .dropped_files
+        .push(Arc::new(Dropped(bad.clone())));
+    step_until(&mut harness, "the error", |a| {
+        a.loading.is_none() && a.message.is_some()
+    });
+    let message = harness.state().message.clone().unwrap();
+    assert!(message.error);
+    assert!(message.text.contains("broken.bvh"), "{}", message.text);
+    // The file and the line where it went wrong (the first joint's CHANNELS, line 9).
+    assert!(message.text.contains("broken.bvh:9:"), "{}", message.text);
+    let kept = harness.state().capture.as_ref().unwrap();
+    assert_eq!(kept.path, path);
+    assert_eq!(kept.motion.len_frames(), frames);
+    harness.run_steps(2);
+    harness.get_by_label_contains("broken.bvh");
+    harness.get_by_label("Dismiss").click();
+    harness.run_steps(2);
+    assert!(harness.state().message.is_none());
+}
+
+#[test]
+fn recent_files_survive_a_restart() {
+    let dir = temp_dir("recent");
+    let path = capture(&dir);
+    let other = dir.join("other.bvh");
+    std::fs::copy(&path, &other).unwrap();
+    {
+        let mut harness = headless(startup(&dir, path.clone()));
+        step_until(&mut harness, "the capture", |a| a.capture.is_some());
+        harness.state_mut().pending.push(Action::Open(other.clone()));
+        step_until(&mut harness, "the second capture", |a| {
+            a.capture.as_ref().is_some_and(|c| c.path == other)
+        });
+    }
+    // A new app with the same config folder remembers both, the last opened first.
+    let harness = headless(startup(&dir, path.clone()));
+    let recent: Vec<String> = harness
+        .state()
+        .persisted
+        .recent
+        .iter()
+        .map(|p| p.file_name().unwrap().to_string_lossy().into_owned())
+        .collect();
+    assert_eq!(recent, ["other.bvh", "short.bvh"]);
+}
+
+#[test]
+fn with_wgpu_the_gallery_shows_rendered_strips() {
+    let dir = temp_dir("wgpu");
+    let path = capture(&dir);
+    let mut s = startup(&dir, path);
+    s.autorun = true;
+    let mut harness = Harness::builder()
+        .with_size(egui::vec2(1280.0, 800.0))
+        .wgpu()
+        .build_eframe(move |cc| {
+            let mut app = ReApp::new(cc, s);
+            app.persisted.run.k = Some(4);
+            app.persisted.run.generations = 30;
+            app.persisted.run.population = 20;
+            app.persisted.run.elites = 2;
+            app
+        });
+    assert!(harness.state().pictures.is_some(), "no wgpu device in the harness");
+    step_until(&mut harness, "the run's end", |a| {
+        a.run
+            .as_ref()
+            .is_some_and(|r| r.status == RunStatus::Finished)
+    });
+    step_until(&mut harness, "the strips", |a| {
+        a.pictures.as_ref().is_some_and(|p| p.idle())
+    });
+    harness.run_steps(2);
+    let image = harness.render().unwrap();
+    // The class colours of the strips and the band are on screen.
+    for class in 0..4 {
+        let [r, g, b] = repertoire::render::geometry::class_color_srgb(class);
+        let found = image
+            .pixels()
+            .filter(|p| {
+                (p[0] as i32 - r as i32).abs() <= 6
+                    && (p[1] as i32 - g as i32).abs() <= 6
+                    && (p[2] as i32 - b as i32).abs() <= 6
+            })
+            .count();
+        assert!(found > 200, "class {class}: {found} pixels of its colour");
+    }
+}

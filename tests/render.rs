@@ -1,0 +1,208 @@
+//! Offscreen rendering on whatever adapter the machine has (Mesa's software Vulkan in CI): the
+//! strip of a known pose lands where the CPU geometry says it must, in the class colour, with a
+//! dark outline; the class sheet has a row per class.
+
+#![cfg(feature = "gui")]
+#![allow(clippy::unwrap_used)] // Integration tests: a failed unwrap is a failed test.
+
+use std::sync::Arc;
+
+use glam::{DQuat, DVec3, Vec3};
+use repertoire::motion::{Motion, synth};
+use repertoire::render::geometry::{class_color_srgb, strip_scene, StripStyle};
+use repertoire::render::gpu::{self, Picture, Renderer, Target};
+use repertoire::render::sheet::{self, PAPER};
+
+fn device() -> (
+    eframe::egui_wgpu::wgpu::Device,
+    eframe::egui_wgpu::wgpu::Queue,
+) {
+    gpu::headless_device().expect("a wgpu adapter (install mesa-vulkan-drivers)")
+}
+
+/// The synthetic skeleton standing in its rest pose, 10 frames.
+fn standing() -> Motion {
+    let skeleton = Arc::new(synth::cmu_like_skeleton().unwrap());
+    let mut pose = skeleton.rest_pose();
+    pose.translations[0] = DVec3::new(40.0, pose.translations[0].y, -7.0);
+    pose.rotations[0] = DQuat::from_rotation_y(1.1);
+    Motion::new(skeleton, 1.0 / 30.0, vec![pose; 10]).unwrap()
+}
+
+fn near(p: [u8; 4], c: [u8; 3], tolerance: i32) -> bool {
+    (0..3).all(|i| (p[i] as i32 - c[i] as i32).abs() <= tolerance)
+}
+
+/// The bounding box of pixels that differ from the background.
+fn ink_bounds(p: &Picture, background: [u8; 4]) -> Option<(u32, u32, u32, u32)> {
+    let mut b: Option<(u32, u32, u32, u32)> = None;
+    for y in 0..p.height {
+        for x in 0..p.width {
+            let px = p.pixel(x, y);
+            if (0..3).any(|i| (px[i] as i32 - background[i] as i32).abs() > 8) {
+                b = Some(match b {
+                    None => (x, y, x, y),
+                    Some((x0, y0, x1, y1)) => (x0.min(x), y0.min(y), x1.max(x), y1.max(y)),
+                });
+            }
+        }
+    }
+    b
+}
+
+#[test]
+fn a_known_pose_strip_lands_where_its_geometry_says_in_its_class_colour() {
+    let (device, queue) = device();
+    let renderer = Renderer::new(&device);
+    let motion = standing();
+    let (width, height) = (480, 160);
+    let class = 2;
+    let (target, camera) =
+        sheet::render_strip(&renderer, &device, &queue, &motion, (0, 10), class, width, height)
+            .unwrap();
+    let picture = gpu::read_back(&device, &queue, &target).unwrap();
+    assert_eq!((picture.width, picture.height), (width, height));
+    if let Some(out) = std::env::var_os("REPERTOIRE_SAVE_PICTURES") {
+        gpu::save_png(&picture, &std::path::Path::new(&out).join("known-pose-strip.png")).unwrap();
+    }
+
+    // Where the capsules must land: every mesh vertex projected by the same camera.
+    let style = StripStyle {
+        fade_to: PAPER,
+        ..Default::default()
+    };
+    let scene = strip_scene(&motion, 0, 10, [1.0, 0.0, 0.0, 1.0], &style);
+    let (mut x0, mut y0, mut x1, mut y1) = (f32::MAX, f32::MAX, f32::MIN, f32::MIN);
+    for v in &scene.vertices {
+        let (x, y, _) = camera.to_pixels(Vec3::from_array(v.position), width, height).unwrap();
+        (x0, y0, x1, y1) = (x0.min(x), y0.min(y), x1.max(x), y1.max(y));
+    }
+    let background = picture.pixel(0, 0);
+    let (bx0, by0, bx1, by1) = ink_bounds(&picture, background).expect("nothing drawn");
+    // The outline adds a pixel or two around the capsules; nothing else is drawn.
+    let slack = 4.0;
+    for (got, want) in [(bx0, x0), (by0, y0), (bx1, x1), (by1, y1)] {
+        assert!(
+            (got as f32 - want).abs() <= slack,
+            "ink {:?} against geometry {:?}",
+            (bx0, by0, bx1, by1),
+            (x0, y0, x1, y1)
+        );
+    }
+    // Five poses side by side: the strip is much wider than tall, and framed with a margin.
+    assert!(2 * (bx1 - bx0) > 3 * (by1 - by0));
+    assert!(bx0 > 5 && by0 > 3 && bx1 < width - 5 && by1 < height - 3);
+
+    // The last pose is drawn in the full class colour (its lit band), and the outline is dark.
+    let color = class_color_srgb(class);
+    let lit = picture
+        .rgba
+        .chunks(4)
+        .filter(|p| near([p[0], p[1], p[2], p[3]], color, 4))
+        .count();
+    assert!(lit > 100, "{lit} pixels in the class colour {color:?}");
+    let dark = picture
+        .rgba
+        .chunks(4)
+        .filter(|p| p[0] < 60 && p[1] < 60 && p[2] < 60)
+        .count();
+    assert!(dark > 100, "{dark} outline pixels");
+    // The background is the paper colour.
+    assert!(near(background, [239, 237, 231], 3), "{background:?}");
+}
+
+#[test]
+fn the_class_sheet_has_a_row_per_class_with_its_swatch() {
+    let (device, queue) = device();
+    let renderer = Renderer::new(&device);
+    let capture = synth::generate(&synth::SynthParams {
+        seed: 2,
+        fps: 30.0,
+        duration_secs: 30.0,
+    })
+    .unwrap();
+    // A hand-made classification of three classes, each a run of 2-second segments.
+    let frames = capture.motion.len_frames();
+    let mut segments = Vec::new();
+    let mut start = 0;
+    while start < frames {
+        let end = (start + 60).min(frames);
+        segments.push(repertoire::report::SegmentOut {
+            start_frame: start,
+            end_frame: end,
+            class: segments.len() % 3,
+        });
+        start = end;
+    }
+    let classes = (0..3)
+        .map(|id| repertoire::report::ClassOut {
+            id,
+            medoid_segment: id,
+            members: (0..segments.len()).filter(|i| i % 3 == id).collect(),
+        })
+        .collect();
+    let c = repertoire::report::Classification {
+        schema: repertoire::report::SCHEMA.into(),
+        capture: repertoire::report::CaptureInfo {
+            path: "synth".into(),
+            frames,
+            frame_time_secs: 1.0 / 30.0,
+        },
+        params: serde_json::json!({}),
+        k: 3,
+        fitness: 1.0,
+        compression: 0.5,
+        reconstruction_error: 0.5,
+        stop_reason: "generations".into(),
+        segments,
+        classes,
+        sweep: Vec::new(),
+        history: Vec::new(),
+    };
+    let layout = sheet::SheetLayout {
+        medoid_width: 200,
+        member_width: 120,
+        row_height: 80,
+        members: 2,
+        gap: 6,
+        swatch: 10,
+    };
+    let picture = sheet::class_sheet(&renderer, &device, &queue, &capture.motion, &c, &layout).unwrap();
+    assert_eq!((picture.width, picture.height), layout.size(3));
+    for class in 0..3u32 {
+        let y = layout.gap + class * (layout.row_height + layout.gap) + layout.row_height / 2;
+        let swatch = picture.pixel(layout.gap + layout.swatch / 2, y);
+        assert!(near(swatch, class_color_srgb(class as usize), 0));
+        // Each strip of the row has a figure in it.
+        let mut x = layout.gap + layout.swatch + layout.gap;
+        for w in [layout.medoid_width, layout.member_width, layout.member_width] {
+            let strip = Picture {
+                width: w,
+                height: layout.row_height,
+                rgba: (0..layout.row_height)
+                    .flat_map(|dy| {
+                        let row = (layout.gap + class * (layout.row_height + layout.gap) + dy)
+                            * picture.width;
+                        let from = ((row + x) * 4) as usize;
+                        picture.rgba[from..from + (w * 4) as usize].to_vec()
+                    })
+                    .collect(),
+            };
+            let bounds = ink_bounds(&strip, strip.pixel(0, 0));
+            assert!(bounds.is_some(), "class {class}: an empty strip at x = {x}");
+            x += w + layout.gap;
+        }
+    }
+    // The PNG round trip keeps the picture.
+    let out = std::env::temp_dir().join(format!("repertoire-sheet-{}.png", std::process::id()));
+    gpu::save_png(&picture, &out).unwrap();
+    let decoder = png::Decoder::new(std::io::BufReader::new(std::fs::File::open(&out).unwrap()));
+    let mut reader = decoder.read_info().unwrap();
+    let mut buf = vec![0; reader.output_buffer_size().unwrap()];
+    let info = reader.next_frame(&mut buf).unwrap();
+    assert_eq!((info.width, info.height), (picture.width, picture.height));
+    assert_eq!(&buf[..info.buffer_size()], &picture.rgba[..]);
+    std::fs::remove_file(&out).unwrap();
+    let _ = Target::new(&device, 1, 1).unwrap();
+    assert!(Target::new(&device, 0, 10).is_err());
+}
