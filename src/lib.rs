@@ -16,9 +16,9 @@
 pub mod analysis;
 pub mod files;
 pub mod motion;
-pub mod report;
 #[cfg(feature = "gui")]
 pub mod render;
+pub mod report;
 #[cfg(feature = "gui")]
 pub mod ui;
 pub mod worker;

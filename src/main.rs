@@ -663,7 +663,8 @@ fn sheet_cmd(args: &SheetArgs) -> Result<()> {
         &result,
         &sheet::SheetLayout::default(),
     )?;
-    gpu::save_png(&picture, &args.out).with_context(|| format!("writing {}", args.out.display()))?;
+    gpu::save_png(&picture, &args.out)
+        .with_context(|| format!("writing {}", args.out.display()))?;
     say!(
         "wrote {} ({} x {}, {} classes)",
         args.out.display(),
@@ -699,5 +700,6 @@ fn synth_cmd(args: &SynthArgs) -> Result<()> {
 /// Writes a file through a temporary file in the same folder and a rename, so a failure never
 /// leaves half a file behind or clobbers the old one.
 fn write_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
-    repertoire::files::write_atomic(path, bytes).with_context(|| format!("writing {}", path.display()))
+    repertoire::files::write_atomic(path, bytes)
+        .with_context(|| format!("writing {}", path.display()))
 }

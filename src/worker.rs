@@ -146,7 +146,18 @@ impl Worker {
                     pending: Vec::new(),
                     wake,
                 };
-                run(&job, &command_rx, &flag, &mut out);
+                // The search runs in a pool one thread smaller than the machine, so the UI
+                // thread always has a core of its own.
+                let threads = std::thread::available_parallelism()
+                    .map_or(1, |n| n.get().saturating_sub(1).max(1));
+                let pool = rayon::ThreadPoolBuilder::new()
+                    .num_threads(threads)
+                    .thread_name(|i| format!("ga-worker-{i}"))
+                    .build();
+                match pool {
+                    Ok(pool) => pool.install(move || run(&job, &command_rx, &flag, &mut out)),
+                    Err(_) => run(&job, &command_rx, &flag, &mut out),
+                }
             })?;
         Ok(Self {
             commands,
@@ -380,11 +391,14 @@ fn search(
     })
 }
 
+/// Makes the classification of a run: `(run, sweep curve, still running)`.
+type Classify<'a> = dyn Fn(&RunResult, Vec<SweepPoint>, bool) -> Arc<Classification> + 'a;
+
 /// Sends [`Event::KFinished`] for every K the sweeper finished since `seen`.
 fn report_finished(
     sweeper: &Sweeper<'_>,
     seen: &mut usize,
-    classify: &dyn Fn(&RunResult, Vec<SweepPoint>, bool) -> Arc<Classification>,
+    classify: &Classify<'_>,
     out: &mut Outbox,
 ) -> Result<(), Gone> {
     while *seen < sweeper.finished().len() {

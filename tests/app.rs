@@ -59,7 +59,10 @@ fn step_until(harness: &mut Harness<'_, ReApp>, what: &str, done: impl Fn(&ReApp
 fn headless(startup: Startup) -> Harness<'static, ReApp> {
     Harness::builder()
         .with_size(egui::vec2(1280.0, 800.0))
-        .build_ui_state(|ui, app: &mut ReApp| app.frame(ui), ReApp::headless(startup))
+        .build_ui_state(
+            |ui, app: &mut ReApp| app.frame(ui),
+            ReApp::headless(startup),
+        )
 }
 
 #[derive(Debug)]
@@ -104,7 +107,11 @@ fn run_fills_gallery_and_plots_and_stop_stops_it() {
     harness.get_by_label_contains("segments in 3 classes");
     harness.get_by_label("Fitness per generation (K = 3)");
     let history = harness.state().run.as_ref().unwrap().history.clone();
-    assert!(history.windows(2).all(|w| w[1][0] > w[0][0] && w[1][1] >= w[0][1]));
+    assert!(
+        history
+            .windows(2)
+            .all(|w| w[1][0] > w[0][0] && w[1][1] >= w[0][1])
+    );
 
     harness.get_by_label("Stop").click();
     step_until(&mut harness, "the stop", |a| {
@@ -118,6 +125,8 @@ fn run_fills_gallery_and_plots_and_stop_stops_it() {
     assert!(result.fitness >= live.fitness);
     harness.run_steps(2);
     harness.get_by_label("Stopped: showing the best so far");
+    drop(harness);
+    std::fs::remove_dir_all(&dir).unwrap();
 }
 
 #[test]
@@ -126,7 +135,13 @@ fn a_bad_file_dropped_on_the_window_shows_its_error_and_keeps_the_capture() {
     let path = capture(&dir);
     let mut harness = headless(startup(&dir, path.clone()));
     step_until(&mut harness, "the capture", |a| a.capture.is_some());
-    let frames = harness.state().capture.as_ref().unwrap().motion.len_frames();
+    let frames = harness
+        .state()
+        .capture
+        .as_ref()
+        .unwrap()
+        .motion
+        .len_frames();
 
     let text = std::fs::read_to_string(&path).unwrap();
     let broken = text.replacen("CHANNELS 3 Zrotation", "CHANNELS 3 Wrotation", 1);
@@ -153,6 +168,8 @@ fn a_bad_file_dropped_on_the_window_shows_its_error_and_keeps_the_capture() {
     harness.get_by_label("Dismiss").click();
     harness.run_steps(2);
     assert!(harness.state().message.is_none());
+    drop(harness);
+    std::fs::remove_dir_all(&dir).unwrap();
 }
 
 #[test]
@@ -164,7 +181,10 @@ fn recent_files_survive_a_restart() {
     {
         let mut harness = headless(startup(&dir, path.clone()));
         step_until(&mut harness, "the capture", |a| a.capture.is_some());
-        harness.state_mut().pending.push(Action::Open(other.clone()));
+        harness
+            .state_mut()
+            .pending
+            .push(Action::Open(other.clone()));
         step_until(&mut harness, "the second capture", |a| {
             a.capture.as_ref().is_some_and(|c| c.path == other)
         });
@@ -179,6 +199,8 @@ fn recent_files_survive_a_restart() {
         .map(|p| p.file_name().unwrap().to_string_lossy().into_owned())
         .collect();
     assert_eq!(recent, ["other.bvh", "short.bvh"]);
+    drop(harness);
+    std::fs::remove_dir_all(&dir).unwrap();
 }
 
 #[test]
@@ -198,7 +220,10 @@ fn with_wgpu_the_gallery_shows_rendered_strips() {
             app.persisted.run.elites = 2;
             app
         });
-    assert!(harness.state().pictures.is_some(), "no wgpu device in the harness");
+    assert!(
+        harness.state().pictures.is_some(),
+        "no wgpu device in the harness"
+    );
     step_until(&mut harness, "the run's end", |a| {
         a.run
             .as_ref()
@@ -222,4 +247,6 @@ fn with_wgpu_the_gallery_shows_rendered_strips() {
             .count();
         assert!(found > 200, "class {class}: {found} pixels of its colour");
     }
+    drop(harness);
+    std::fs::remove_dir_all(&dir).unwrap();
 }

@@ -9,7 +9,7 @@ use std::sync::Arc;
 
 use glam::{DQuat, DVec3, Vec3};
 use repertoire::motion::{Motion, synth};
-use repertoire::render::geometry::{class_color_srgb, strip_scene, StripStyle};
+use repertoire::render::geometry::{StripStyle, class_color_srgb, strip_scene};
 use repertoire::render::gpu::{self, Picture, Renderer, Target};
 use repertoire::render::sheet::{self, PAPER};
 
@@ -57,13 +57,25 @@ fn a_known_pose_strip_lands_where_its_geometry_says_in_its_class_colour() {
     let motion = standing();
     let (width, height) = (480, 160);
     let class = 2;
-    let (target, camera) =
-        sheet::render_strip(&renderer, &device, &queue, &motion, (0, 10), class, width, height)
-            .unwrap();
+    let (target, camera) = sheet::render_strip(
+        &renderer,
+        &device,
+        &queue,
+        &motion,
+        (0, 10),
+        class,
+        width,
+        height,
+    )
+    .unwrap();
     let picture = gpu::read_back(&device, &queue, &target).unwrap();
     assert_eq!((picture.width, picture.height), (width, height));
     if let Some(out) = std::env::var_os("REPERTOIRE_SAVE_PICTURES") {
-        gpu::save_png(&picture, &std::path::Path::new(&out).join("known-pose-strip.png")).unwrap();
+        gpu::save_png(
+            &picture,
+            &std::path::Path::new(&out).join("known-pose-strip.png"),
+        )
+        .unwrap();
     }
 
     // Where the capsules must land: every mesh vertex projected by the same camera.
@@ -74,7 +86,9 @@ fn a_known_pose_strip_lands_where_its_geometry_says_in_its_class_colour() {
     let scene = strip_scene(&motion, 0, 10, [1.0, 0.0, 0.0, 1.0], &style);
     let (mut x0, mut y0, mut x1, mut y1) = (f32::MAX, f32::MAX, f32::MIN, f32::MIN);
     for v in &scene.vertices {
-        let (x, y, _) = camera.to_pixels(Vec3::from_array(v.position), width, height).unwrap();
+        let (x, y, _) = camera
+            .to_pixels(Vec3::from_array(v.position), width, height)
+            .unwrap();
         (x0, y0, x1, y1) = (x0.min(x), y0.min(y), x1.max(x), y1.max(y));
     }
     let background = picture.pixel(0, 0);
@@ -167,7 +181,8 @@ fn the_class_sheet_has_a_row_per_class_with_its_swatch() {
         gap: 6,
         swatch: 10,
     };
-    let picture = sheet::class_sheet(&renderer, &device, &queue, &capture.motion, &c, &layout).unwrap();
+    let picture =
+        sheet::class_sheet(&renderer, &device, &queue, &capture.motion, &c, &layout).unwrap();
     assert_eq!((picture.width, picture.height), layout.size(3));
     for class in 0..3u32 {
         let y = layout.gap + class * (layout.row_height + layout.gap) + layout.row_height / 2;
@@ -175,7 +190,11 @@ fn the_class_sheet_has_a_row_per_class_with_its_swatch() {
         assert!(near(swatch, class_color_srgb(class as usize), 0));
         // Each strip of the row has a figure in it.
         let mut x = layout.gap + layout.swatch + layout.gap;
-        for w in [layout.medoid_width, layout.member_width, layout.member_width] {
+        for w in [
+            layout.medoid_width,
+            layout.member_width,
+            layout.member_width,
+        ] {
             let strip = Picture {
                 width: w,
                 height: layout.row_height,

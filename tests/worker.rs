@@ -136,7 +136,10 @@ fn pause_holds_the_search_and_stop_returns_the_result_so_far() {
     w.send(Command::Stop);
     let mut last = None;
     while let Some(e) = w.recv_timeout(LONG) {
-        if let Event::Finished { result, stopped, .. } = e {
+        if let Event::Finished {
+            result, stopped, ..
+        } = e
+        {
             last = Some((result, stopped));
             break;
         }

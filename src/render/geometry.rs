@@ -108,7 +108,8 @@ impl Scene {
             for s in 0..segments {
                 let p = base + r * stride + s;
                 let q = p + stride;
-                self.indices.extend_from_slice(&[p, p + 1, q, p + 1, q + 1, q]);
+                self.indices
+                    .extend_from_slice(&[p, p + 1, q, p + 1, q + 1, q]);
             }
         }
     }
@@ -535,10 +536,7 @@ mod tests {
         };
         scene.add_capsule(&c);
         let rows = 2 * CAPSULE_RINGS + 2;
-        assert_eq!(
-            scene.vertices.len() as u32,
-            rows * (CAPSULE_SEGMENTS + 1)
-        );
+        assert_eq!(scene.vertices.len() as u32, rows * (CAPSULE_SEGMENTS + 1));
         assert_eq!(
             scene.indices.len() as u32,
             (rows - 1) * CAPSULE_SEGMENTS * 6
@@ -567,7 +565,9 @@ mod tests {
             if face.length() < 1e-6 {
                 continue; // the slivers at the poles
             }
-            let normal = Vec3::from_array(a.normal) + Vec3::from_array(b.normal) + Vec3::from_array(d.normal);
+            let normal = Vec3::from_array(a.normal)
+                + Vec3::from_array(b.normal)
+                + Vec3::from_array(d.normal);
             assert!(face.dot(normal) > 0.0);
             checked += 1;
         }

@@ -60,8 +60,11 @@ pub struct Look {
 pub struct Target {
     /// The resolved picture, [`TARGET_FORMAT`].
     pub texture: wgpu::Texture,
-    /// A view of `texture`, for egui.
+    /// A view of `texture` to render into (sRGB).
     pub view: wgpu::TextureView,
+    /// The same bytes viewed as plain `Rgba8Unorm`, for egui: egui treats the texels of the
+    /// textures it draws as gamma-encoded, which the sRGB bytes are.
+    pub gamma_view: wgpu::TextureView,
     msaa: wgpu::TextureView,
     depth: wgpu::TextureView,
     /// Width in pixels.
@@ -82,7 +85,7 @@ impl Target {
             height,
             depth_or_array_layers: 1,
         };
-        let make = |label, format, samples, usage| {
+        let make = |label, format, samples, usage, view_formats: &[wgpu::TextureFormat]| {
             device.create_texture(&wgpu::TextureDescriptor {
                 label: Some(label),
                 size,
@@ -91,7 +94,7 @@ impl Target {
                 dimension: wgpu::TextureDimension::D2,
                 format,
                 usage,
-                view_formats: &[],
+                view_formats,
             })
         };
         let texture = make(
@@ -101,21 +104,29 @@ impl Target {
             wgpu::TextureUsages::RENDER_ATTACHMENT
                 | wgpu::TextureUsages::TEXTURE_BINDING
                 | wgpu::TextureUsages::COPY_SRC,
+            &[wgpu::TextureFormat::Rgba8Unorm],
         );
         let msaa = make(
             "repertoire picture msaa",
             TARGET_FORMAT,
             SAMPLES,
             wgpu::TextureUsages::RENDER_ATTACHMENT,
+            &[],
         );
         let depth = make(
             "repertoire picture depth",
             DEPTH_FORMAT,
             SAMPLES,
             wgpu::TextureUsages::RENDER_ATTACHMENT,
+            &[],
         );
         Ok(Self {
             view: texture.create_view(&wgpu::TextureViewDescriptor::default()),
+            gamma_view: texture.create_view(&wgpu::TextureViewDescriptor {
+                label: Some("repertoire picture for egui"),
+                format: Some(wgpu::TextureFormat::Rgba8Unorm),
+                ..Default::default()
+            }),
             texture,
             msaa: msaa.create_view(&wgpu::TextureViewDescriptor::default()),
             depth: depth.create_view(&wgpu::TextureViewDescriptor::default()),
@@ -158,7 +169,8 @@ impl Renderer {
             bind_group_layouts: &[Some(&layout)],
             immediate_size: 0,
         });
-        let mesh_attributes = wgpu::vertex_attr_array![0 => Float32x3, 1 => Float32x3, 2 => Float32x4];
+        let mesh_attributes =
+            wgpu::vertex_attr_array![0 => Float32x3, 1 => Float32x3, 2 => Float32x4];
         let line_attributes = wgpu::vertex_attr_array![0 => Float32x3, 1 => Float32x4];
         let mesh_buffers = [Some(wgpu::VertexBufferLayout {
             array_stride: std::mem::size_of::<Vertex>() as u64,
@@ -382,8 +394,8 @@ pub fn read_back(
     target: &Target,
 ) -> Result<Picture, RenderError> {
     let unpadded = target.width * 4;
-    let padded = unpadded.div_ceil(wgpu::COPY_BYTES_PER_ROW_ALIGNMENT)
-        * wgpu::COPY_BYTES_PER_ROW_ALIGNMENT;
+    let padded =
+        unpadded.div_ceil(wgpu::COPY_BYTES_PER_ROW_ALIGNMENT) * wgpu::COPY_BYTES_PER_ROW_ALIGNMENT;
     let buffer = device.create_buffer(&wgpu::BufferDescriptor {
         label: Some("repertoire read-back"),
         size: u64::from(padded) * u64::from(target.height),
@@ -445,7 +457,8 @@ pub fn read_back(
 /// A device of its own, for rendering without a window (tests, `--sheet` exports): any adapter,
 /// a software one included.
 pub fn headless_device() -> Result<(wgpu::Device, wgpu::Queue), RenderError> {
-    let instance = wgpu::Instance::new(wgpu::InstanceDescriptor::new_without_display_handle_from_env());
+    let instance =
+        wgpu::Instance::new(wgpu::InstanceDescriptor::new_without_display_handle_from_env());
     let adapter = pollster::block_on(instance.request_adapter(&wgpu::RequestAdapterOptions {
         power_preference: wgpu::PowerPreference::default(),
         force_fallback_adapter: false,

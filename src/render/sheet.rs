@@ -166,7 +166,14 @@ pub fn class_sheet(
     for (row, class) in c.classes.iter().enumerate() {
         let y = layout.gap + row as u32 * (layout.row_height + layout.gap);
         let [r, g, b] = super::geometry::class_color_srgb(class.id);
-        fill(&mut sheet, layout.gap, y, layout.swatch, layout.row_height, [r, g, b, 255]);
+        fill(
+            &mut sheet,
+            layout.gap,
+            y,
+            layout.swatch,
+            layout.row_height,
+            [r, g, b, 255],
+        );
         let mut x = layout.gap + layout.swatch + layout.gap;
         let mut segments = vec![(class.medoid_segment, layout.medoid_width)];
         segments.extend(

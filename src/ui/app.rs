@@ -172,7 +172,8 @@ impl Run {
             }
             Event::Best(c) => {
                 let g = self.latest.map_or(0.0, |p| p.report.generation as f64);
-                self.quality.push([g, c.compression, c.reconstruction_error]);
+                self.quality
+                    .push([g, c.compression, c.reconstruction_error]);
                 self.live = Some(c);
             }
             Event::KFinished(point, c) => {
@@ -801,8 +802,7 @@ impl ReApp {
         }
         let ready = match &self.run {
             Some(r) => {
-                r.generations_seen >= self.startup.after_generations
-                    && r.live.is_some()
+                r.generations_seen >= self.startup.after_generations && r.live.is_some()
                     || matches!(r.status, RunStatus::Finished | RunStatus::Stopped)
                     || matches!(r.status, RunStatus::Failed(_))
             }
@@ -830,7 +830,8 @@ impl ReApp {
                 height: image.size[1] as u32,
                 rgba: image.as_raw().to_vec(),
             };
-            let _ = tx.send(crate::render::gpu::save_png(&picture, &path).map_err(|e| e.to_string()));
+            let _ =
+                tx.send(crate::render::gpu::save_png(&picture, &path).map_err(|e| e.to_string()));
         });
         self.screenshot_done = Some(rx);
         ctx.request_repaint();

@@ -45,6 +45,10 @@ pub fn show(app: &mut ReApp, ui: &mut egui::Ui, actions: &mut Vec<Action>) {
         ui.separator();
         gallery_ui(app, ui, actions);
     });
+    // Strips left for later frames: come back for them.
+    if app.pictures.as_ref().is_some_and(|p| !p.idle()) {
+        ui.ctx().request_repaint();
+    }
 }
 
 fn menu_ui(app: &mut ReApp, ui: &mut egui::Ui, actions: &mut Vec<Action>) {
@@ -198,7 +202,9 @@ fn parameters_ui(app: &mut ReApp, ui: &mut egui::Ui, actions: &mut Vec<Action>) 
             ui.end_row();
             ui.label("Patience");
             ui.add(egui::DragValue::new(&mut s.patience).range(0..=100_000))
-                .on_hover_text("Stop a run after this many generations without improvement (0: never)");
+                .on_hover_text(
+                    "Stop a run after this many generations without improvement (0: never)",
+                );
             ui.end_row();
             ui.label("Seed");
             ui.add(egui::DragValue::new(&mut s.seed));
@@ -240,10 +246,7 @@ fn parameters_ui(app: &mut ReApp, ui: &mut egui::Ui, actions: &mut Vec<Action>) 
                 ui.add_enabled(false, egui::Button::new("Pause"));
             }
         }
-        if ui
-            .add_enabled(active, egui::Button::new("Stop"))
-            .clicked()
-        {
+        if ui.add_enabled(active, egui::Button::new("Stop")).clicked() {
             actions.push(Action::Stop);
         }
     });
@@ -332,10 +335,13 @@ fn plots_ui(app: &ReApp, ui: &mut egui::Ui, actions: &mut Vec<Action>) {
     };
     let height = ((ui.available_height() - 60.0) / 3.0).max(100.0);
     let k_now = run.latest.map(|p| p.k);
-    ui.label(RichText::new(match k_now {
-        Some(k) => format!("Fitness per generation (K = {k})"),
-        None => "Fitness per generation".to_string(),
-    }).strong());
+    ui.label(
+        RichText::new(match k_now {
+            Some(k) => format!("Fitness per generation (K = {k})"),
+            None => "Fitness per generation".to_string(),
+        })
+        .strong(),
+    );
     Plot::new("fitness")
         .height(height)
         .legend(Legend::default())
@@ -434,7 +440,11 @@ fn band_ui(app: &ReApp, ui: &mut egui::Ui, actions: &mut Vec<Action>) {
                 "{} segments in {} classes{}",
                 c.segments.len(),
                 c.classes.len(),
-                if c.stop_reason == "running" { " (best so far)" } else { "" }
+                if c.stop_reason == "running" {
+                    " (best so far)"
+                } else {
+                    ""
+                }
             )),
             None => ui.label("no classes yet"),
         };
@@ -446,7 +456,10 @@ fn band_ui(app: &ReApp, ui: &mut egui::Ui, actions: &mut Vec<Action>) {
     let x_of = |f: usize| rect.left() + rect.width() * f as f32 / frames as f32;
     if let Some(c) = shown {
         for s in &c.segments {
-            let r = egui::Rect::from_x_y_ranges(x_of(s.start_frame)..=x_of(s.end_frame), rect.y_range());
+            let r = egui::Rect::from_x_y_ranges(
+                x_of(s.start_frame)..=x_of(s.end_frame),
+                rect.y_range(),
+            );
             painter.rect_filled(r, 0.0, class_color32(s.class));
             painter.line_segment(
                 [r.left_top(), r.left_bottom()],
@@ -483,7 +496,10 @@ fn band_ui(app: &ReApp, ui: &mut egui::Ui, actions: &mut Vec<Action>) {
             actions.push(Action::Play(Playback::new(
                 s.start_frame,
                 s.end_frame,
-                format!("class {} segment, frames {}..{}", s.class, s.start_frame, s.end_frame),
+                format!(
+                    "class {} segment, frames {}..{}",
+                    s.class, s.start_frame, s.end_frame
+                ),
             )));
         }
     }
@@ -517,7 +533,8 @@ fn gallery_ui(app: &mut ReApp, ui: &mut egui::Ui, actions: &mut Vec<Action>) {
                     .sum();
                 ui.horizontal(|ui| {
                     let (swatch, _) = ui.allocate_exact_size(Vec2::new(10.0, 96.0), Sense::hover());
-                    ui.painter().rect_filled(swatch, 2.0, class_color32(class.id));
+                    ui.painter()
+                        .rect_filled(swatch, 2.0, class_color32(class.id));
                     ui.vertical(|ui| {
                         ui.set_width(96.0);
                         ui.label(RichText::new(format!("Class {}", class.id)).strong());
@@ -539,7 +556,8 @@ fn gallery_ui(app: &mut ReApp, ui: &mut egui::Ui, actions: &mut Vec<Action>) {
                         }
                     });
                     // Sizes in steps of 20 px, so resizing the window re-renders strips rarely.
-                    let room = (ui.available_width() - 3.0 * ui.spacing().item_spacing.x).max(200.0);
+                    let room =
+                        (ui.available_width() - 3.0 * ui.spacing().item_spacing.x).max(200.0);
                     let medoid_width = ((room * 0.4 / 20.0).floor() * 20.0) as u32;
                     let member_width = ((room * 0.2 / 20.0).floor() * 20.0) as u32;
                     let mut strips = vec![(class.medoid_segment, medoid_width, "medoid")];
@@ -560,9 +578,7 @@ fn gallery_ui(app: &mut ReApp, ui: &mut egui::Ui, actions: &mut Vec<Action>) {
                         let size = Vec2::new(width as f32, 96.0);
                         let texture = app.pictures.as_mut().and_then(|p| p.strip(&motion, key));
                         let response = match texture {
-                            Some(id) => ui.add(
-                                egui::Image::new((id, size)).sense(Sense::click()),
-                            ),
+                            Some(id) => ui.add(egui::Image::new((id, size)).sense(Sense::click())),
                             None => {
                                 let (rect, response) = ui.allocate_exact_size(size, Sense::click());
                                 ui.painter().rect_filled(rect, 2.0, Color32::from_gray(60));
@@ -587,7 +603,10 @@ fn gallery_ui(app: &mut ReApp, ui: &mut egui::Ui, actions: &mut Vec<Action>) {
                             actions.push(Action::Play(Playback::new(
                                 s.start_frame,
                                 s.end_frame,
-                                format!("class {} {kind}, frames {}..{}", class.id, s.start_frame, s.end_frame),
+                                format!(
+                                    "class {} {kind}, frames {}..{}",
+                                    class.id, s.start_frame, s.end_frame
+                                ),
                             )));
                         }
                     }
@@ -608,12 +627,17 @@ fn class_at(c: &Classification, frame: usize) -> Option<usize> {
 /// The 3D viewport: the playing pose on a ground grid, orbit with the mouse, transport below.
 fn viewport_ui(app: &mut ReApp, ui: &mut egui::Ui, actions: &mut Vec<Action>) {
     let Some(capture) = &app.capture else {
-        ui.centered_and_justified(|ui| ui.label("Open a capture (File > Open, or drop a .bvh file here)"));
+        ui.centered_and_justified(|ui| {
+            ui.label("Open a capture (File > Open, or drop a .bvh file here)")
+        });
         return;
     };
     let motion = capture.motion.clone();
     let frame = app.playback.as_ref().map_or(0, |p| p.frame());
-    let label = app.playback.as_ref().map_or(String::new(), |p| p.label.clone());
+    let label = app
+        .playback
+        .as_ref()
+        .map_or(String::new(), |p| p.label.clone());
     ui.horizontal(|ui| {
         ui.label(RichText::new("Viewport").strong());
         ui.label(format!("{label} · frame {frame}"));
@@ -632,10 +656,8 @@ fn viewport_ui(app: &mut ReApp, ui: &mut egui::Ui, actions: &mut Vec<Action>) {
     if response.hovered() {
         let scroll = ui.input(|i| i.smooth_scroll_delta.y);
         if scroll != 0.0 {
-            app.orbit.distance = (app.orbit.distance * (1.0 - scroll * 0.002)).clamp(
-                0.5 * capture.figure_height,
-                40.0 * capture.figure_height,
-            );
+            app.orbit.distance = (app.orbit.distance * (1.0 - scroll * 0.002))
+                .clamp(0.5 * capture.figure_height, 40.0 * capture.figure_height);
         }
     }
     let pose = &motion.poses()[frame.min(motion.len_frames().saturating_sub(1))];
@@ -644,11 +666,7 @@ fn viewport_ui(app: &mut ReApp, ui: &mut egui::Ui, actions: &mut Vec<Action>) {
         .and_then(|c| class_at(c, frame))
         .map_or(geometry::srgb(200, 200, 200), geometry::class_color);
     let root = pose.translations[0].as_vec3();
-    app.orbit.target = glam::Vec3::new(
-        root.x,
-        capture.floor + 0.5 * capture.figure_height,
-        root.z,
-    );
+    app.orbit.target = glam::Vec3::new(root.x, capture.floor + 0.5 * capture.figure_height, root.z);
     let mut scene = Scene::default();
     let radius = geometry::bone_radius(capture.figure_height as f64);
     geometry::add_pose(
@@ -665,7 +683,13 @@ fn viewport_ui(app: &mut ReApp, ui: &mut egui::Ui, actions: &mut Vec<Action>) {
         0.0,
         (root.z / (4.0 * step)).round() * 4.0 * step,
     );
-    scene.add_grid(centre, capture.floor, step, 24, geometry::srgb(150, 156, 166));
+    scene.add_grid(
+        centre,
+        capture.floor,
+        step,
+        24,
+        geometry::srgb(150, 156, 166),
+    );
     let ppp = ui.ctx().pixels_per_point();
     let (w, h) = (
         (rect.width() * ppp).round().max(1.0) as u32,
@@ -677,7 +701,11 @@ fn viewport_ui(app: &mut ReApp, ui: &mut egui::Ui, actions: &mut Vec<Action>) {
         outline_width: 0.012 * capture.figure_height,
         outline_color: [0.0, 0.0, 0.0, 1.0],
     };
-    match app.pictures.as_mut().and_then(|p| p.viewport(&scene, &camera, &look, w, h)) {
+    match app
+        .pictures
+        .as_mut()
+        .and_then(|p| p.viewport(&scene, &camera, &look, w, h))
+    {
         Some(id) => {
             ui.painter().image(
                 id,
@@ -718,7 +746,11 @@ fn viewport_ui(app: &mut ReApp, ui: &mut egui::Ui, actions: &mut Vec<Action>) {
         }
         ui.label(format!("{:.2} s", f as f64 / motion.fps()));
         if ui.button("Whole capture").clicked() {
-            actions.push(Action::Play(Playback::new(0, motion.len_frames(), "whole capture")));
+            actions.push(Action::Play(Playback::new(
+                0,
+                motion.len_frames(),
+                "whole capture",
+            )));
         }
     });
 }

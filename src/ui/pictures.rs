@@ -16,8 +16,9 @@ use crate::render::gpu::{Look, Renderer, Target, save_png};
 use crate::render::sheet::{SheetLayout, class_sheet, render_strip};
 use crate::report::Classification;
 
-/// Strips rendered per frame at most.
-const STRIPS_PER_FRAME: usize = 6;
+/// Time a frame may spend rendering strips (at least one is rendered per frame): software
+/// rendering takes a few milliseconds a strip, and the UI must stay responsive.
+const STRIP_BUDGET: std::time::Duration = std::time::Duration::from_millis(6);
 /// Cached strips kept before the cache is emptied.
 const STRIP_CACHE: usize = 400;
 
@@ -44,7 +45,8 @@ pub struct Pictures {
     renderer: Renderer,
     strips: HashMap<StripKey, (Target, egui::TextureId)>,
     viewport: Option<(Target, egui::TextureId)>,
-    budget: usize,
+    frame_started: std::time::Instant,
+    rendered: usize,
     missing: usize,
 }
 
@@ -58,7 +60,8 @@ impl Pictures {
             egui_renderer: rs.renderer.clone(),
             strips: HashMap::new(),
             viewport: None,
-            budget: STRIPS_PER_FRAME,
+            frame_started: std::time::Instant::now(),
+            rendered: 0,
             missing: 0,
         }
     }
@@ -73,7 +76,8 @@ impl Pictures {
 
     /// Starts a frame's budget of strip renders.
     pub fn begin_frame(&mut self) {
-        self.budget = STRIPS_PER_FRAME;
+        self.frame_started = std::time::Instant::now();
+        self.rendered = 0;
         self.missing = 0;
     }
 
@@ -87,11 +91,11 @@ impl Pictures {
         if let Some((_, id)) = self.strips.get(&key) {
             return Some(*id);
         }
-        if self.budget == 0 {
+        if self.rendered > 0 && self.frame_started.elapsed() > STRIP_BUDGET {
             self.missing += 1;
             return None;
         }
-        self.budget -= 1;
+        self.rendered += 1;
         if self.strips.len() >= STRIP_CACHE {
             self.clear();
         }
@@ -108,7 +112,7 @@ impl Pictures {
         .ok()?;
         let id = self.egui_renderer.write().register_native_texture(
             &self.device,
-            &target.view,
+            &target.gamma_view,
             wgpu::FilterMode::Linear,
         );
         self.strips.insert(key, (target, id));
@@ -135,15 +139,17 @@ impl Pictures {
                 Some((_, id)) => {
                     r.update_egui_texture_from_wgpu_texture(
                         &self.device,
-                        &target.view,
+                        &target.gamma_view,
                         wgpu::FilterMode::Linear,
                         id,
                     );
                     id
                 }
-                None => {
-                    r.register_native_texture(&self.device, &target.view, wgpu::FilterMode::Linear)
-                }
+                None => r.register_native_texture(
+                    &self.device,
+                    &target.gamma_view,
+                    wgpu::FilterMode::Linear,
+                ),
             };
             self.viewport = Some((target, id));
         }

@@ -55,7 +55,12 @@ pub fn load(dir: &Path) -> (Persisted, Option<String>) {
     let text = match std::fs::read_to_string(&path) {
         Ok(t) => t,
         Err(e) if e.kind() == std::io::ErrorKind::NotFound => return (Persisted::default(), None),
-        Err(e) => return (Persisted::default(), Some(format!("{}: {e}", path.display()))),
+        Err(e) => {
+            return (
+                Persisted::default(),
+                Some(format!("{}: {e}", path.display())),
+            );
+        }
     };
     match serde_json::from_str(&text) {
         Ok(p) => (p, None),

@@ -1,0 +1,84 @@
+//! The real window under a display (Xvfb in CI): `repertoire --screenshot` opens the app on a
+//! capture, waits for generations to arrive, writes a PNG of the window and exits. The picture
+//! must show the capture band and the gallery in the class colours.
+//!
+//! Needs `DISPLAY` (and a Vulkan or GL driver): ignored by a plain `cargo test`, run by
+//! `.ci/test`, which starts Xvfb.
+
+#![cfg(feature = "gui")]
+#![allow(clippy::unwrap_used)] // Integration tests: a failed unwrap is a failed test.
+
+use std::path::PathBuf;
+use std::process::Command;
+
+use repertoire::motion::bvh;
+use repertoire::motion::synth::{self, SynthParams};
+use repertoire::render::geometry::class_color_srgb;
+
+#[test]
+#[ignore = "needs a display: run by .ci/test under Xvfb"]
+fn screenshot_shows_the_classes_in_the_real_window() {
+    assert!(
+        std::env::var_os("DISPLAY").is_some() || std::env::var_os("WAYLAND_DISPLAY").is_some(),
+        "no DISPLAY: start Xvfb (see .ci/test)"
+    );
+    let dir = std::env::temp_dir().join(format!("repertoire-window-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    let capture = synth::generate(&SynthParams {
+        seed: 4,
+        fps: 30.0,
+        duration_secs: 30.0,
+    })
+    .unwrap();
+    let path = dir.join("window.bvh");
+    bvh::save(&capture.motion, &path).unwrap();
+    let out: PathBuf = dir.join("shot.png");
+    let output = Command::new(env!("CARGO_BIN_EXE_repertoire"))
+        .arg("--screenshot")
+        .arg(&out)
+        .args(["--after-generations", "40"])
+        .arg(&path)
+        .env("REPERTOIRE_CONFIG_DIR", dir.join("config"))
+        .output()
+        .unwrap();
+    let stdout = String::from_utf8_lossy(&output.stdout);
+    assert!(
+        output.status.success(),
+        "exit {:?}\nstdout: {stdout}\nstderr: {}",
+        output.status,
+        String::from_utf8_lossy(&output.stderr)
+    );
+    assert!(stdout.contains("wrote"), "{stdout}");
+
+    let decoder = png::Decoder::new(std::io::BufReader::new(std::fs::File::open(&out).unwrap()));
+    let mut reader = decoder.read_info().unwrap();
+    let mut rgba = vec![0; reader.output_buffer_size().unwrap()];
+    let info = reader.next_frame(&mut rgba).unwrap();
+    assert_eq!((info.width, info.height), (1280, 800));
+    let bytes_per_pixel = info.line_size / info.width as usize;
+    let pixel = |x: u32, y: u32| {
+        let i = y as usize * info.line_size + x as usize * bytes_per_pixel;
+        [rgba[i], rgba[i + 1], rgba[i + 2]]
+    };
+    let near = |p: [u8; 3], c: [u8; 3]| (0..3).all(|i| (p[i] as i32 - c[i] as i32).abs() <= 6);
+    // The capture band runs along the bottom of the window: the default run's first K is 2, so
+    // the band holds both of its colours across most of its width.
+    let band_y = (760..800)
+        .find(|&y| (0..info.width).any(|x| near(pixel(x, y), class_color_srgb(0))))
+        .expect("no band in class 0's colour near the bottom");
+    let coloured = (0..info.width)
+        .filter(|&x| (0..2).any(|c| near(pixel(x, band_y), class_color_srgb(c))))
+        .count();
+    assert!(
+        coloured > 600,
+        "only {coloured} band pixels in class colours"
+    );
+    // The gallery shows strips on paper above the band.
+    let paper = (0..info.height - 100)
+        .flat_map(|y| (0..info.width).map(move |x| (x, y)))
+        .filter(|&(x, y)| near(pixel(x, y), [240, 237, 231]))
+        .count();
+    assert!(paper > 20_000, "only {paper} pixels of strip paper");
+    std::fs::remove_dir_all(&dir).unwrap();
+}
