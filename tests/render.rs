@@ -11,7 +11,7 @@ use glam::{DQuat, DVec3, Vec3};
 use repertoire::motion::{Motion, synth};
 use repertoire::render::geometry::{StripStyle, class_color_srgb, strip_scene};
 use repertoire::render::gpu::{self, Picture, Renderer, Target};
-use repertoire::render::sheet::{self, PAPER};
+use repertoire::render::sheet;
 
 fn device() -> (
     eframe::egui_wgpu::wgpu::Device,
@@ -79,10 +79,7 @@ fn a_known_pose_strip_lands_where_its_geometry_says_in_its_class_colour() {
     }
 
     // Where the capsules must land: every mesh vertex projected by the same camera.
-    let style = StripStyle {
-        fade_to: PAPER,
-        ..Default::default()
-    };
+    let style = sheet::strip_style(width, height);
     let scene = strip_scene(&motion, 0, 10, [1.0, 0.0, 0.0, 1.0], &style);
     let (mut x0, mut y0, mut x1, mut y1) = (f32::MAX, f32::MAX, f32::MIN, f32::MIN);
     for v in &scene.vertices {

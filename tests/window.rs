@@ -62,18 +62,29 @@ fn screenshot_shows_the_classes_in_the_real_window() {
         [rgba[i], rgba[i + 1], rgba[i + 2]]
     };
     let near = |p: [u8; 3], c: [u8; 3]| (0..3).all(|i| (p[i] as i32 - c[i] as i32).abs() <= 6);
-    // The capture band runs along the bottom of the window: the default run's first K is 2, so
-    // the band holds both of its colours across most of its width.
-    let band_y = (760..800)
-        .find(|&y| (0..info.width).any(|x| near(pixel(x, y), class_color_srgb(0))))
-        .expect("no band in class 0's colour near the bottom");
-    let coloured = (0..info.width)
-        .filter(|&x| (0..2).any(|c| near(pixel(x, band_y), class_color_srgb(c))))
-        .count();
+    // The capture band runs along the bottom of the window in the class colours: however far
+    // the search got by the time of the shot, at least two classes, across most of the width.
+    let palette: Vec<[u8; 3]> = (0..20).map(class_color_srgb).collect();
+    let band_y = (740..800)
+        .max_by_key(|&y| {
+            (0..info.width)
+                .filter(|&x| palette.iter().any(|&c| near(pixel(x, y), c)))
+                .count()
+        })
+        .unwrap();
+    let mut seen = std::collections::BTreeSet::new();
+    let mut coloured = 0;
+    for x in 0..info.width {
+        if let Some(c) = palette.iter().position(|&c| near(pixel(x, band_y), c)) {
+            seen.insert(c);
+            coloured += 1;
+        }
+    }
     assert!(
-        coloured > 600,
+        coloured > 700,
         "only {coloured} band pixels in class colours"
     );
+    assert!(seen.len() >= 2, "the band shows classes {seen:?}");
     // The gallery shows strips on paper above the band.
     let paper = (0..info.height - 100)
         .flat_map(|y| (0..info.width).map(move |x| (x, y)))

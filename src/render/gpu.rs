@@ -457,20 +457,39 @@ pub fn read_back(
 /// A device of its own, for rendering without a window (tests, `--sheet` exports): any adapter,
 /// a software one included.
 pub fn headless_device() -> Result<(wgpu::Device, wgpu::Queue), RenderError> {
-    let instance =
-        wgpu::Instance::new(wgpu::InstanceDescriptor::new_without_display_handle_from_env());
-    let adapter = pollster::block_on(instance.request_adapter(&wgpu::RequestAdapterOptions {
-        power_preference: wgpu::PowerPreference::default(),
-        force_fallback_adapter: false,
-        compatible_surface: None,
-        apply_limit_buckets: false,
-    }))
-    .map_err(|e| RenderError::NoAdapter(e.to_string()))?;
-    pollster::block_on(adapter.request_device(&wgpu::DeviceDescriptor {
-        label: Some("repertoire offscreen"),
-        ..Default::default()
-    }))
-    .map_err(|e| RenderError::Device(e.to_string()))
+    // Vulkan (lavapipe without a GPU) first, GL only if that finds nothing: probing GL through
+    // EGL with no display prints complaints. `WGPU_BACKEND` overrides both.
+    let from_env = std::env::var_os("WGPU_BACKEND").is_some();
+    let tries: &[wgpu::Backends] = if from_env {
+        &[wgpu::Backends::all()]
+    } else {
+        &[wgpu::Backends::PRIMARY, wgpu::Backends::GL]
+    };
+    let mut last = String::from("no backend tried");
+    for &backends in tries {
+        let mut desc = wgpu::InstanceDescriptor::new_without_display_handle_from_env();
+        if !from_env {
+            desc.backends = backends;
+        }
+        let instance = wgpu::Instance::new(desc);
+        let adapter = pollster::block_on(instance.request_adapter(&wgpu::RequestAdapterOptions {
+            power_preference: wgpu::PowerPreference::default(),
+            force_fallback_adapter: false,
+            compatible_surface: None,
+            apply_limit_buckets: false,
+        }));
+        match adapter {
+            Ok(adapter) => {
+                return pollster::block_on(adapter.request_device(&wgpu::DeviceDescriptor {
+                    label: Some("repertoire offscreen"),
+                    ..Default::default()
+                }))
+                .map_err(|e| RenderError::Device(e.to_string()));
+            }
+            Err(e) => last = e.to_string(),
+        }
+    }
+    Err(RenderError::NoAdapter(last))
 }
 
 /// Writes a picture as a PNG file, through a temporary file and a rename so a failure leaves no

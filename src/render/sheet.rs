@@ -26,6 +26,20 @@ pub fn strip_look(outline_width: f32) -> Look {
     }
 }
 
+/// The strip style for a `width` by `height` picture: poses spaced to fill a wide picture rather
+/// than leave it empty at the sides, never closer than the default.
+pub fn strip_style(width: u32, height: u32) -> StripStyle {
+    let d = StripStyle::default();
+    let aspect = width as f64 / height.max(1) as f64;
+    // A pose is about 0.6 figure heights wide; the picture holds `aspect * 0.85` of them.
+    let fill = (aspect * 0.85 - 0.6) / (d.poses.max(2) - 1) as f64;
+    StripStyle {
+        spacing: fill.max(d.spacing),
+        fade_to: PAPER,
+        ..d
+    }
+}
+
 /// A strip of frames `start..end` in the colour of `class`, with the camera that frames it in a
 /// `width` by `height` picture.
 pub fn strip(
@@ -36,10 +50,7 @@ pub fn strip(
     width: u32,
     height: u32,
 ) -> (Scene, Camera, Look) {
-    let style = StripStyle {
-        fade_to: PAPER,
-        ..Default::default()
-    };
+    let style = strip_style(width, height);
     let scene = strip_scene(motion, start, end, class_color(class), &style);
     let bounds = scene
         .bounds()

@@ -399,6 +399,7 @@ pub struct ReApp {
     pub frame_times: FrameTimes,
     last_frame: Option<Instant>,
     screenshot_requested: bool,
+    shot_frames_waited: usize,
     screenshot_done: Option<Receiver<Result<(), String>>>,
     /// Actions queued from outside a pass (tests, start-up).
     pub pending: Vec<Action>,
@@ -458,6 +459,7 @@ impl ReApp {
             frame_times: FrameTimes::default(),
             last_frame: None,
             screenshot_requested: false,
+            shot_frames_waited: 0,
             screenshot_done: None,
             pending: Vec::new(),
         };
@@ -808,17 +810,20 @@ impl ReApp {
             }
             None => self.message.as_ref().is_some_and(|m| m.error) && self.loading.is_none(),
         };
-        let pictures_ready = self.pictures.as_ref().is_none_or(|p| p.idle());
-        if !ready || !pictures_ready {
+        if !ready {
             ctx.request_repaint_after(Duration::from_millis(50));
             return;
         }
         if !self.screenshot_requested {
-            // One more frame so the last pictures are on screen, then the shot.
+            // Hold the search so the picture settles: no new bests, every strip drawn.
             self.screenshot_requested = true;
-            if let Some(w) = self.run.as_ref().and_then(|r| r.worker.as_ref()) {
-                w.send(Command::Pause);
-            }
+            self.apply(Action::Pause, ctx);
+            ctx.request_repaint();
+            return;
+        }
+        let pictures_ready = self.pictures.as_ref().is_none_or(|p| p.idle());
+        if !pictures_ready || self.shot_frames_waited < 2 {
+            self.shot_frames_waited += usize::from(pictures_ready);
             ctx.request_repaint();
             return;
         }
