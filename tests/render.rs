@@ -9,7 +9,7 @@ use std::sync::Arc;
 
 use glam::{DQuat, DVec3, Vec3};
 use repertoire::motion::{Motion, synth};
-use repertoire::render::geometry::{StripStyle, class_color_srgb, strip_scene};
+use repertoire::render::geometry::{class_color_srgb, strip_scene};
 use repertoire::render::gpu::{self, Picture, Renderer, Target};
 use repertoire::render::sheet;
 
@@ -221,4 +221,78 @@ fn the_class_sheet_has_a_row_per_class_with_its_swatch() {
     std::fs::remove_file(&out).unwrap();
     let _ = Target::new(&device, 1, 1).unwrap();
     assert!(Target::new(&device, 0, 10).is_err());
+}
+
+#[test]
+fn the_sheet_command_renders_a_saved_classification() {
+    let dir = std::env::temp_dir().join(format!("repertoire-sheet-cli-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    let capture = synth::generate(&synth::SynthParams {
+        seed: 6,
+        fps: 30.0,
+        duration_secs: 24.0,
+    })
+    .unwrap();
+    let bvh_path = dir.join("c.bvh");
+    repertoire::motion::bvh::save(&capture.motion, &bvh_path).unwrap();
+    let bin = env!("CARGO_BIN_EXE_repertoire");
+    let json = dir.join("c.json");
+    let status = std::process::Command::new(bin)
+        .arg("classify")
+        .arg(&bvh_path)
+        .args(["--k", "3", "--generations", "5", "--quiet", "--json"])
+        .arg(&json)
+        .status()
+        .unwrap();
+    assert!(status.success());
+    let out = dir.join("sheet.png");
+    let run = std::process::Command::new(bin)
+        .arg("sheet")
+        .arg(&bvh_path)
+        .arg("--result")
+        .arg(&json)
+        .arg("--out")
+        .arg(&out)
+        .output()
+        .unwrap();
+    assert!(
+        run.status.success(),
+        "{}",
+        String::from_utf8_lossy(&run.stderr)
+    );
+    let decoder = png::Decoder::new(std::io::BufReader::new(std::fs::File::open(&out).unwrap()));
+    let reader = decoder.read_info().unwrap();
+    let info = reader.info();
+    assert_eq!(
+        (info.width, info.height),
+        sheet::SheetLayout::default().size(3)
+    );
+
+    // A classification of another capture is refused, naming both files.
+    let other = dir.join("other.bvh");
+    let shorter = Motion::new(
+        capture.motion.skeleton().clone(),
+        capture.motion.frame_time_secs(),
+        capture.motion.poses()[..300].to_vec(),
+    )
+    .unwrap();
+    repertoire::motion::bvh::save(&shorter, &other).unwrap();
+    let refused = std::process::Command::new(bin)
+        .arg("sheet")
+        .arg(&other)
+        .arg("--result")
+        .arg(&json)
+        .arg("--out")
+        .arg(dir.join("no.png"))
+        .output()
+        .unwrap();
+    assert!(!refused.status.success());
+    let stderr = String::from_utf8_lossy(&refused.stderr);
+    assert!(
+        stderr.contains("c.json") && stderr.contains("other.bvh"),
+        "{stderr}"
+    );
+    assert!(!dir.join("no.png").exists());
+    std::fs::remove_dir_all(&dir).unwrap();
 }

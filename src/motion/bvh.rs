@@ -286,6 +286,12 @@ fn file_label(path: &Path) -> String {
 
 /// Reads and parses a BVH file of at most [`MAX_FILE_BYTES`].
 pub fn load(path: &Path) -> Result<Loaded, BvhError> {
+    load_reporting(path, &|_| {})
+}
+
+/// [`load`], calling `progress` with the fraction done (0 to 1): reading the file is the first
+/// 30 %, checking it and parsing the rest, by stage.
+pub fn load_reporting(path: &Path, progress: &dyn Fn(f64)) -> Result<Loaded, BvhError> {
     let file = file_label(path);
     let io_err = |source| BvhError::Io {
         file: file.clone(),
@@ -302,15 +308,32 @@ pub fn load(path: &Path) -> Result<Loaded, BvhError> {
     }
     // The metadata may lie (a growing file, a pipe), so the read itself is capped too.
     let mut bytes = Vec::with_capacity(usize::try_from(declared).unwrap_or(0));
-    handle
-        .take(MAX_FILE_BYTES + 1)
-        .read_to_end(&mut bytes)
-        .map_err(io_err)?;
-    parse(&bytes, &file)
+    let mut reader = handle.take(MAX_FILE_BYTES + 1);
+    let mut chunk = vec![0u8; 1 << 20];
+    loop {
+        let n = match reader.read(&mut chunk) {
+            Ok(0) => break,
+            Ok(n) => n,
+            Err(e) if e.kind() == std::io::ErrorKind::Interrupted => continue,
+            Err(e) => return Err(io_err(e)),
+        };
+        bytes.extend_from_slice(&chunk[..n]);
+        progress(0.3 * (bytes.len() as f64 / declared.max(1) as f64).min(1.0));
+    }
+    parse_reporting(&bytes, &file, &|f| progress(0.3 + 0.7 * f))
 }
 
 /// Parses BVH bytes; `source` is the file name used in messages and warnings.
 pub fn parse(bytes: &[u8], source: &str) -> Result<Loaded, BvhError> {
+    parse_reporting(bytes, source, &|_| {})
+}
+
+/// [`parse`], calling `progress` after each stage.
+pub fn parse_reporting(
+    bytes: &[u8],
+    source: &str,
+    progress: &dyn Fn(f64),
+) -> Result<Loaded, BvhError> {
     if bytes.len() as u64 > MAX_FILE_BYTES {
         return Err(BvhError::TooLarge {
             file: source.to_owned(),
@@ -323,9 +346,12 @@ pub fn parse(bytes: &[u8], source: &str) -> Result<Loaded, BvhError> {
     // own, so removing it keeps line numbers.
     let text = text.strip_prefix('\u{feff}').unwrap_or(text);
     let scan = prescan(text, source)?;
+    progress(0.2);
     let sanitised = sanitise(text, &scan);
     let bvh = run_bvh_anim(sanitised.as_bytes(), source)?;
+    progress(0.8);
     let motion = convert(&bvh, &scan, source)?;
+    progress(1.0);
     Ok(Loaded {
         motion,
         warnings: scan.warnings,

@@ -376,9 +376,9 @@ pub struct ReApp {
     /// The open capture.
     pub capture: Option<Capture>,
     /// A capture being loaded in the background.
-    pub loading: Option<(PathBuf, Receiver<Result<Capture, String>>)>,
+    pub loading: Option<Loading>,
     /// Files chosen in a dialog (which runs on its own thread).
-    pub dialog: Option<(DialogPurpose, Receiver<Option<PathBuf>>)>,
+    pub dialog: Option<(DialogPurpose, Receiver<Option<PathBuf>>, Instant)>,
     /// The run.
     pub run: Option<Run>,
     /// The persisted state (the parameters panel edits `persisted.run`).
@@ -403,6 +403,21 @@ pub struct ReApp {
     screenshot_done: Option<Receiver<Result<(), String>>>,
     /// Actions queued from outside a pass (tests, start-up).
     pub pending: Vec<Action>,
+}
+
+/// A capture loading on the `bvh-loader` thread.
+pub struct Loading {
+    /// The file.
+    pub path: PathBuf,
+    rx: Receiver<Result<Capture, String>>,
+    fraction: Arc<std::sync::atomic::AtomicU32>,
+}
+
+impl Loading {
+    /// The fraction loaded, 0 to 1.
+    pub fn fraction(&self) -> f32 {
+        self.fraction.load(std::sync::atomic::Ordering::Relaxed) as f32 / 1000.0
+    }
 }
 
 /// What a file dialog was opened for.
@@ -496,7 +511,7 @@ impl ReApp {
                 }
             }
         }
-        if let Some((path, rx)) = &self.loading {
+        if let Some(Loading { path, rx, .. }) = &self.loading {
             match rx.try_recv() {
                 Ok(Ok(capture)) => {
                     self.loading = None;
@@ -519,11 +534,29 @@ impl ReApp {
                 }
             }
         }
-        if let Some((purpose, rx)) = &self.dialog
+        if let Some((purpose, rx, opened)) = &self.dialog
             && let Ok(choice) = rx.try_recv()
         {
-            let purpose = *purpose;
+            let (purpose, opened) = (*purpose, *opened);
             self.dialog = None;
+            // No person cancels a dialog within a fifth of a second: rfd found no dialog to
+            // show (no desktop portal, no zenity). Say so, and name the other ways in.
+            if choice.is_none() && opened.elapsed() < Duration::from_millis(200) {
+                let other_way = match purpose {
+                    DialogPurpose::Open => {
+                        "drop a .bvh file on the window, or give its path on the command line"
+                    }
+                    DialogPurpose::Sheet => "`repertoire sheet` writes the class sheet instead",
+                    DialogPurpose::Result => "`repertoire classify --json` writes the result",
+                };
+                self.message = Some(Message {
+                    error: true,
+                    text: format!(
+                        "no file dialog is available on this desktop (install \
+                         xdg-desktop-portal or zenity): {other_way}"
+                    ),
+                });
+            }
             if let Some(path) = choice {
                 self.pending.push(match purpose {
                     DialogPurpose::Open => Action::Open(path),
@@ -570,17 +603,22 @@ impl ReApp {
         let (tx, rx) = mpsc::channel();
         let ctx = ctx.clone();
         let p = path.clone();
+        let fraction = Arc::new(std::sync::atomic::AtomicU32::new(0));
+        let shared = fraction.clone();
         let spawned = std::thread::Builder::new()
             .name("bvh-loader".into())
             .spawn(move || {
-                let result = bvh::load(&p)
-                    .map(|l| Capture::new(p.clone(), l.motion, l.warnings))
-                    .map_err(|e| e.to_string());
+                let result = bvh::load_reporting(&p, &|f| {
+                    shared.store((f * 1000.0) as u32, std::sync::atomic::Ordering::Relaxed);
+                    ctx.request_repaint();
+                })
+                .map(|l| Capture::new(p.clone(), l.motion, l.warnings))
+                .map_err(|e| e.to_string());
                 let _ = tx.send(result);
                 ctx.request_repaint();
             });
         match spawned {
-            Ok(_) => self.loading = Some((path, rx)),
+            Ok(_) => self.loading = Some(Loading { path, rx, fraction }),
             Err(e) => {
                 self.message = Some(Message {
                     error: true,
@@ -654,7 +692,7 @@ impl ReApp {
                 let _ = tx.send(choice);
             });
         if spawned.is_ok() {
-            self.dialog = Some((purpose, rx));
+            self.dialog = Some((purpose, rx, Instant::now()));
         }
     }
 

@@ -99,10 +99,14 @@ fn menu_ui(app: &mut ReApp, ui: &mut egui::Ui, actions: &mut Vec<Action>) {
                 ui.label("no capture open");
             }
         }
-        if let Some((path, _)) = &app.loading {
+        if let Some(loading) = &app.loading {
             ui.separator();
-            ui.spinner();
-            ui.label(format!("loading {}…", file_name(path)));
+            ui.label(format!("loading {}", file_name(&loading.path)));
+            ui.add(
+                egui::ProgressBar::new(loading.fraction())
+                    .desired_width(160.0)
+                    .show_percentage(),
+            );
         }
     });
     if let Some(m) = &app.message {
@@ -334,7 +338,21 @@ fn plots_ui(app: &ReApp, ui: &mut egui::Ui, actions: &mut Vec<Action>) {
         return;
     };
     let height = ((ui.available_height() - 60.0) / 3.0).max(100.0);
-    let k_now = run.latest.map(|p| p.k);
+    // While the search runs: the run in progress. After it: the run of the K shown.
+    let finished_run = (!run.is_active())
+        .then(|| app.shown())
+        .flatten()
+        .filter(|c| !c.history.is_empty());
+    let (k_now, history): (Option<usize>, Vec<[f64; 3]>) = match finished_run {
+        Some(c) => (
+            Some(c.k),
+            c.history
+                .iter()
+                .map(|h| [h.generation as f64, h.best_fitness, h.mean_fitness])
+                .collect(),
+        ),
+        None => (run.latest.map(|p| p.k), run.history.clone()),
+    };
     ui.label(
         RichText::new(match k_now {
             Some(k) => format!("Fitness per generation (K = {k})"),
@@ -348,8 +366,8 @@ fn plots_ui(app: &ReApp, ui: &mut egui::Ui, actions: &mut Vec<Action>) {
         .x_axis_label("generation")
         .allow_scroll(false)
         .show(ui, |plot| {
-            let best: PlotPoints = run.history.iter().map(|h| [h[0], h[1]]).collect();
-            let mean: PlotPoints = run.history.iter().map(|h| [h[0], h[2]]).collect();
+            let best: PlotPoints = history.iter().map(|h| [h[0], h[1]]).collect();
+            let mean: PlotPoints = history.iter().map(|h| [h[0], h[2]]).collect();
             plot.line(Line::new("best", best).color(Color32::from_rgb(31, 119, 180)));
             plot.line(Line::new("mean", mean).color(Color32::from_rgb(255, 127, 14)));
         });
