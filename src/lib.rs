@@ -8,12 +8,14 @@
 //! - [`motion`]: skeletons, poses, BVH read and write, the synthetic sample capture;
 //! - [`analysis`]: pose features and distances, segment distance, K-medoids, fitness, the GA, the K
 //!   sweep and scoring against labels;
+//! - [`authoring`]: the timeline of classes, joining clips into a new motion, projects;
 //! - [`report`]: the versioned JSON form of a classification, shared by the command line and tests;
 //! - [`worker`]: the `ga-worker` thread that streams a run's progress to the app.
 //!
 //! None of these modules touch a window or a GPU: they are pure, seeded and benchmarkable.
 
 pub mod analysis;
+pub mod authoring;
 pub mod files;
 pub mod motion;
 #[cfg(feature = "gui")]

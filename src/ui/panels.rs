@@ -141,7 +141,7 @@ fn parameters_ui(app: &mut ReApp, ui: &mut egui::Ui, actions: &mut Vec<Action>) 
     ui.add_enabled_ui(!active, |ui| {
         let s = &mut app.persisted.run;
         ui.horizontal(|ui| {
-            ui.label("Mode");
+            let label = ui.label("Mode");
             let before = s.mode;
             egui::ComboBox::from_id_salt("mode")
                 .selected_text(match s.mode {
@@ -151,7 +151,9 @@ fn parameters_ui(app: &mut ReApp, ui: &mut egui::Ui, actions: &mut Vec<Action>) 
                 .show_ui(ui, |ui| {
                     ui.selectable_value(&mut s.mode, Mode::Default, "Default (improved)");
                     ui.selectable_value(&mut s.mode, Mode::Faithful, "Faithful (the paper)");
-                });
+                })
+                .response
+                .labelled_by(label.id);
             if s.mode != before {
                 // Each mode has its own defaults; keep the user's seed and K choice.
                 let (seed, k) = (s.seed, s.k);
@@ -167,10 +169,12 @@ fn parameters_ui(app: &mut ReApp, ui: &mut egui::Ui, actions: &mut Vec<Action>) 
         if auto {
             s.k = None;
             ui.horizontal(|ui| {
-                ui.label("K from");
-                ui.add(egui::DragValue::new(&mut s.k_range.0).range(1..=60));
-                ui.label("to");
-                ui.add(egui::DragValue::new(&mut s.k_range.1).range(1..=60));
+                let from = ui.label("K from");
+                ui.add(egui::DragValue::new(&mut s.k_range.0).range(1..=60))
+                    .labelled_by(from.id);
+                let to = ui.label("to");
+                ui.add(egui::DragValue::new(&mut s.k_range.1).range(1..=60))
+                    .labelled_by(to.id);
             });
             if s.k_range.1 < s.k_range.0 {
                 s.k_range.1 = s.k_range.0;
@@ -178,48 +182,57 @@ fn parameters_ui(app: &mut ReApp, ui: &mut egui::Ui, actions: &mut Vec<Action>) 
         } else {
             let mut k = s.k.unwrap_or(6);
             ui.horizontal(|ui| {
-                ui.label("K");
-                ui.add(egui::DragValue::new(&mut k).range(1..=200));
+                let label = ui.label("K");
+                ui.add(egui::DragValue::new(&mut k).range(1..=200))
+                    .labelled_by(label.id);
             });
             s.k = Some(k);
         }
         egui::Grid::new("numbers").num_columns(2).show(ui, |ui| {
-            ui.label("w");
-            ui.add(egui::Slider::new(&mut s.omega, 0.01..=1.0).fixed_decimals(2));
-            ui.end_row();
-            ui.label("Cut every (s)");
-            ui.add(
-                egui::DragValue::new(&mut s.cut_every_secs)
-                    .range(0.1..=10.0)
-                    .speed(0.05)
-                    .fixed_decimals(2),
-            );
-            ui.end_row();
-            ui.label("Population");
-            ui.add(egui::DragValue::new(&mut s.population).range(2..=5000));
-            ui.end_row();
-            ui.label("Generations");
-            ui.add(egui::DragValue::new(&mut s.generations).range(1..=100_000));
-            ui.end_row();
-            ui.label("Elites");
-            ui.add(egui::DragValue::new(&mut s.elites).range(0..=4999));
-            ui.end_row();
-            ui.label("Patience");
-            ui.add(egui::DragValue::new(&mut s.patience).range(0..=100_000))
-                .on_hover_text(
-                    "Stop a run after this many generations without improvement (0: never)",
-                );
-            ui.end_row();
-            ui.label("Seed");
-            ui.add(egui::DragValue::new(&mut s.seed));
-            ui.end_row();
-            ui.label("Analysis fps");
-            ui.add(
-                egui::DragValue::new(&mut s.analysis_fps)
-                    .range(1.0..=240.0)
-                    .speed(0.5),
-            );
-            ui.end_row();
+            let row =
+                |ui: &mut egui::Ui,
+                 text: &str,
+                 widget: &mut dyn FnMut(&mut egui::Ui) -> egui::Response| {
+                    let label = ui.label(text);
+                    widget(ui).labelled_by(label.id);
+                    ui.end_row();
+                };
+            row(ui, "w", &mut |ui| {
+                ui.add(egui::Slider::new(&mut s.omega, 0.01..=1.0).fixed_decimals(2))
+            });
+            row(ui, "Cut every (s)", &mut |ui| {
+                ui.add(
+                    egui::DragValue::new(&mut s.cut_every_secs)
+                        .range(0.1..=10.0)
+                        .speed(0.05)
+                        .fixed_decimals(2),
+                )
+            });
+            row(ui, "Population", &mut |ui| {
+                ui.add(egui::DragValue::new(&mut s.population).range(2..=5000))
+            });
+            row(ui, "Generations", &mut |ui| {
+                ui.add(egui::DragValue::new(&mut s.generations).range(1..=100_000))
+            });
+            row(ui, "Elites", &mut |ui| {
+                ui.add(egui::DragValue::new(&mut s.elites).range(0..=4999))
+            });
+            row(ui, "Patience", &mut |ui| {
+                ui.add(egui::DragValue::new(&mut s.patience).range(0..=100_000))
+                    .on_hover_text(
+                        "Stop a run after this many generations without improvement (0: never)",
+                    )
+            });
+            row(ui, "Seed", &mut |ui| {
+                ui.add(egui::DragValue::new(&mut s.seed))
+            });
+            row(ui, "Analysis fps", &mut |ui| {
+                ui.add(
+                    egui::DragValue::new(&mut s.analysis_fps)
+                        .range(1.0..=240.0)
+                        .speed(0.5),
+                )
+            });
         });
         if s.elites >= s.population {
             s.elites = s.population - 1;

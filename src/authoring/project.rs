@@ -1,0 +1,192 @@
+//! A saved session (`repertoire.project/1`): the capture's path, the run settings, the
+//! classification and the timeline. Opening one restores the gallery and the timeline without
+//! rerunning the search. The capture path is stored as given and, when relative, read relative to
+//! the project file's folder.
+
+use std::path::{Path, PathBuf};
+
+use serde::{Deserialize, Serialize};
+use thiserror::Error;
+
+use super::timeline::Timeline;
+use crate::analysis::mode::RunSettings;
+use crate::report::Classification;
+
+/// The schema tag of this version.
+pub const PROJECT_SCHEMA: &str = "repertoire.project/1";
+
+/// A saved session.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Project {
+    /// Always [`PROJECT_SCHEMA`].
+    pub schema: String,
+    /// The capture file.
+    pub capture: PathBuf,
+    /// The settings of the run.
+    pub settings: RunSettings,
+    /// The classification, if a run had produced one.
+    pub classification: Option<Classification>,
+    /// The timeline.
+    pub timeline: Timeline,
+}
+
+/// Problems opening a project.
+#[derive(Debug, Error)]
+pub enum ProjectError {
+    /// The file could not be read or written.
+    #[error("{path}: {source}")]
+    Io {
+        /// The project file.
+        path: String,
+        /// The cause.
+        source: std::io::Error,
+    },
+    /// Not JSON, or not a project.
+    #[error("{path}:{line}:{column}: {message}")]
+    Json {
+        /// The project file.
+        path: String,
+        /// 1-based line.
+        line: usize,
+        /// 1-based column.
+        column: usize,
+        /// What is wrong.
+        message: String,
+    },
+    /// A schema this version does not read.
+    #[error(
+        "{path}: this is a {found:?} file; this version of Repertoire opens {PROJECT_SCHEMA:?} \
+         projects"
+    )]
+    Version {
+        /// The project file.
+        path: String,
+        /// The tag found.
+        found: String,
+    },
+    /// The capture the project refers to is gone.
+    #[error(
+        "{path}: its capture {capture} cannot be found: move it back or open the capture itself"
+    )]
+    MissingCapture {
+        /// The project file.
+        path: String,
+        /// The capture as resolved.
+        capture: String,
+    },
+}
+
+impl Project {
+    /// A project of the current version.
+    pub fn new(
+        capture: PathBuf,
+        settings: RunSettings,
+        classification: Option<Classification>,
+        timeline: Timeline,
+    ) -> Self {
+        Self {
+            schema: PROJECT_SCHEMA.to_string(),
+            capture,
+            settings,
+            classification,
+            timeline,
+        }
+    }
+
+    /// Writes the project atomically.
+    pub fn save(&self, path: &Path) -> Result<(), ProjectError> {
+        let io = |source| ProjectError::Io {
+            path: path.display().to_string(),
+            source,
+        };
+        let text = serde_json::to_string_pretty(self).map_err(|e| io(std::io::Error::other(e)))?;
+        crate::files::write_atomic(path, text.as_bytes()).map_err(io)
+    }
+
+    /// Reads a project and checks its version and that its capture exists; the returned
+    /// project's `capture` is the resolved path.
+    pub fn load(path: &Path) -> Result<Self, ProjectError> {
+        let shown = path.display().to_string();
+        let text = std::fs::read_to_string(path).map_err(|source| ProjectError::Io {
+            path: shown.clone(),
+            source,
+        })?;
+        let json_err = |e: serde_json::Error| ProjectError::Json {
+            path: shown.clone(),
+            line: e.line(),
+            column: e.column(),
+            message: e.to_string(),
+        };
+        // The version first, so a future file says so rather than failing on a field.
+        let value: serde_json::Value = serde_json::from_str(&text).map_err(json_err)?;
+        let found = value
+            .get("schema")
+            .and_then(|s| s.as_str())
+            .unwrap_or("(no schema)");
+        if found != PROJECT_SCHEMA {
+            return Err(ProjectError::Version {
+                path: shown,
+                found: found.to_string(),
+            });
+        }
+        let mut project: Project = serde_json::from_value(value).map_err(json_err)?;
+        if project.capture.is_relative()
+            && let Some(dir) = path.parent()
+        {
+            project.capture = dir.join(&project.capture);
+        }
+        if !project.capture.is_file() {
+            return Err(ProjectError::MissingCapture {
+                path: shown,
+                capture: project.capture.display().to_string(),
+            });
+        }
+        Ok(project)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::authoring::timeline::{Clip, Edit};
+
+    #[test]
+    fn a_project_round_trips_and_names_what_is_wrong() {
+        let dir = std::env::temp_dir().join(format!("repertoire-project-{}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&dir);
+        std::fs::create_dir_all(&dir).unwrap();
+        std::fs::write(dir.join("c.bvh"), "not read here").unwrap();
+        let mut timeline = Timeline::default();
+        timeline
+            .apply(&Edit::Insert {
+                at: 0,
+                clip: Clip::of_segment(1, 3, 10, 40),
+            })
+            .unwrap();
+        let p = Project::new("c.bvh".into(), RunSettings::default(), None, timeline);
+        let path = dir.join("p.json");
+        p.save(&path).unwrap();
+        let back = Project::load(&path).unwrap();
+        assert_eq!(back.timeline, p.timeline);
+        assert_eq!(back.capture, dir.join("c.bvh"));
+
+        std::fs::remove_file(dir.join("c.bvh")).unwrap();
+        let missing = Project::load(&path).unwrap_err().to_string();
+        assert!(
+            missing.contains("c.bvh") && missing.contains("cannot be found"),
+            "{missing}"
+        );
+
+        let text = std::fs::read_to_string(&path)
+            .unwrap()
+            .replace(PROJECT_SCHEMA, "repertoire.project/9");
+        std::fs::write(&path, text).unwrap();
+        let version = Project::load(&path).unwrap_err().to_string();
+        assert!(version.contains("repertoire.project/9"), "{version}");
+
+        std::fs::write(&path, "{\n  \"schema\": ").unwrap();
+        let json = Project::load(&path).unwrap_err().to_string();
+        assert!(json.contains("p.json:2:"), "{json}");
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
+}
