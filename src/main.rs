@@ -59,6 +59,8 @@ enum Command {
     Eval(EvalArgs),
     /// Write the synthetic sample capture and its labels.
     Synth(SynthArgs),
+    /// Build a new motion from class ids (each class's medoid, joined and blended) and write BVH.
+    Author(AuthorArgs),
     /// Render the class sheet of a classification (the paper's Figure 2) as a PNG, offscreen.
     #[cfg(feature = "gui")]
     Sheet(SheetArgs),
@@ -233,6 +235,24 @@ struct EvalArgs {
 }
 
 #[derive(Args)]
+struct AuthorArgs {
+    /// The BVH capture the classification was made from.
+    capture: PathBuf,
+    /// A classification written by `classify --json` (or saved from the app).
+    #[arg(long)]
+    result: PathBuf,
+    /// Class ids in play order, e.g. 2,0,0,1.
+    #[arg(long, value_delimiter = ',', required = true)]
+    sequence: Vec<usize>,
+    /// Seconds of blending at each junction.
+    #[arg(long, default_value_t = repertoire::authoring::timeline::DEFAULT_BLEND_SECS)]
+    blend_secs: f64,
+    /// Where to write the BVH (through a temporary file, never half-written).
+    #[arg(long)]
+    out: PathBuf,
+}
+
+#[derive(Args)]
 struct SynthArgs {
     /// Where to write the BVH.
     out: PathBuf,
@@ -274,6 +294,7 @@ fn main() -> std::process::ExitCode {
         Some(Command::Classify(args)) => classify(&args),
         Some(Command::Eval(args)) => eval(&args),
         Some(Command::Synth(args)) => synth_cmd(&args),
+        Some(Command::Author(args)) => author_cmd(&args),
         #[cfg(feature = "gui")]
         Some(Command::Sheet(args)) => sheet_cmd(&args),
         #[cfg(feature = "gui")]
@@ -671,6 +692,40 @@ fn sheet_cmd(args: &SheetArgs) -> Result<()> {
         picture.width,
         picture.height,
         result.classes.len()
+    );
+    Ok(())
+}
+
+fn author_cmd(args: &AuthorArgs) -> Result<()> {
+    use repertoire::authoring::{build, medoid_sequence};
+    if !(args.blend_secs.is_finite() && args.blend_secs >= 0.0) {
+        bail!(
+            "--blend-secs {} must be a number of seconds, at least 0",
+            args.blend_secs
+        );
+    }
+    let loaded = bvh::load(&args.capture)?;
+    let result = Classification::load(&args.result)?;
+    if result.capture.frames != loaded.motion.len_frames() {
+        bail!(
+            "{} classifies {} frames but {} has {}",
+            args.result.display(),
+            result.capture.frames,
+            args.capture.display(),
+            loaded.motion.len_frames()
+        );
+    }
+    let timeline = medoid_sequence(&result, &args.sequence, args.blend_secs)
+        .with_context(|| args.result.display().to_string())?;
+    let motion = build::build(&loaded.motion, &timeline)?;
+    bvh::save(&motion, &args.out)?;
+    say!(
+        "wrote {} ({} frames, {:.2} s: {} clips, {:.2} s blends)",
+        args.out.display(),
+        motion.len_frames(),
+        motion.duration_secs(),
+        timeline.clips.len(),
+        args.blend_secs
     );
     Ok(())
 }

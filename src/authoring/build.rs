@@ -7,6 +7,14 @@
 //! first frame's root stands where the previous play's root stands at the start of the junction,
 //! facing the same way (with no blend, that is the previous play's last frame). Over the next `b`
 //! frames both are played together and mixed with a smooth weight that goes from 0 to 1.
+//!
+//! A fixed window is too short when the two poses differ a lot (an arm down at the end of one
+//! clip, up at the start of the next: 0.25 s moves it faster than the performer ever did). So
+//! [`junctions`] checks each window against the fastest any joint turns inside the two clips and
+//! takes the nearest window and weight profile that stay within it. Measured on the bundled
+//! sample and CMU 86_01 (`tests/authoring.rs`): with fixed 0.25 s smoothstep windows the worst
+//! junction turned a joint 18 % faster than anything inside the clips; with the search, none
+//! does.
 
 use glam::{DQuat, DVec3};
 use thiserror::Error;
@@ -101,14 +109,135 @@ pub fn blend(a: &Pose, b: &Pose, t: f64) -> Pose {
     }
 }
 
-/// The weight of the incoming play at step `i` of a `b`-frame junction: smooth (zero slope at
-/// both ends), strictly between 0 and 1.
-pub fn blend_weight(i: usize, b: usize) -> f64 {
-    let x = (i as f64 + 1.0) / (b as f64 + 1.0);
-    x * x * (3.0 - 2.0 * x)
+/// How the incoming play's weight rises over a junction.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Profile {
+    /// Smoothstep: no jump in speed at either end of the window. The default.
+    Smooth,
+    /// Linear: the lowest peak speed for a given pose difference, used where a smooth blend
+    /// of the longest allowed window would still turn a joint too fast.
+    Linear,
 }
 
-/// Builds the authored motion of `timeline` from `source`: same skeleton and frame time.
+impl Profile {
+    /// The weight of the incoming play at step `i` of an `n`-frame junction, strictly between
+    /// 0 and 1.
+    pub fn weight(self, i: usize, n: usize) -> f64 {
+        let x = (i as f64 + 1.0) / (n as f64 + 1.0);
+        match self {
+            Profile::Smooth => x * x * (3.0 - 2.0 * x),
+            Profile::Linear => x,
+        }
+    }
+}
+
+/// [`Profile::Smooth`]'s weight at step `i` of an `n`-frame junction.
+pub fn blend_weight(i: usize, n: usize) -> f64 {
+    Profile::Smooth.weight(i, n)
+}
+
+/// A junction as built.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct Junction {
+    /// Frames of overlap (0: a hard cut).
+    pub frames: usize,
+    /// How the weight rises.
+    pub profile: Profile,
+}
+
+/// The blend of each junction as built, in frames (one entry per play, 0 before the first).
+/// See [`junctions`].
+pub fn junction_blends(source: &Motion, timeline: &Timeline) -> Vec<usize> {
+    junctions(source, timeline)
+        .iter()
+        .map(|j| j.frames)
+        .collect()
+}
+
+/// Each junction as built (one entry per play; the first is a 0-frame cut): the requested
+/// blend where that keeps every joint within the fastest it turns inside either clip; else the
+/// nearest window that does, trying longer ones first (up to half of either clip), then shorter
+/// ones (down to half the request), each with the smooth and then the linear profile; if none
+/// does, the one that turns slowest. A requested 0 stays a hard cut.
+pub fn junctions(source: &Motion, timeline: &Timeline) -> Vec<Junction> {
+    let plays = timeline.plays();
+    let requested = timeline.blend_frames(source.fps());
+    let poses = source.poses();
+    let mut out: Vec<Junction> = requested
+        .iter()
+        .map(|&frames| Junction {
+            frames,
+            profile: Profile::Smooth,
+        })
+        .collect();
+    for i in 1..plays.len() {
+        if requested[i] == 0 {
+            continue;
+        }
+        let (a, b) = (&plays[i - 1], &plays[i]);
+        if a.end_frame > poses.len() || b.end_frame > poses.len() {
+            continue;
+        }
+        let cap = (a.len_frames() / 2)
+            .min(b.len_frames() / 2)
+            .max(requested[i]);
+        let limit = max_angular_speed(source, a.start_frame..a.end_frame)
+            .max(max_angular_speed(source, b.start_frame..b.end_frame));
+        let tail = &poses[a.start_frame..a.end_frame];
+        let head = &poses[b.start_frame..b.end_frame];
+        // The requested window first, then longer ones up to the cap, then shorter ones down
+        // to half the request (which moves the window's first step off a spike in the clip).
+        let lengths = (requested[i]..=cap).chain((requested[i].div_ceil(2)..requested[i]).rev());
+        let mut best: Option<(f64, Junction)> = None;
+        'search: for frames in lengths {
+            for profile in [Profile::Smooth, Profile::Linear] {
+                let j = Junction { frames, profile };
+                let peak = window_peak(tail, head, j, source.fps());
+                if peak <= limit {
+                    best = Some((peak, j));
+                    break 'search;
+                }
+                if best.is_none_or(|(p, _)| peak < p) {
+                    best = Some((peak, j));
+                }
+            }
+        }
+        if let Some((_, j)) = best {
+            out[i] = j;
+        }
+    }
+    out
+}
+
+/// The largest joint angular speed, in radians per second, of `tail` blended into `head` over
+/// junction `j`, from the frame before the window to the frame after it.
+fn window_peak(tail: &[Pose], head: &[Pose], j: Junction, fps: f64) -> f64 {
+    let n = j.frames;
+    let junction = tail.len() - n;
+    let place = Placement::matching(&head[0], &tail[junction]);
+    let mut window: Vec<Pose> = Vec::with_capacity(n + 2);
+    window.push(tail[junction.saturating_sub(1)].clone());
+    for k in 0..n {
+        window.push(blend(
+            &tail[junction + k],
+            &place.apply(&head[k]),
+            j.profile.weight(k, n),
+        ));
+    }
+    if let Some(after) = head.get(n) {
+        window.push(place.apply(after));
+    }
+    let mut peak: f64 = 0.0;
+    for w in window.windows(2) {
+        for (a, b) in w[0].rotations.iter().zip(&w[1].rotations) {
+            peak = peak.max(crate::motion::euler::rotation_angle_between(*a, *b) * fps);
+        }
+    }
+    peak
+}
+
+/// Builds the authored motion of `timeline` from `source`: same skeleton and frame time, the
+/// junctions blended over [`junction_blends`].
 pub fn build(source: &Motion, timeline: &Timeline) -> Result<Motion, BuildError> {
     let frames = source.len_frames();
     for (index, c) in timeline.clips.iter().enumerate() {
@@ -125,9 +254,10 @@ pub fn build(source: &Motion, timeline: &Timeline) -> Result<Motion, BuildError>
     if plays.is_empty() {
         return Err(BuildError::Empty);
     }
-    let blends = timeline.blend_frames(source.fps());
+    let joins = junctions(source, timeline);
+    let blends: Vec<usize> = joins.iter().map(|j| j.frames).collect();
     let poses = source.poses();
-    let mut out: Vec<Pose> = Vec::with_capacity(timeline.len_frames(source.fps()));
+    let mut out: Vec<Pose> = Vec::with_capacity(timeline.len_frames_with(&blends));
     for (i, play) in plays.iter().enumerate() {
         let clip = &poses[play.start_frame..play.end_frame];
         if i == 0 {
@@ -146,7 +276,7 @@ pub fn build(source: &Motion, timeline: &Timeline) -> Result<Motion, BuildError>
         for (k, pose) in clip.iter().enumerate() {
             let placed = place.apply(pose);
             if k < b {
-                let mixed = blend(&out[junction + k], &placed, blend_weight(k, b));
+                let mixed = blend(&out[junction + k], &placed, joins[i].profile.weight(k, b));
                 out[junction + k] = mixed;
             } else {
                 out.push(placed);

@@ -24,7 +24,8 @@ pub struct Clip {
     pub segment_range: (usize, usize),
     /// How many times the clip plays in a row, at least 1.
     pub repeat: usize,
-    /// Seconds of blending at the junction before this clip (ignored for the first clip).
+    /// Seconds of blending at the junction before this clip, at least (ignored for the first
+    /// clip; 0 is a hard cut).
     pub blend_secs: f64,
 }
 
@@ -207,9 +208,10 @@ impl Timeline {
         Ok(())
     }
 
-    /// The blend of each junction in frames at `fps`, as built: never more than half of either
-    /// neighbouring play, so a junction cannot swallow a clip. Entry `i` is the junction before
-    /// play `i` of [`Timeline::plays`]; entry 0 is always 0.
+    /// The requested blend of each junction in frames at `fps`, capped at half of either
+    /// neighbouring play so a junction cannot swallow a clip (the builder may lengthen it up to
+    /// that cap: see [`crate::authoring::build::junction_blends`]). Entry `i` is the junction
+    /// before play `i` of [`Timeline::plays`]; entry 0 is always 0.
     pub fn blend_frames(&self, fps: f64) -> Vec<usize> {
         let plays = self.plays();
         let mut out = Vec::with_capacity(plays.len());
@@ -234,23 +236,38 @@ impl Timeline {
             .collect()
     }
 
-    /// The built sequence's length in frames at `fps`: every play, less each junction's overlap.
+    /// The built sequence's length in frames with the requested blends at `fps`.
     pub fn len_frames(&self, fps: f64) -> usize {
+        self.len_frames_with(&self.blend_frames(fps))
+    }
+
+    /// The built sequence's length in frames with the given blend of each junction (one entry
+    /// per play, as [`Timeline::blend_frames`] gives): every play, less each junction's overlap.
+    pub fn len_frames_with(&self, blends: &[usize]) -> usize {
         let plays: usize = self.plays().iter().map(Clip::len_frames).sum();
-        plays.saturating_sub(self.blend_frames(fps).iter().sum())
+        plays.saturating_sub(blends.iter().sum())
     }
 
     /// Where each clip (not play) starts in the built sequence, in frames, and its length there
-    /// with its repeats (overlaps taken into account): what the timeline panel draws.
+    /// with its repeats (overlaps taken into account), with the requested blends at `fps`.
     pub fn layout(&self, fps: f64) -> Vec<(usize, usize)> {
-        let blends = self.blend_frames(fps);
+        self.layout_with(&self.blend_frames(fps))
+    }
+
+    /// [`Timeline::layout`] with the given blend of each junction (what the builder used): what
+    /// the timeline panel draws.
+    pub fn layout_with(&self, blends: &[usize]) -> Vec<(usize, usize)> {
         let mut out = Vec::with_capacity(self.clips.len());
         let (mut at, mut play) = (0usize, 0usize);
         for c in &self.clips {
             let start = at.saturating_sub(blends.get(play).copied().unwrap_or(0));
             let mut end = start;
             for r in 0..c.repeat.max(1) {
-                let overlap = if r == 0 { 0 } else { blends[play + r] };
+                let overlap = if r == 0 {
+                    0
+                } else {
+                    blends.get(play + r).copied().unwrap_or(0)
+                };
                 end = end + c.len_frames() - overlap;
             }
             play += c.repeat.max(1);

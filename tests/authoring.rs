@@ -1,0 +1,267 @@
+//! Authoring on real captures: a capture exported as one untouched clip gives back its channel
+//! values; medoid sequences join without a pop (no joint turns faster across a junction than
+//! inside the clips); `repertoire author` writes the same motion, refuses bad input without
+//! leaving a file; authored files read back in a second, independent BVH reader.
+
+#![allow(clippy::unwrap_used)] // Integration tests: a failed unwrap is a failed test.
+
+use std::path::{Path, PathBuf};
+use std::process::Command;
+
+use repertoire::analysis::mode::RunSettings;
+use repertoire::analysis::sweep::{self, SweepPlan};
+use repertoire::analysis::{self};
+use repertoire::authoring::build::{self, max_angular_speed};
+use repertoire::authoring::timeline::{Clip, Edit, Timeline};
+use repertoire::authoring::{medoid_sequence, timeline};
+use repertoire::motion::euler::rotation_angle_between;
+use repertoire::motion::{Motion, bvh};
+use repertoire::report::{CaptureInfo, Classification};
+
+fn data(rel: &str) -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join(rel)
+}
+
+fn scratch(name: &str) -> PathBuf {
+    let dir = std::env::temp_dir().join(format!(
+        "repertoire-authoring-{name}-{}",
+        std::process::id()
+    ));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    dir
+}
+
+/// A quick classification of a capture at K = `k` (few generations: the test is about joining,
+/// not about the classes).
+fn classify(motion: &Motion, path: &Path, k: usize) -> Classification {
+    let settings = RunSettings {
+        k: Some(k),
+        generations: 40,
+        population: 40,
+        elites: 4,
+        ..Default::default()
+    };
+    let prepared = analysis::prepare(motion, &settings.analysis_params()).unwrap();
+    let result = sweep::sweep(
+        &prepared.problem,
+        settings.fitness_template(),
+        &settings.ga_params(),
+        &SweepPlan {
+            ks: vec![k],
+            runs_per_k: 1,
+            seed: 3,
+            select: settings.k_select(),
+        },
+        |_| {},
+    )
+    .unwrap();
+    Classification::new(
+        CaptureInfo {
+            path: path.display().to_string(),
+            frames: motion.len_frames(),
+            frame_time_secs: motion.frame_time_secs(),
+        },
+        &prepared,
+        result.chosen(),
+        result.curve(),
+        serde_json::json!({}),
+    )
+}
+
+fn max_rotation_error_deg(a: &Motion, b: &Motion) -> f64 {
+    assert_eq!(a.len_frames(), b.len_frames());
+    let mut worst: f64 = 0.0;
+    for (pa, pb) in a.poses().iter().zip(b.poses()) {
+        for (qa, qb) in pa.rotations.iter().zip(&pb.rotations) {
+            worst = worst.max(rotation_angle_between(*qa, *qb).to_degrees());
+        }
+        for (ta, tb) in pa.translations.iter().zip(&pb.translations) {
+            assert!((*ta - *tb).abs().max_element() < 1e-4);
+        }
+    }
+    worst
+}
+
+#[test]
+fn a_capture_exported_as_one_untouched_clip_gives_back_its_channels() {
+    let path = data("../shared/data/cmu86/86_01.bvh");
+    let source = bvh::load(&path).unwrap().motion;
+    let mut t = Timeline::default();
+    t.apply(&Edit::Insert {
+        at: 0,
+        clip: Clip::of_segment(0, 0, 0, source.len_frames()),
+    })
+    .unwrap();
+    let built = build::build(&source, &t).unwrap();
+    let dir = scratch("untouched");
+    let out = dir.join("86_01-authored.bvh");
+    bvh::save(&built, &out).unwrap();
+    let back = bvh::load(&out).unwrap().motion;
+    // Same hierarchy, channel order and frame time.
+    assert_eq!(back.skeleton(), source.skeleton());
+    assert_eq!(back.frame_time_secs(), source.frame_time_secs());
+    let error = max_rotation_error_deg(&source, &back);
+    assert!(error < 1e-4, "{error} degrees");
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+/// The largest angular speed across each junction (the blend window and a frame either side)
+/// against the largest inside the plays, away from their junctions.
+fn check_junctions(source: &Motion, c: &Classification, ids: &[usize], blend_secs: f64) {
+    let t = medoid_sequence(c, ids, blend_secs).unwrap();
+    let built = build::build(source, &t).unwrap();
+    let blends = build::junction_blends(source, &t);
+    assert_eq!(built.len_frames(), t.len_frames_with(&blends));
+    let inside = t
+        .plays()
+        .iter()
+        .map(|p| max_angular_speed(source, p.start_frame..p.end_frame))
+        .fold(0.0, f64::max);
+    let mut at = 0;
+    for (i, play) in t.plays().iter().enumerate() {
+        let start = at - blends[i];
+        if i > 0 {
+            let across = max_angular_speed(&built, start.saturating_sub(1)..at + 2);
+            assert!(
+                across <= inside,
+                "junction {i} (classes {ids:?}, blend {blend_secs} s): {across:.2} rad/s across, \
+                 {inside:.2} rad/s at most inside the clips"
+            );
+        }
+        at = start + play.len_frames();
+    }
+}
+
+#[test]
+fn medoid_sequences_join_without_a_pop() {
+    for (rel, k) in [
+        ("assets/sample.bvh", 6),
+        ("../shared/data/cmu86/86_01.bvh", 5),
+    ] {
+        let path = data(rel);
+        let source = bvh::load(&path).unwrap().motion;
+        let c = classify(&source, &path, k);
+        let all: Vec<usize> = (0..c.classes.len()).collect();
+        let mut back_and_forth = all.clone();
+        back_and_forth.extend(all.iter().rev());
+        for blend in [timeline::DEFAULT_BLEND_SECS, 0.5] {
+            check_junctions(&source, &c, &back_and_forth, blend);
+        }
+    }
+}
+
+#[test]
+fn the_author_command_writes_the_sequence_and_refuses_bad_input() {
+    let dir = scratch("cli");
+    let capture = data("assets/sample.bvh");
+    let source = bvh::load(&capture).unwrap().motion;
+    let c = classify(&source, &capture, 4);
+    let result = dir.join("result.json");
+    std::fs::write(&result, serde_json::to_string(&c).unwrap()).unwrap();
+    let out = dir.join("out.bvh");
+    let bin = env!("CARGO_BIN_EXE_repertoire");
+    let run = |sequence: &str, out: &Path| {
+        Command::new(bin)
+            .arg("author")
+            .arg(&capture)
+            .arg("--result")
+            .arg(&result)
+            .args(["--sequence", sequence, "--blend-secs", "0.25", "--out"])
+            .arg(out)
+            .output()
+            .unwrap()
+    };
+    let ok = run("2,0,0,1", &out);
+    assert!(
+        ok.status.success(),
+        "{}",
+        String::from_utf8_lossy(&ok.stderr)
+    );
+    let written = bvh::load(&out).unwrap().motion;
+    let expected =
+        build::build(&source, &medoid_sequence(&c, &[2, 0, 0, 1], 0.25).unwrap()).unwrap();
+    assert_eq!(written.len_frames(), expected.len_frames());
+    assert!(max_rotation_error_deg(&expected, &written) < 1e-4);
+
+    // An unknown class: a message naming it, and no file.
+    let bad = dir.join("bad.bvh");
+    let refused = run("1,9", &bad);
+    assert!(!refused.status.success());
+    let stderr = String::from_utf8_lossy(&refused.stderr);
+    assert!(
+        stderr.contains("class 9") && stderr.contains("result.json"),
+        "{stderr}"
+    );
+    assert!(!bad.exists());
+    // An existing file is not clobbered by a failed export.
+    std::fs::write(&bad, "keep me").unwrap();
+    assert!(!run("7", &bad).status.success());
+    assert_eq!(std::fs::read_to_string(&bad).unwrap(), "keep me");
+    let leftovers: Vec<_> = std::fs::read_dir(&dir)
+        .unwrap()
+        .filter_map(|e| e.ok())
+        .filter(|e| e.file_name().to_string_lossy().ends_with(".tmp"))
+        .collect();
+    assert!(leftovers.is_empty());
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+#[test]
+#[ignore = "needs the PyPI `bvh` package: run with `bash .ci/test`"]
+fn authored_files_read_back_in_python_bvh() {
+    let python = PathBuf::from(
+        std::env::var_os("REPERTOIRE_PYTHON").expect("REPERTOIRE_PYTHON: run with bash .ci/test"),
+    );
+    let dir = scratch("python");
+    let script = data("tests/support/compare_bvh.py");
+    // The untouched clip against its source, channel by channel.
+    let path = data("../shared/data/cmu86/86_01.bvh");
+    let source = bvh::load(&path).unwrap().motion;
+    let mut t = Timeline::default();
+    t.apply(&Edit::Insert {
+        at: 0,
+        clip: Clip::of_segment(0, 0, 0, source.len_frames()),
+    })
+    .unwrap();
+    let untouched = dir.join("untouched.bvh");
+    bvh::save(&build::build(&source, &t).unwrap(), &untouched).unwrap();
+    let compared = Command::new(&python)
+        .arg(&script)
+        .arg(&path)
+        .arg(&untouched)
+        .output()
+        .unwrap();
+    let stdout = String::from_utf8_lossy(&compared.stdout);
+    assert!(compared.status.success(), "{stdout}");
+
+    // A blended sequence: the second reader sees its hierarchy, frames and frame time.
+    let c = classify(&source, &path, 5);
+    let t = medoid_sequence(&c, &[0, 1, 2, 1, 0], 0.25).unwrap();
+    let authored = build::build(&source, &t).unwrap();
+    let seq = dir.join("sequence.bvh");
+    bvh::save(&authored, &seq).unwrap();
+    let probe = Command::new(&python)
+        .arg("-c")
+        .arg(
+            "import sys; from bvh import Bvh; b = Bvh(open(sys.argv[1]).read()); \
+             print(b.nframes, len(b.get_joints_names()), b.frame_time)",
+        )
+        .arg(&seq)
+        .output()
+        .unwrap();
+    let line = String::from_utf8_lossy(&probe.stdout);
+    assert!(
+        probe.status.success(),
+        "{}",
+        String::from_utf8_lossy(&probe.stderr)
+    );
+    let fields: Vec<&str> = line.split_whitespace().collect();
+    assert_eq!(fields[0].parse::<usize>().unwrap(), authored.len_frames());
+    assert_eq!(
+        fields[1].parse::<usize>().unwrap(),
+        authored.skeleton().len()
+    );
+    assert!((fields[2].parse::<f64>().unwrap() - authored.frame_time_secs()).abs() < 1e-9);
+    std::fs::remove_dir_all(&dir).unwrap();
+}
