@@ -250,3 +250,154 @@ fn with_wgpu_the_gallery_shows_rendered_strips() {
     drop(harness);
     std::fs::remove_dir_all(&dir).unwrap();
 }
+
+/// Drags from one point to another the way a person does: press, move past the drag threshold,
+/// move to the target, release.
+fn drag(harness: &mut Harness<'_, ReApp>, from: egui::Pos2, to: egui::Pos2) {
+    harness.hover_at(from);
+    harness.step();
+    harness.drag_at(from);
+    harness.step();
+    for k in 1..=6 {
+        let t = k as f32 / 6.0;
+        harness.hover_at(from + (to - from) * t);
+        harness.step();
+    }
+    harness.drop_at(to);
+    harness.step();
+    harness.step();
+}
+
+fn timeline_classes(app: &ReApp) -> Vec<usize> {
+    app.authoring
+        .history
+        .current
+        .clips
+        .iter()
+        .map(|c| c.class)
+        .collect()
+}
+
+#[test]
+fn classes_drag_onto_the_timeline_reorder_undo_export_and_save_as_a_project() {
+    let dir = temp_dir("author");
+    let path = capture(&dir);
+    let mut s = startup(&dir, path.clone());
+    s.autorun = true;
+    let mut harness = Harness::builder()
+        .with_size(egui::vec2(1280.0, 900.0))
+        .build_ui_state(|ui, app: &mut ReApp| app.frame(ui), {
+            let mut app = ReApp::headless(s);
+            app.persisted.run.k = Some(3);
+            app.persisted.run.generations = 30;
+            app.persisted.run.population = 20;
+            app.persisted.run.elites = 2;
+            app
+        });
+    step_until(&mut harness, "the run's end", |a| {
+        a.run
+            .as_ref()
+            .is_some_and(|r| r.status == RunStatus::Finished)
+    });
+    harness.run_steps(3);
+    let result = harness.state().shown().cloned().unwrap();
+    let medoid = |class: usize| result.classes[class].medoid_segment;
+
+    // Drop class 0's medoid strip onto the empty timeline.
+    let track = harness.get_by_label("timeline track").rect();
+    let strip0 = harness
+        .get_by_label_contains("class 0 medoid")
+        .rect()
+        .center();
+    drag(&mut harness, strip0, track.center());
+    assert_eq!(timeline_classes(harness.state()), [0]);
+    assert_eq!(
+        harness.state().authoring.history.current.clips[0].segment,
+        medoid(0)
+    );
+
+    // Class 1 dropped at the far left goes before it; where it is dropped is where it goes.
+    let strip1 = harness
+        .get_by_label_contains("class 1 medoid")
+        .rect()
+        .center();
+    drag(
+        &mut harness,
+        strip1,
+        track.left_center() + egui::vec2(3.0, 8.0),
+    );
+    assert_eq!(timeline_classes(harness.state()), [1, 0]);
+
+    // Drag the second clip in front of the first.
+    harness.run_steps(2);
+    let second = harness.get_by_label("timeline clip 1").rect().center();
+    drag(
+        &mut harness,
+        second,
+        track.left_center() + egui::vec2(3.0, 8.0),
+    );
+    assert_eq!(timeline_classes(harness.state()), [0, 1]);
+
+    // Undo and redo from the keyboard.
+    harness.key_press_modifiers(egui::Modifiers::COMMAND, egui::Key::Z);
+    harness.step();
+    assert_eq!(timeline_classes(harness.state()), [1, 0]);
+    harness.key_press_modifiers(
+        egui::Modifiers::COMMAND | egui::Modifiers::SHIFT,
+        egui::Key::Z,
+    );
+    harness.step();
+    assert_eq!(timeline_classes(harness.state()), [0, 1]);
+
+    // Play it, export it, save the project.
+    harness.get_by_label("Play timeline").click();
+    harness.step();
+    assert_eq!(
+        harness.state().playback.as_ref().unwrap().source,
+        repertoire::ui::app::PlaySource::Timeline
+    );
+    let out = dir.join("authored.bvh");
+    harness
+        .state_mut()
+        .pending
+        .push(Action::ExportBvh(out.clone()));
+    harness.step();
+    let exported = bvh::load(&out).unwrap().motion;
+    let built = harness.state().authoring.motion().unwrap().clone();
+    assert_eq!(exported.len_frames(), built.len_frames());
+    let project = dir.join("session.repertoire.json");
+    harness
+        .state_mut()
+        .pending
+        .push(Action::SaveProject(project.clone()));
+    harness.step();
+    let timeline = harness.state().authoring.history.current.clone();
+    drop(harness);
+
+    // Opening the project restores the classes and the timeline without running the GA.
+    let mut again = headless(startup(&dir, project.clone()));
+    step_until(&mut again, "the project", |a| {
+        a.capture.is_some() && a.run.is_some()
+    });
+    again.run_steps(2);
+    let app = again.state();
+    assert_eq!(app.authoring.history.current, timeline);
+    let run = app.run.as_ref().unwrap();
+    assert!(run.worker.is_none());
+    assert_eq!(run.result.as_ref().unwrap().segments, result.segments);
+    again.get_by_label("Class 2");
+    drop(again);
+
+    // A project whose capture is gone says so and keeps the app as it was.
+    std::fs::remove_file(&path).unwrap();
+    let mut missing = headless(startup(&dir, project));
+    step_until(&mut missing, "the message", |a| a.message.is_some());
+    let text = missing.state().message.clone().unwrap().text;
+    assert!(
+        text.contains("short.bvh") && text.contains("cannot be found"),
+        "{text}"
+    );
+    assert!(missing.state().capture.is_none());
+    drop(missing);
+    std::fs::remove_dir_all(&dir).unwrap();
+}

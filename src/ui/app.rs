@@ -104,7 +104,27 @@ pub struct Run {
     pub search_secs: Option<f64>,
 }
 
+/// Whether two paths name the same file.
+fn same_file(a: &Path, b: &Path) -> bool {
+    match (std::fs::canonicalize(a), std::fs::canonicalize(b)) {
+        (Ok(a), Ok(b)) => a == b,
+        _ => a == b,
+    }
+}
+
 impl Run {
+    /// A finished run showing a saved classification (an opened project).
+    pub fn finished(c: Arc<Classification>) -> Self {
+        let mut run = Self::new(None);
+        run.status = RunStatus::Finished;
+        run.ks = c.sweep.iter().map(|p| p.k).collect();
+        run.sweep = c.sweep.clone();
+        run.per_k.insert(c.k, c.clone());
+        run.search_secs = Some(0.0);
+        run.result = Some(c);
+        run
+    }
+
     fn new(worker: Option<Worker>) -> Self {
         Self {
             worker,
@@ -235,6 +255,19 @@ pub struct Playback {
     pub playing: bool,
     /// What it is, for the viewport's title.
     pub label: String,
+    /// Which motion the frames belong to.
+    pub source: PlaySource,
+    /// Whether it starts again at the end (else it stops on the last frame).
+    pub looping: bool,
+}
+
+/// Which motion a playback plays.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum PlaySource {
+    /// The open capture.
+    Capture,
+    /// The motion authored on the timeline.
+    Timeline,
 }
 
 impl Playback {
@@ -255,7 +288,18 @@ impl Playback {
             index: 0,
             playing: true,
             label: label.into(),
+            source: PlaySource::Capture,
+            looping: true,
         }
+    }
+
+    /// Plays the authored motion of `frames` frames from `from`.
+    pub fn timeline(frames: usize, from: usize, looping: bool) -> Self {
+        let mut p = Self::new(0, frames.max(1), "timeline");
+        p.position = from.min(frames.saturating_sub(1)) as f64;
+        p.source = PlaySource::Timeline;
+        p.looping = looping;
+        p
     }
 
     /// The range playing now.
@@ -279,6 +323,11 @@ impl Playback {
         for _ in 0..self.ranges.len() + 1 {
             let (_, end) = self.range();
             if self.position < end as f64 {
+                break;
+            }
+            if !self.looping && self.index + 1 == self.ranges.len() {
+                self.position = end as f64 - 1.0;
+                self.playing = false;
                 break;
             }
             let over = self.position - end as f64;
@@ -318,6 +367,26 @@ pub enum Action {
     SaveResult(PathBuf),
     /// Dismiss the message banner.
     DismissMessage,
+    /// Edit the timeline (one undo step).
+    Edit(crate::authoring::timeline::Edit),
+    /// Undo the last timeline edit.
+    Undo,
+    /// Redo the last undone timeline edit.
+    Redo,
+    /// Play the authored motion in the viewport from this frame.
+    PlayTimeline(usize),
+    /// Export the authored motion as BVH: ask where.
+    ExportBvhDialog,
+    /// Export the authored motion as BVH to this file.
+    ExportBvh(PathBuf),
+    /// Save the project: ask where.
+    SaveProjectDialog,
+    /// Save the project to this file.
+    SaveProject(PathBuf),
+    /// Open a project: ask which.
+    OpenProjectDialog,
+    /// Open this project.
+    OpenProject(PathBuf),
 }
 
 /// A message in the banner.
@@ -403,6 +472,68 @@ pub struct ReApp {
     screenshot_done: Option<Receiver<Result<(), String>>>,
     /// Actions queued from outside a pass (tests, start-up).
     pub pending: Vec<Action>,
+    /// The timeline and its authored motion.
+    pub authoring: Authoring,
+    /// A project waiting for its capture to load.
+    pending_project: Option<crate::authoring::project::Project>,
+}
+
+/// The timeline, its undo history and the motion it builds (rebuilt when it changes).
+pub struct Authoring {
+    /// The timeline with undo and redo.
+    pub history: crate::authoring::timeline::History,
+    /// Pixels per frame on the timeline.
+    pub zoom: f32,
+    /// Whether timeline playback loops.
+    pub looping: bool,
+    /// The selected clip.
+    pub selected: Option<usize>,
+    /// The timeline the cache below was built from.
+    built_from: Option<crate::authoring::timeline::Timeline>,
+    /// The authored motion, or why it could not be built (`None` for an empty timeline).
+    pub built: Option<Result<Arc<Motion>, String>>,
+    /// The junction blends the builder used, in frames, one per play.
+    pub blends: Vec<usize>,
+}
+
+impl Default for Authoring {
+    fn default() -> Self {
+        Self {
+            history: Default::default(),
+            zoom: 2.0,
+            looping: true,
+            selected: None,
+            built_from: None,
+            built: None,
+            blends: Vec::new(),
+        }
+    }
+}
+
+impl Authoring {
+    /// Rebuilds the authored motion if the timeline changed since the last build.
+    pub fn refresh(&mut self, source: &Motion) {
+        let current = &self.history.current;
+        if self.built_from.as_ref() == Some(current) {
+            return;
+        }
+        self.blends = crate::authoring::build::junction_blends(source, current);
+        self.built = if current.clips.is_empty() {
+            None
+        } else {
+            Some(
+                crate::authoring::build::build(source, current)
+                    .map(Arc::new)
+                    .map_err(|e| e.to_string()),
+            )
+        };
+        self.built_from = Some(current.clone());
+    }
+
+    /// The authored motion, if it built.
+    pub fn motion(&self) -> Option<&Arc<Motion>> {
+        self.built.as_ref().and_then(|b| b.as_ref().ok())
+    }
 }
 
 /// A capture loading on the `bvh-loader` thread.
@@ -429,6 +560,12 @@ pub enum DialogPurpose {
     Sheet,
     /// Save the classification JSON.
     Result,
+    /// Export the authored BVH.
+    Bvh,
+    /// Save a project.
+    SaveProject,
+    /// Open a project.
+    OpenProject,
 }
 
 /// The bundled sample capture.
@@ -477,8 +614,18 @@ impl ReApp {
             shot_frames_waited: 0,
             screenshot_done: None,
             pending: Vec::new(),
+            authoring: Authoring::default(),
+            pending_project: None,
         };
-        app.pending.push(Action::Open(capture));
+        // A project given on the command line opens with its capture, classes and timeline.
+        let is_project = capture
+            .extension()
+            .is_some_and(|e| e.eq_ignore_ascii_case("json"));
+        app.pending.push(if is_project {
+            Action::OpenProject(capture)
+        } else {
+            Action::Open(capture)
+        });
         app
     }
 
@@ -548,6 +695,10 @@ impl ReApp {
                     }
                     DialogPurpose::Sheet => "`repertoire sheet` writes the class sheet instead",
                     DialogPurpose::Result => "`repertoire classify --json` writes the result",
+                    DialogPurpose::Bvh => "`repertoire author` writes a sequence of classes",
+                    DialogPurpose::SaveProject | DialogPurpose::OpenProject => {
+                        "projects need a file dialog for now"
+                    }
                 };
                 self.message = Some(Message {
                     error: true,
@@ -562,6 +713,9 @@ impl ReApp {
                     DialogPurpose::Open => Action::Open(path),
                     DialogPurpose::Sheet => Action::ExportSheet(path),
                     DialogPurpose::Result => Action::SaveResult(path),
+                    DialogPurpose::Bvh => Action::ExportBvh(path),
+                    DialogPurpose::SaveProject => Action::SaveProject(path),
+                    DialogPurpose::OpenProject => Action::OpenProject(path),
                 });
             }
         }
@@ -592,9 +746,21 @@ impl ReApp {
         }
         self.persisted.touch(&capture.path);
         self.save_settings();
+        // The timeline's clips are frames of the old capture.
+        self.authoring = Authoring::default();
+        let project = self
+            .pending_project
+            .take()
+            .filter(|p| same_file(&p.capture, &capture.path));
         self.capture = Some(capture);
-        if self.startup.autorun {
-            self.pending.push(Action::Run);
+        match project {
+            Some(p) => {
+                self.persisted.run = p.settings;
+                self.authoring.history = crate::authoring::timeline::History::new(p.timeline);
+                self.run = p.classification.map(|c| Run::finished(Arc::new(c)));
+            }
+            None if self.startup.autorun => self.pending.push(Action::Run),
+            None => {}
         }
     }
 
@@ -688,6 +854,18 @@ impl ReApp {
                         .add_filter("JSON", &["json"])
                         .set_file_name(format!("{stem}-classes.json"))
                         .save_file(),
+                    DialogPurpose::Bvh => d
+                        .add_filter("BVH", &["bvh"])
+                        .set_file_name(format!("{stem}-authored.bvh"))
+                        .save_file(),
+                    DialogPurpose::SaveProject => d
+                        .add_filter("Repertoire project", &["json"])
+                        .set_file_name(format!("{stem}.repertoire.json"))
+                        .save_file(),
+                    DialogPurpose::OpenProject => d
+                        .add_filter("Repertoire project", &["json"])
+                        .set_title("Open a project")
+                        .pick_file(),
                 };
                 let _ = tx.send(choice);
             });
@@ -732,6 +910,106 @@ impl ReApp {
             Action::SaveResultDialog => self.dialog(DialogPurpose::Result),
             Action::SaveResult(path) => self.save_result(&path),
             Action::DismissMessage => self.message = None,
+            Action::Edit(edit) => {
+                if let Err(e) = self.authoring.history.apply(&edit) {
+                    self.message = Some(Message {
+                        error: true,
+                        text: e.to_string(),
+                    });
+                }
+                let len = self.authoring.history.current.clips.len();
+                self.authoring.selected = self.authoring.selected.filter(|&i| i < len);
+            }
+            Action::Undo => {
+                self.authoring.history.undo();
+                self.authoring.selected = None;
+            }
+            Action::Redo => {
+                self.authoring.history.redo();
+                self.authoring.selected = None;
+            }
+            Action::PlayTimeline(from) => {
+                if let Some(c) = &self.capture {
+                    self.authoring.refresh(&c.motion);
+                }
+                if let Some(m) = self.authoring.motion() {
+                    self.playback = Some(Playback::timeline(
+                        m.len_frames(),
+                        from,
+                        self.authoring.looping,
+                    ));
+                }
+            }
+            Action::ExportBvhDialog => self.dialog(DialogPurpose::Bvh),
+            Action::ExportBvh(path) => self.export_bvh(&path),
+            Action::SaveProjectDialog => self.dialog(DialogPurpose::SaveProject),
+            Action::SaveProject(path) => self.save_project(&path),
+            Action::OpenProjectDialog => self.dialog(DialogPurpose::OpenProject),
+            Action::OpenProject(path) => self.open_project(&path, ctx),
+        }
+    }
+
+    fn export_bvh(&mut self, path: &Path) {
+        let Some(capture) = &self.capture else {
+            return;
+        };
+        self.authoring.refresh(&capture.motion);
+        let outcome = match &self.authoring.built {
+            None => Err("the timeline is empty: drag a class onto it first".to_string()),
+            Some(Err(e)) => Err(e.clone()),
+            Some(Ok(m)) => bvh::save(m, path).map_err(|e| e.to_string()).map(|()| {
+                format!(
+                    "wrote {} ({} frames, {:.1} s)",
+                    path.display(),
+                    m.len_frames(),
+                    m.duration_secs()
+                )
+            }),
+        };
+        self.message = Some(match outcome {
+            Ok(text) => Message { error: false, text },
+            Err(e) => Message {
+                error: true,
+                text: format!("{}: {e}", path.display()),
+            },
+        });
+    }
+
+    fn save_project(&mut self, path: &Path) {
+        let Some(capture) = &self.capture else {
+            return;
+        };
+        let project = crate::authoring::project::Project::new(
+            std::fs::canonicalize(&capture.path).unwrap_or_else(|_| capture.path.clone()),
+            self.persisted.run.clone(),
+            self.shown().map(|c| (**c).clone()),
+            self.authoring.history.current.clone(),
+        );
+        self.message = Some(match project.save(path) {
+            Ok(()) => Message {
+                error: false,
+                text: format!("saved {}", path.display()),
+            },
+            Err(e) => Message {
+                error: true,
+                text: e.to_string(),
+            },
+        });
+    }
+
+    fn open_project(&mut self, path: &Path, ctx: &egui::Context) {
+        match crate::authoring::project::Project::load(path) {
+            Ok(p) => {
+                let capture = p.capture.clone();
+                self.pending_project = Some(p);
+                self.open(capture, ctx);
+            }
+            Err(e) => {
+                self.message = Some(Message {
+                    error: true,
+                    text: e.to_string(),
+                })
+            }
         }
     }
 
@@ -788,12 +1066,43 @@ impl ReApp {
                 .collect()
         });
         let mut actions = std::mem::take(&mut self.pending);
-        actions.extend(dropped.into_iter().take(1).map(Action::Open));
+        actions.extend(dropped.into_iter().take(1).map(|p| {
+            if p.to_string_lossy().ends_with(".repertoire.json") {
+                Action::OpenProject(p)
+            } else {
+                Action::Open(p)
+            }
+        }));
+        // Undo and redo as Blender and Unity have them, unless a text field has the keys.
+        let typing = ctx.memory(|m| m.focused().is_some());
+        if !typing {
+            let (undo, redo, delete) = ctx.input(|i| {
+                let z = i.key_pressed(egui::Key::Z) && i.modifiers.command;
+                (
+                    z && !i.modifiers.shift,
+                    (z && i.modifiers.shift)
+                        || (i.key_pressed(egui::Key::Y) && i.modifiers.command),
+                    i.key_pressed(egui::Key::Delete),
+                )
+            });
+            if undo {
+                actions.push(Action::Undo);
+            }
+            if redo {
+                actions.push(Action::Redo);
+            }
+            if delete && let Some(i) = self.authoring.selected {
+                actions.push(Action::Edit(crate::authoring::timeline::Edit::Remove(i)));
+            }
+        }
 
         let dt = self
             .last_frame
             .map_or(0.0, |t| t.elapsed().as_secs_f64().min(0.1));
         self.last_frame = Some(Instant::now());
+        if let Some(c) = &self.capture {
+            self.authoring.refresh(&c.motion);
+        }
         if let (Some(p), Some(c)) = (&mut self.playback, &self.capture) {
             p.advance(dt, c.motion.fps());
             if p.playing {

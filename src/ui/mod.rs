@@ -8,6 +8,7 @@ pub mod app;
 pub mod panels;
 pub mod pictures;
 pub mod settings;
+pub mod timeline;
 
 pub use app::{ReApp, Startup};
 

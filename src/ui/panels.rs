@@ -37,6 +37,9 @@ pub fn show(app: &mut ReApp, ui: &mut egui::Ui, actions: &mut Vec<Action>) {
     egui::Panel::bottom("band")
         .exact_size(64.0)
         .show(ui, |ui| band_ui(app, ui, actions));
+    egui::Panel::bottom("timeline")
+        .exact_size(112.0)
+        .show(ui, |ui| super::timeline::timeline_ui(app, ui, actions));
     egui::CentralPanel::default_margins().show(ui, |ui| {
         let height = (ui.available_height() * 0.48).max(180.0);
         ui.allocate_ui(Vec2::new(ui.available_width(), height), |ui| {
@@ -80,6 +83,25 @@ fn menu_ui(app: &mut ReApp, ui: &mut egui::Ui, actions: &mut Vec<Action>) {
                 .clicked()
             {
                 actions.push(Action::SaveResultDialog);
+            }
+            ui.separator();
+            if ui.button("Open project…").clicked() {
+                actions.push(Action::OpenProjectDialog);
+            }
+            if ui
+                .add_enabled(app.capture.is_some(), egui::Button::new("Save project…"))
+                .clicked()
+            {
+                actions.push(Action::SaveProjectDialog);
+            }
+            if ui
+                .add_enabled(
+                    app.authoring.motion().is_some(),
+                    egui::Button::new("Export timeline (BVH)…"),
+                )
+                .clicked()
+            {
+                actions.push(Action::ExportBvhDialog);
             }
         });
         ui.separator();
@@ -498,7 +520,11 @@ fn band_ui(app: &ReApp, ui: &mut egui::Ui, actions: &mut Vec<Action>) {
             );
         }
     }
-    if let Some(p) = &app.playback {
+    if let Some(p) = app
+        .playback
+        .as_ref()
+        .filter(|p| p.source == super::app::PlaySource::Capture)
+    {
         let x = x_of(p.frame());
         painter.line_segment(
             [egui::pos2(x, rect.top()), egui::pos2(x, rect.bottom())],
@@ -609,9 +635,12 @@ fn gallery_ui(app: &mut ReApp, ui: &mut egui::Ui, actions: &mut Vec<Action>) {
                         let size = Vec2::new(width as f32, 96.0);
                         let texture = app.pictures.as_mut().and_then(|p| p.strip(&motion, key));
                         let response = match texture {
-                            Some(id) => ui.add(egui::Image::new((id, size)).sense(Sense::click())),
+                            Some(id) => {
+                                ui.add(egui::Image::new((id, size)).sense(Sense::click_and_drag()))
+                            }
                             None => {
-                                let (rect, response) = ui.allocate_exact_size(size, Sense::click());
+                                let (rect, response) =
+                                    ui.allocate_exact_size(size, Sense::click_and_drag());
                                 ui.painter().rect_filled(rect, 2.0, Color32::from_gray(60));
                                 ui.painter().text(
                                     rect.center(),
@@ -623,8 +652,23 @@ fn gallery_ui(app: &mut ReApp, ui: &mut egui::Ui, actions: &mut Vec<Action>) {
                                 response
                             }
                         };
+                        let strip_label = format!("class {} {kind} {}", class.id, s.start_frame);
+                        response.widget_info(|| {
+                            egui::WidgetInfo::labeled(egui::Role::Image, true, strip_label.clone())
+                        });
+                        if response.drag_started() {
+                            response.dnd_set_drag_payload(super::timeline::NewClip(
+                                crate::authoring::timeline::Clip::of_segment(
+                                    class.id,
+                                    segment,
+                                    s.start_frame,
+                                    s.end_frame,
+                                ),
+                            ));
+                        }
                         let response = response.on_hover_text(format!(
-                            "class {} {kind}: frames {}..{} ({:.1} s); click to play",
+                            "class {} {kind}: frames {}..{} ({:.1} s); click to play, drag onto \
+                             the timeline to use it",
                             class.id,
                             s.start_frame,
                             s.end_frame,
@@ -663,8 +707,19 @@ fn viewport_ui(app: &mut ReApp, ui: &mut egui::Ui, actions: &mut Vec<Action>) {
         });
         return;
     };
-    let motion = capture.motion.clone();
-    let frame = app.playback.as_ref().map_or(0, |p| p.frame());
+    let on_timeline = app
+        .playback
+        .as_ref()
+        .is_some_and(|p| p.source == super::app::PlaySource::Timeline);
+    let motion = match app.authoring.motion() {
+        Some(m) if on_timeline => m.clone(),
+        _ => capture.motion.clone(),
+    };
+    let frame = app
+        .playback
+        .as_ref()
+        .map_or(0, |p| p.frame())
+        .min(motion.len_frames().saturating_sub(1));
     let label = app
         .playback
         .as_ref()
@@ -692,10 +747,18 @@ fn viewport_ui(app: &mut ReApp, ui: &mut egui::Ui, actions: &mut Vec<Action>) {
         }
     }
     let pose = &motion.poses()[frame.min(motion.len_frames().saturating_sub(1))];
-    let color = app
-        .shown()
-        .and_then(|c| class_at(c, frame))
-        .map_or(geometry::srgb(200, 200, 200), geometry::class_color);
+    let class = if on_timeline {
+        let t = &app.authoring.history.current;
+        t.layout_with(&app.authoring.blends)
+            .iter()
+            .zip(&t.clips)
+            .rev()
+            .find(|((start, _), _)| *start <= frame)
+            .map(|(_, clip)| clip.class)
+    } else {
+        app.shown().and_then(|c| class_at(c, frame))
+    };
+    let color = class.map_or(geometry::srgb(200, 200, 200), geometry::class_color);
     let root = pose.translations[0].as_vec3();
     app.orbit.target = glam::Vec3::new(root.x, capture.floor + 0.5 * capture.figure_height, root.z);
     let mut scene = Scene::default();

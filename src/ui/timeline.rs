@@ -1,0 +1,457 @@
+//! The timeline panel: drop classes from the gallery, drag clips to reorder, trim their edges,
+//! right-click for delete, duplicate, repeat and the junction's blend; a ruler in seconds and
+//! frames with the playhead; zoom with Ctrl + scroll. Every edit is an [`Action::Edit`], so it
+//! is one undo step.
+
+use eframe::egui::{self, Color32, Pos2, Rect, RichText, Sense, Stroke, Vec2};
+
+use super::app::{Action, PlaySource, ReApp};
+use super::panels::class_color32;
+use crate::authoring::timeline::{Clip, Edit};
+
+/// A clip dragged from the gallery.
+#[derive(Clone, Debug, PartialEq)]
+pub struct NewClip(pub Clip);
+
+/// A clip on the timeline being dragged to a new place.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct MovingClip(pub usize);
+
+/// A trim in progress: which clip, which edge, and its in and out points now.
+#[derive(Clone, Copy, Debug, PartialEq)]
+struct Trim {
+    index: usize,
+    start_frame: usize,
+    end_frame: usize,
+}
+
+const TRACK_HEIGHT: f32 = 44.0;
+const RULER_HEIGHT: f32 = 18.0;
+const EDGE: f32 = 6.0;
+
+/// The insertion index for a drop at `x` (content coordinates): before the first clip whose
+/// middle lies right of it. Drops snap to clip edges this way.
+pub fn insertion_index(layout: &[(usize, usize)], zoom: f32, x: f32) -> usize {
+    layout
+        .iter()
+        .position(|&(start, len)| (start as f32 + len as f32 / 2.0) * zoom > x)
+        .unwrap_or(layout.len())
+}
+
+/// Draws the timeline panel.
+pub fn timeline_ui(app: &mut ReApp, ui: &mut egui::Ui, actions: &mut Vec<Action>) {
+    let Some(capture) = &app.capture else {
+        return;
+    };
+    let fps = capture.motion.fps();
+    let a = &app.authoring;
+    let timeline = a.history.current.clone();
+    let blends = a.blends.clone();
+    let (can_undo, can_redo, built) = (
+        a.history.can_undo(),
+        a.history.can_redo(),
+        a.motion().is_some(),
+    );
+    let build_error = match &a.built {
+        Some(Err(e)) => Some(e.clone()),
+        _ => None,
+    };
+    let (mut selected, mut looping, mut zoom) = (a.selected, a.looping, a.zoom);
+    let layout = timeline.layout_with(&blends);
+    let total = timeline.len_frames_with(&blends);
+    let playhead = app
+        .playback
+        .as_ref()
+        .filter(|p| p.source == PlaySource::Timeline)
+        .map(|p| p.frame());
+
+    ui.horizontal(|ui| {
+        ui.label(RichText::new("Timeline").strong());
+        if ui
+            .add_enabled(can_undo, egui::Button::new("Undo"))
+            .on_hover_text("Ctrl+Z")
+            .clicked()
+        {
+            actions.push(Action::Undo);
+        }
+        if ui
+            .add_enabled(can_redo, egui::Button::new("Redo"))
+            .on_hover_text("Ctrl+Shift+Z")
+            .clicked()
+        {
+            actions.push(Action::Redo);
+        }
+        if ui
+            .add_enabled(built, egui::Button::new("Play timeline"))
+            .clicked()
+        {
+            actions.push(Action::PlayTimeline(playhead.unwrap_or(0)));
+        }
+        ui.checkbox(&mut looping, "Loop");
+        if ui
+            .add_enabled(built, egui::Button::new("Export BVH…"))
+            .clicked()
+        {
+            actions.push(Action::ExportBvhDialog);
+        }
+        if ui
+            .add_enabled(!timeline.clips.is_empty(), egui::Button::new("Clear"))
+            .clicked()
+        {
+            actions.push(Action::Edit(Edit::Clear));
+        }
+        ui.label(format!(
+            "{} clips · {} frames · {:.2} s",
+            timeline.clips.len(),
+            total,
+            total as f64 / fps
+        ));
+        if let Some(e) = &build_error {
+            ui.colored_label(Color32::LIGHT_RED, e);
+        }
+    });
+
+    let content_width = (total as f32 * zoom + 240.0).max(ui.available_width());
+    let output = egui::ScrollArea::horizontal()
+        .id_salt("timeline scroll")
+        .show(ui, |ui| {
+            let (rect, track) = ui.allocate_exact_size(
+                Vec2::new(content_width, RULER_HEIGHT + TRACK_HEIGHT),
+                Sense::click(),
+            );
+            let x_of = |frame: f32| rect.left() + frame * zoom;
+            let painter = ui.painter_at(rect);
+            let ruler = Rect::from_min_size(rect.min, Vec2::new(rect.width(), RULER_HEIGHT));
+            let lane = Rect::from_min_size(
+                Pos2::new(rect.left(), rect.top() + RULER_HEIGHT),
+                Vec2::new(rect.width(), TRACK_HEIGHT),
+            );
+            painter.rect_filled(lane, 3.0, Color32::from_gray(45));
+            // The ruler: a tick a second, labelled in seconds and frames.
+            let step_secs = if zoom * fps as f32 >= 40.0 { 1.0 } else { 5.0 };
+            let mut t = 0.0;
+            while x_of((t * fps) as f32) < rect.right() {
+                let x = x_of((t * fps) as f32);
+                painter.line_segment(
+                    [
+                        Pos2::new(x, ruler.bottom() - 6.0),
+                        Pos2::new(x, ruler.bottom()),
+                    ],
+                    Stroke::new(1.0, Color32::GRAY),
+                );
+                painter.text(
+                    Pos2::new(x + 2.0, ruler.top()),
+                    egui::Align2::LEFT_TOP,
+                    format!("{t:.0} s · {}", (t * fps).round()),
+                    egui::FontId::proportional(10.0),
+                    Color32::GRAY,
+                );
+                t += step_secs;
+            }
+            let ruler_response =
+                ui.interact(ruler, ui.scope_id().with("ruler"), Sense::click_and_drag());
+            if (ruler_response.clicked() || ruler_response.dragged())
+                && let Some(pos) = ruler_response.interact_pointer_pos()
+            {
+                let frame = ((pos.x - rect.left()) / zoom).round().max(0.0) as usize;
+                actions.push(Action::PlayTimeline(frame.min(total.saturating_sub(1))));
+            }
+
+            if timeline.clips.is_empty() {
+                painter.text(
+                    lane.center(),
+                    egui::Align2::CENTER_CENTER,
+                    "Drag a class strip from the gallery here",
+                    egui::FontId::proportional(13.0),
+                    Color32::GRAY,
+                );
+            }
+            let trim: Option<Trim> = ui.ctx().data(|d| d.get_temp(ui.scope_id().with("trim")));
+            for (i, (clip, &(start, len))) in timeline.clips.iter().zip(&layout).enumerate() {
+                let (start_frame, end_frame) = match trim {
+                    Some(t) if t.index == i => (t.start_frame, t.end_frame),
+                    _ => (clip.start_frame, clip.end_frame),
+                };
+                let shown_len = len as f32
+                    - (clip.len_frames() as f32 - (end_frame - start_frame) as f32)
+                        * clip.repeat as f32;
+                let r = Rect::from_min_size(
+                    Pos2::new(x_of(start as f32), lane.top() + 4.0),
+                    Vec2::new((shown_len * zoom).max(4.0), TRACK_HEIGHT - 8.0),
+                );
+                let color = class_color32(clip.class);
+                painter.rect_filled(r, 4.0, color.gamma_multiply(0.85));
+                if selected == Some(i) {
+                    painter.rect_stroke(
+                        r,
+                        4.0,
+                        Stroke::new(2.0, Color32::WHITE),
+                        egui::StrokeKind::Inside,
+                    );
+                }
+                // The blend with the clip before shows as a lighter overlap at the left edge.
+                let before = blends
+                    .get(timeline_play_index(&timeline, i))
+                    .copied()
+                    .unwrap_or(0);
+                if i > 0 && before > 0 {
+                    let overlap =
+                        Rect::from_min_size(r.min, Vec2::new(before as f32 * zoom, r.height()));
+                    painter.rect_filled(overlap, 4.0, Color32::from_white_alpha(70));
+                }
+                let repeat = if clip.repeat > 1 {
+                    format!(" ×{}", clip.repeat)
+                } else {
+                    String::new()
+                };
+                painter.text(
+                    r.left_center() + Vec2::new(6.0, 0.0),
+                    egui::Align2::LEFT_CENTER,
+                    format!("class {}{repeat}", clip.class),
+                    egui::FontId::proportional(12.0),
+                    Color32::BLACK,
+                );
+                let id = ui.scope_id().with(("clip", i));
+                let body = ui
+                    .interact(r.shrink2(Vec2::new(EDGE, 0.0)), id, Sense::click_and_drag())
+                    .on_hover_text(format!(
+                        "class {} · source frames {}..{} · {} frames · blend before {:.2} s \
+                         ({} frames); drag to move, drag an edge to trim, right-click for more",
+                        clip.class,
+                        start_frame,
+                        end_frame,
+                        end_frame - start_frame,
+                        clip.blend_secs,
+                        before
+                    ));
+                body.widget_info(|| {
+                    egui::WidgetInfo::labeled(
+                        egui::Role::Button,
+                        true,
+                        format!("timeline clip {i}"),
+                    )
+                });
+                if body.drag_started() {
+                    body.dnd_set_drag_payload(MovingClip(i));
+                }
+                if body.clicked() {
+                    selected = Some(i);
+                }
+                if body.double_clicked() {
+                    actions.push(Action::Play(super::app::Playback::new(
+                        clip.start_frame,
+                        clip.end_frame,
+                        format!("timeline clip {i} (class {})", clip.class),
+                    )));
+                }
+                clip_menu(&body, i, clip, fps, actions);
+                // Trim handles at both edges, snapped to whole frames.
+                for left in [true, false] {
+                    let edge = if left {
+                        Rect::from_min_size(r.min, Vec2::new(EDGE, r.height()))
+                    } else {
+                        Rect::from_min_size(
+                            Pos2::new(r.right() - EDGE, r.top()),
+                            Vec2::new(EDGE, r.height()),
+                        )
+                    };
+                    let handle = ui
+                        .interact(edge, id.with(left), Sense::drag())
+                        .on_hover_cursor(egui::CursorIcon::ResizeHorizontal);
+                    if handle.dragged() {
+                        let total_dx = handle.total_drag_delta().map_or(0.0, |d| d.x);
+                        let frames = (total_dx / zoom).round() as i64;
+                        let (lo, hi) = clip.segment_range;
+                        let t = if left {
+                            let s = (clip.start_frame as i64 + frames)
+                                .clamp(lo as i64, clip.end_frame as i64 - 1);
+                            Trim {
+                                index: i,
+                                start_frame: s as usize,
+                                end_frame: clip.end_frame,
+                            }
+                        } else {
+                            let e = (clip.end_frame as i64 + frames)
+                                .clamp(clip.start_frame as i64 + 1, hi as i64);
+                            Trim {
+                                index: i,
+                                start_frame: clip.start_frame,
+                                end_frame: e as usize,
+                            }
+                        };
+                        ui.ctx()
+                            .data_mut(|d| d.insert_temp(ui.scope_id().with("trim"), t));
+                    }
+                    if handle.drag_stopped() {
+                        if let Some(t) = trim.filter(|t| t.index == i) {
+                            actions.push(Action::Edit(Edit::Trim {
+                                index: i,
+                                start_frame: t.start_frame,
+                                end_frame: t.end_frame,
+                            }));
+                        }
+                        ui.ctx()
+                            .data_mut(|d| d.remove::<Trim>(ui.scope_id().with("trim")));
+                    }
+                }
+            }
+            if let Some(frame) = playhead {
+                let x = x_of(frame as f32);
+                painter.line_segment(
+                    [Pos2::new(x, rect.top()), Pos2::new(x, rect.bottom())],
+                    Stroke::new(2.0, Color32::WHITE),
+                );
+            }
+            // Drops: a class from the gallery, or a clip moved; the marker shows where.
+            let hovering = egui::DragAndDrop::has_payload_of_type::<NewClip>(ui.ctx())
+                || egui::DragAndDrop::has_payload_of_type::<MovingClip>(ui.ctx());
+            let pointer = ui.ctx().pointer_hover_pos().filter(|p| lane.contains(*p));
+            if hovering && let Some(p) = pointer {
+                let at = insertion_index(&layout, zoom, p.x - rect.left());
+                let x = layout
+                    .get(at)
+                    .map_or(x_of(total as f32), |&(s, _)| x_of(s as f32));
+                painter.line_segment(
+                    [Pos2::new(x, lane.top()), Pos2::new(x, lane.bottom())],
+                    Stroke::new(3.0, Color32::YELLOW),
+                );
+            }
+            // The lane takes the drop wherever the pointer is released over it, clips included
+            // (a response's own drop check ignores a rectangle covered by other widgets).
+            let released = ui.input(|i| i.pointer.any_released());
+            let drop_x = ui
+                .ctx()
+                .pointer_latest_pos()
+                .filter(|p| lane.contains(*p))
+                .map(|p| p.x - rect.left());
+            if released && let Some(x) = drop_x {
+                let at = insertion_index(&layout, zoom, x);
+                // `take_payload` clears a payload of another type: ask for the type first.
+                let ctx = ui.ctx();
+                if egui::DragAndDrop::has_payload_of_type::<NewClip>(ctx)
+                    && let Some(new) = egui::DragAndDrop::take_payload::<NewClip>(ctx)
+                {
+                    actions.push(Action::Edit(Edit::Insert {
+                        at,
+                        clip: new.0.clone(),
+                    }));
+                } else if egui::DragAndDrop::has_payload_of_type::<MovingClip>(ctx)
+                    && let Some(moving) = egui::DragAndDrop::take_payload::<MovingClip>(ctx)
+                {
+                    let to = if moving.0 < at { at - 1 } else { at };
+                    if to != moving.0 {
+                        actions.push(Action::Edit(Edit::Move { from: moving.0, to }));
+                    }
+                }
+            }
+            if track.clicked() {
+                selected = None;
+            }
+            track.widget_info(|| {
+                egui::WidgetInfo::labeled(egui::Role::Group, true, "timeline track")
+            });
+            track.hovered()
+        });
+    // Ctrl + scroll zooms the timeline.
+    if output.inner {
+        let (zoom_delta, command) = ui.input(|i| (i.smooth_scroll_delta.y, i.modifiers.command));
+        if command && zoom_delta != 0.0 {
+            zoom = (zoom * (1.0 + zoom_delta * 0.003)).clamp(0.2, 20.0);
+        }
+    }
+    if looping != app.authoring.looping
+        && let Some(p) = &mut app.playback
+        && p.source == PlaySource::Timeline
+    {
+        p.looping = looping;
+    }
+    app.authoring.selected = selected;
+    app.authoring.looping = looping;
+    app.authoring.zoom = zoom;
+}
+
+/// The play index of clip `i`'s first play (clips before it may repeat).
+fn timeline_play_index(t: &crate::authoring::timeline::Timeline, i: usize) -> usize {
+    t.clips[..i].iter().map(|c| c.repeat.max(1)).sum()
+}
+
+fn clip_menu(
+    response: &egui::Response,
+    i: usize,
+    clip: &Clip,
+    fps: f64,
+    actions: &mut Vec<Action>,
+) {
+    response.context_menu(|ui| {
+        if ui.button("Delete").clicked() {
+            actions.push(Action::Edit(Edit::Remove(i)));
+            ui.close();
+        }
+        if ui.button("Duplicate").clicked() {
+            actions.push(Action::Edit(Edit::Duplicate(i)));
+            ui.close();
+        }
+        ui.horizontal(|ui| {
+            let label = ui.label("Repeat");
+            let mut times = clip.repeat;
+            let r = ui
+                .add(egui::DragValue::new(&mut times).range(1..=100).suffix(" ×"))
+                .labelled_by(label.id);
+            if r.changed() {
+                actions.push(Action::Edit(Edit::Repeat { index: i, times }));
+            }
+        });
+        if i > 0 {
+            ui.horizontal(|ui| {
+                let label = ui.label("Blend before");
+                let mut secs = clip.blend_secs;
+                let r = ui
+                    .add(
+                        egui::DragValue::new(&mut secs)
+                            .range(0.0..=2.0)
+                            .speed(0.01)
+                            .suffix(" s"),
+                    )
+                    .labelled_by(label.id);
+                if r.changed() {
+                    actions.push(Action::Edit(Edit::Blend { index: i, secs }));
+                }
+            });
+        }
+        ui.horizontal(|ui| {
+            let label = ui.label("In / out");
+            let (lo, hi) = clip.segment_range;
+            let (mut s, mut e) = (clip.start_frame, clip.end_frame);
+            let a = ui
+                .add(egui::DragValue::new(&mut s).range(lo..=e.saturating_sub(1)))
+                .labelled_by(label.id);
+            let b = ui
+                .add(egui::DragValue::new(&mut e).range(s + 1..=hi))
+                .labelled_by(label.id);
+            if a.changed() || b.changed() {
+                actions.push(Action::Edit(Edit::Trim {
+                    index: i,
+                    start_frame: s,
+                    end_frame: e,
+                }));
+            }
+            ui.label(format!("({:.2} s)", (e - s) as f64 / fps));
+        });
+    });
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn drops_snap_to_clip_edges() {
+        // Clips of 30 and 60 frames at 2 px a frame: middles at 30 px and 120 px.
+        let layout = [(0, 30), (30, 60)];
+        assert_eq!(insertion_index(&layout, 2.0, 5.0), 0);
+        assert_eq!(insertion_index(&layout, 2.0, 31.0), 1);
+        assert_eq!(insertion_index(&layout, 2.0, 119.0), 1);
+        assert_eq!(insertion_index(&layout, 2.0, 500.0), 2);
+        assert_eq!(insertion_index(&[], 2.0, 10.0), 0);
+    }
+}
