@@ -746,8 +746,11 @@ impl ReApp {
         }
         self.persisted.touch(&capture.path);
         self.save_settings();
-        // The timeline's clips are frames of the old capture.
-        self.authoring = Authoring::default();
+        // The timeline's clips are frames of the old capture. A second spans 150 pixels.
+        self.authoring = Authoring {
+            zoom: (150.0 / capture.motion.fps()).clamp(0.2, 20.0) as f32,
+            ..Authoring::default()
+        };
         let project = self
             .pending_project
             .take()
