@@ -104,6 +104,13 @@ pub struct Run {
     pub search_secs: Option<f64>,
 }
 
+/// The file name of a path, for messages.
+fn file_name_of(p: &Path) -> String {
+    p.file_name()
+        .map(|n| n.to_string_lossy().into_owned())
+        .unwrap_or_else(|| p.display().to_string())
+}
+
 /// Whether two paths name the same file.
 fn same_file(a: &Path, b: &Path) -> bool {
     match (std::fs::canonicalize(a), std::fs::canonicalize(b)) {
@@ -666,6 +673,7 @@ impl ReApp {
                 }
                 Ok(Err(message)) => {
                     self.loading = None;
+                    self.pending_project = None;
                     self.message = Some(Message {
                         error: true,
                         text: message,
@@ -747,6 +755,20 @@ impl ReApp {
         self.persisted.touch(&capture.path);
         self.save_settings();
         // The timeline's clips are frames of the old capture. A second spans 150 pixels.
+        let dropped_clips = self.authoring.history.current.clips.len();
+        if dropped_clips > 0
+            && let Some(old) = &self.capture
+            && self.pending_project.is_none()
+        {
+            self.message = Some(Message {
+                error: false,
+                text: format!(
+                    "the timeline of {} ({dropped_clips} clips) was cleared: save a project to \
+                     keep a timeline",
+                    file_name_of(&old.path)
+                ),
+            });
+        }
         self.authoring = Authoring {
             zoom: (150.0 / capture.motion.fps()).clamp(0.2, 20.0) as f32,
             ..Authoring::default()
@@ -756,6 +778,25 @@ impl ReApp {
             .take()
             .filter(|p| same_file(&p.capture, &capture.path));
         self.capture = Some(capture);
+        // A project whose capture has changed since it was saved cannot be restored.
+        let project = match project {
+            Some(p)
+                if p.classification.as_ref().is_some_and(|c| {
+                    c.capture.frames != self.capture.as_ref().map_or(0, |c| c.motion.len_frames())
+                }) =>
+            {
+                self.message = Some(Message {
+                    error: true,
+                    text: format!(
+                        "{}: the capture has changed since the project was saved (its frame \
+                         count differs), so its classes and timeline were not restored",
+                        p.capture.display()
+                    ),
+                });
+                None
+            }
+            other => other,
+        };
         match project {
             Some(p) => {
                 self.persisted.run = p.settings;
