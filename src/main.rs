@@ -599,11 +599,7 @@ fn print_summary(c: &Classification, distinct: usize) {
         say!("K = {} chosen by {how}", c.k);
     }
     for class in &c.classes {
-        let secs: f64 = class
-            .members
-            .iter()
-            .map(|&i| (c.segments[i].end_frame - c.segments[i].start_frame) as f64 / fps)
-            .sum();
+        let secs = c.class_secs(class.id);
         let m = c.segments[class.medoid_segment];
         say!(
             "class {:2}: {:3} segments, {:6.1} s; medoid frames {}..{}",
@@ -663,17 +659,7 @@ fn print_scores(result: &Path, s: &Scores) {
 #[cfg(feature = "gui")]
 fn sheet_cmd(args: &SheetArgs) -> Result<()> {
     use repertoire::render::{gpu, sheet};
-    let loaded = bvh::load(&args.capture)?;
-    let result = Classification::load(&args.result)?;
-    if result.capture.frames != loaded.motion.len_frames() {
-        bail!(
-            "{} classifies {} frames but {} has {}",
-            args.result.display(),
-            result.capture.frames,
-            args.capture.display(),
-            loaded.motion.len_frames()
-        );
-    }
+    let (loaded, result) = capture_and_result(&args.capture, &args.result)?;
     let (device, queue) = gpu::headless_device()?;
     let renderer = gpu::Renderer::new(&device);
     let picture = sheet::class_sheet(
@@ -696,6 +682,22 @@ fn sheet_cmd(args: &SheetArgs) -> Result<()> {
     Ok(())
 }
 
+/// A capture and a classification of it, checked to belong together.
+fn capture_and_result(capture: &Path, result: &Path) -> Result<(bvh::Loaded, Classification)> {
+    let loaded = bvh::load(capture)?;
+    let classification = Classification::load(result)?;
+    if classification.capture.frames != loaded.motion.len_frames() {
+        bail!(
+            "{} classifies {} frames but {} has {}",
+            result.display(),
+            classification.capture.frames,
+            capture.display(),
+            loaded.motion.len_frames()
+        );
+    }
+    Ok((loaded, classification))
+}
+
 fn author_cmd(args: &AuthorArgs) -> Result<()> {
     use repertoire::authoring::{build, medoid_sequence};
     if !(args.blend_secs.is_finite() && args.blend_secs >= 0.0) {
@@ -704,17 +706,7 @@ fn author_cmd(args: &AuthorArgs) -> Result<()> {
             args.blend_secs
         );
     }
-    let loaded = bvh::load(&args.capture)?;
-    let result = Classification::load(&args.result)?;
-    if result.capture.frames != loaded.motion.len_frames() {
-        bail!(
-            "{} classifies {} frames but {} has {}",
-            args.result.display(),
-            result.capture.frames,
-            args.capture.display(),
-            loaded.motion.len_frames()
-        );
-    }
+    let (loaded, result) = capture_and_result(&args.capture, &args.result)?;
     let timeline = medoid_sequence(&result, &args.sequence, args.blend_secs)
         .with_context(|| args.result.display().to_string())?;
     let motion = build::build(&loaded.motion, &timeline)?;

@@ -203,6 +203,18 @@ impl Classification {
         }
     }
 
+    /// The seconds of capture a class covers, all its members together; 0 for no such class.
+    pub fn class_secs(&self, class: usize) -> f64 {
+        self.classes.get(class).map_or(0.0, |cl| {
+            let frames: usize = cl
+                .members
+                .iter()
+                .map(|&i| self.segments[i].end_frame - self.segments[i].start_frame)
+                .sum();
+            frames as f64 * self.capture.frame_time_secs
+        })
+    }
+
     /// The class of every source frame.
     pub fn frame_classes(&self) -> Vec<usize> {
         let mut out = Vec::with_capacity(self.capture.frames);

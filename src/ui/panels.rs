@@ -583,11 +583,7 @@ fn gallery_ui(app: &mut ReApp, ui: &mut egui::Ui, actions: &mut Vec<Action>) {
         .auto_shrink([false, false])
         .show(ui, |ui| {
             for class in &c.classes {
-                let secs: f64 = class
-                    .members
-                    .iter()
-                    .map(|&i| (c.segments[i].end_frame - c.segments[i].start_frame) as f64 / fps)
-                    .sum();
+                let secs = c.class_secs(class.id);
                 ui.horizontal(|ui| {
                     let (swatch, _) = ui.allocate_exact_size(Vec2::new(10.0, 96.0), Sense::hover());
                     ui.painter()
