@@ -131,6 +131,14 @@ pub enum ReportError {
         /// The tag found.
         found: String,
     },
+    /// The classes do not match the segments.
+    #[error("{path}: {message}")]
+    Classes {
+        /// The file.
+        path: String,
+        /// What is wrong.
+        message: String,
+    },
     /// The segments do not tile the capture.
     #[error("{path}: segment {index} does not continue the previous one or the capture's frames")]
     Gap {
@@ -264,6 +272,49 @@ impl Classification {
                 index: c.segments.len(),
             });
         }
+        c.check_classes().map_err(|message| ReportError::Classes {
+            path: source.to_string(),
+            message,
+        })?;
         Ok(c)
+    }
+
+    /// Checks that every class id, medoid and member index points where it should: class `i`
+    /// has id `i`, its medoid is one of its members, members index `segments` and each segment
+    /// belongs to exactly the class it names.
+    pub fn check_classes(&self) -> Result<(), String> {
+        let n = self.segments.len();
+        for (i, class) in self.classes.iter().enumerate() {
+            if class.id != i {
+                return Err(format!("class {i} has id {}", class.id));
+            }
+            if let Some(&bad) = class.members.iter().find(|&&m| m >= n) {
+                return Err(format!("class {i} lists segment {bad} of {n}"));
+            }
+            if !class.members.contains(&class.medoid_segment) {
+                return Err(format!(
+                    "class {i}'s medoid, segment {}, is not one of its members",
+                    class.medoid_segment
+                ));
+            }
+            if let Some(&m) = class.members.iter().find(|&&m| self.segments[m].class != i) {
+                return Err(format!(
+                    "segment {m} is listed in class {i} but names another"
+                ));
+            }
+        }
+        if let Some((index, s)) = self
+            .segments
+            .iter()
+            .enumerate()
+            .find(|(_, s)| s.class >= self.classes.len())
+        {
+            return Err(format!(
+                "segment {index} names class {} of {}",
+                s.class,
+                self.classes.len()
+            ));
+        }
+        Ok(())
     }
 }

@@ -154,9 +154,26 @@ impl Worker {
                     .num_threads(threads)
                     .thread_name(|i| format!("ga-worker-{i}"))
                     .build();
-                match pool {
-                    Ok(pool) => pool.install(move || run(&job, &command_rx, &flag, &mut out)),
-                    Err(_) => run(&job, &command_rx, &flag, &mut out),
+                let tx = out.tx.clone();
+                let wake = out.wake.clone();
+                let path = job.path.clone();
+                // A panic in the search must not leave the UI waiting: it becomes a failure.
+                let outcome =
+                    std::panic::catch_unwind(std::panic::AssertUnwindSafe(move || match pool {
+                        Ok(pool) => pool.install(move || run(&job, &command_rx, &flag, &mut out)),
+                        Err(_) => run(&job, &command_rx, &flag, &mut out),
+                    }));
+                if let Err(panic) = outcome {
+                    let what = panic
+                        .downcast_ref::<String>()
+                        .cloned()
+                        .or_else(|| panic.downcast_ref::<&str>().map(|s| s.to_string()))
+                        .unwrap_or_else(|| "unknown cause".into());
+                    let _ = tx.send(Event::Failed(format!(
+                        "{}: the search stopped on an internal error ({what}); please report it",
+                        path.display()
+                    )));
+                    wake();
                 }
             })?;
         Ok(Self {
@@ -330,6 +347,8 @@ fn search(
     let mut paused = false;
     let mut stopped = false;
     let mut finished_seen = 0;
+    // The best fitness shown at the K running now: a later run's first strings may be worse.
+    let mut shown_at_k: Option<(usize, f64)> = None;
     loop {
         // Commands first: a paused worker blocks here, and only here.
         loop {
@@ -370,9 +389,12 @@ fn search(
             runs_total,
             generations: settings.generations,
         })?;
+        let better = shown_at_k.is_none_or(|(k, f)| k != step.k || step.report.best_fitness > f);
         if step.report.improved
+            && better
             && let Some((k, run, ga)) = sweeper.current()
         {
+            shown_at_k = Some((k, step.report.best_fitness));
             let seed = crate::analysis::sweep::run_seed(plan.seed, k, run);
             let result = crate::analysis::sweep::run_result(ga, k, run, seed);
             out.must(Event::Best(classify(&result, Vec::new(), true)))?;

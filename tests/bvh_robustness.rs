@@ -473,3 +473,12 @@ fn non_utf8_is_an_error_naming_its_line() {
         "{e}"
     );
 }
+
+#[test]
+fn a_capture_without_frames_is_an_error_naming_its_line() {
+    let text = cut(BANDAI, 0);
+    let n = line_starting(&text, "Frame Time");
+    let e = expect_err(text.as_bytes());
+    assert_eq!(e.line(), Some(n + 1), "{e}");
+    assert!(e.to_string().contains("no complete frame"), "{e}");
+}

@@ -187,7 +187,10 @@ pub fn junctions(source: &Motion, timeline: &Timeline) -> Vec<Junction> {
         let head = &poses[b.start_frame..b.end_frame];
         // The requested window first, then longer ones up to the cap, then shorter ones down
         // to half the request (which moves the window's first step off a spike in the clip).
-        let lengths = (requested[i]..=cap).chain((requested[i].div_ceil(2)..requested[i]).rev());
+        // At most 64 longer windows are tried, so a long clip's search stays short.
+        let longest = cap.min(requested[i] + 64);
+        let lengths =
+            (requested[i]..=longest).chain((requested[i].div_ceil(2)..requested[i]).rev());
         let mut best: Option<(f64, Junction)> = None;
         'search: for frames in lengths {
             for profile in [Profile::Smooth, Profile::Linear] {
@@ -239,6 +242,15 @@ fn window_peak(tail: &[Pose], head: &[Pose], j: Junction, fps: f64) -> f64 {
 /// Builds the authored motion of `timeline` from `source`: same skeleton and frame time, the
 /// junctions blended over [`junction_blends`].
 pub fn build(source: &Motion, timeline: &Timeline) -> Result<Motion, BuildError> {
+    build_with(source, timeline, &junctions(source, timeline))
+}
+
+/// [`build`] with junctions already found by [`junctions`] for this timeline.
+pub fn build_with(
+    source: &Motion,
+    timeline: &Timeline,
+    joins: &[Junction],
+) -> Result<Motion, BuildError> {
     let frames = source.len_frames();
     for (index, c) in timeline.clips.iter().enumerate() {
         if c.len_frames() == 0 || c.end_frame > frames {
@@ -254,8 +266,10 @@ pub fn build(source: &Motion, timeline: &Timeline) -> Result<Motion, BuildError>
     if plays.is_empty() {
         return Err(BuildError::Empty);
     }
-    let joins = junctions(source, timeline);
     let blends: Vec<usize> = joins.iter().map(|j| j.frames).collect();
+    if blends.len() != plays.len() {
+        return Err(BuildError::Empty);
+    }
     let poses = source.poses();
     let mut out: Vec<Pose> = Vec::with_capacity(timeline.len_frames_with(&blends));
     for (i, play) in plays.iter().enumerate() {

@@ -12,6 +12,9 @@ use super::timeline::Timeline;
 use crate::analysis::mode::RunSettings;
 use crate::report::Classification;
 
+/// The most times a clip may repeat in a row (the timeline's Repeat box allows as many).
+pub const MAX_REPEAT: usize = 100;
+
 /// The schema tag of this version.
 pub const PROJECT_SCHEMA: &str = "repertoire.project/1";
 
@@ -64,6 +67,14 @@ pub enum ProjectError {
         /// The tag found.
         found: String,
     },
+    /// The classification or the timeline contradicts itself.
+    #[error("{path}: {message}")]
+    Invalid {
+        /// The project file.
+        path: String,
+        /// What is wrong.
+        message: String,
+    },
     /// The capture the project refers to is gone.
     #[error(
         "{path}: its capture {capture} cannot be found: move it back or open the capture itself"
@@ -91,6 +102,55 @@ impl Project {
             classification,
             timeline,
         }
+    }
+
+    /// Checks the classification (segments tile its capture, classes point at them) and every
+    /// clip (a non-empty range inside its segment, at most [`MAX_REPEAT`] repeats, a finite blend
+    /// of at least 0).
+    pub fn check(&self) -> Result<(), String> {
+        if let Some(c) = &self.classification {
+            let mut at = 0;
+            for (index, s) in c.segments.iter().enumerate() {
+                if s.start_frame != at || s.end_frame <= s.start_frame {
+                    return Err(format!(
+                        "segment {index} does not continue the previous one"
+                    ));
+                }
+                at = s.end_frame;
+            }
+            if at != c.capture.frames {
+                return Err(format!(
+                    "the segments cover {at} frames of the {} classified",
+                    c.capture.frames
+                ));
+            }
+            c.check_classes()?;
+        }
+        for (i, clip) in self.timeline.clips.iter().enumerate() {
+            let (lo, hi) = clip.segment_range;
+            if !(lo <= clip.start_frame
+                && clip.start_frame < clip.end_frame
+                && clip.end_frame <= hi)
+            {
+                return Err(format!(
+                    "timeline clip {i} plays frames {}..{} outside its segment {lo}..{hi}",
+                    clip.start_frame, clip.end_frame
+                ));
+            }
+            if !(1..=MAX_REPEAT).contains(&clip.repeat) {
+                return Err(format!(
+                    "timeline clip {i} repeats {} times (1 to {MAX_REPEAT})",
+                    clip.repeat
+                ));
+            }
+            if !(clip.blend_secs.is_finite() && clip.blend_secs >= 0.0) {
+                return Err(format!(
+                    "timeline clip {i} blends over {} s",
+                    clip.blend_secs
+                ));
+            }
+        }
+        Ok(())
     }
 
     /// Writes the project atomically.
@@ -130,6 +190,10 @@ impl Project {
             });
         }
         let mut project: Project = serde_json::from_value(value).map_err(json_err)?;
+        project.check().map_err(|message| ProjectError::Invalid {
+            path: shown.clone(),
+            message,
+        })?;
         if project.capture.is_relative()
             && let Some(dir) = path.parent()
         {
@@ -183,6 +247,13 @@ mod tests {
         std::fs::write(&path, text).unwrap();
         let version = Project::load(&path).unwrap_err().to_string();
         assert!(version.contains("repertoire.project/9"), "{version}");
+
+        let mut bad = p.clone();
+        bad.timeline.clips[0].start_frame = 50;
+        bad.save(&path).unwrap();
+        std::fs::write(dir.join("c.bvh"), "not read here").unwrap();
+        let invalid = Project::load(&path).unwrap_err().to_string();
+        assert!(invalid.contains("clip 0 plays frames 50..40"), "{invalid}");
 
         std::fs::write(&path, "{\n  \"schema\": ").unwrap();
         let json = Project::load(&path).unwrap_err().to_string();

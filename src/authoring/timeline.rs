@@ -120,8 +120,8 @@ pub enum TimelineError {
         /// Segment end.
         hi: usize,
     },
-    /// A repeat count of 0.
-    #[error("a clip plays at least once")]
+    /// A repeat count of 0 or more than [`super::project::MAX_REPEAT`].
+    #[error("a clip plays at least once and at most 100 times in a row")]
     ZeroRepeat,
     /// A negative or non-finite blend.
     #[error("blend {0} s must be a finite number of seconds, at least 0")]
@@ -172,7 +172,7 @@ impl Timeline {
             }
             Edit::Repeat { index, times } => {
                 check(*index)?;
-                if *times == 0 {
+                if *times == 0 || *times > super::project::MAX_REPEAT {
                     return Err(TimelineError::ZeroRepeat);
                 }
                 self.clips[*index].repeat = *times;

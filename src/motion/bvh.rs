@@ -346,6 +346,14 @@ pub fn parse_reporting(
     // own, so removing it keeps line numbers.
     let text = text.strip_prefix('\u{feff}').unwrap_or(text);
     let scan = prescan(text, source)?;
+    if scan.rows == 0 {
+        // A capture with no poses has nothing to classify, play or draw.
+        return Err(BvhError::Syntax {
+            file: source.to_owned(),
+            line: scan.frame_time_line + 1,
+            message: "the MOTION section has no complete frame".into(),
+        });
+    }
     progress(0.2);
     let sanitised = sanitise(text, &scan);
     let bvh = run_bvh_anim(sanitised.as_bytes(), source)?;

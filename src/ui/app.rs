@@ -524,12 +524,13 @@ impl Authoring {
         if self.built_from.as_ref() == Some(current) {
             return;
         }
-        self.blends = crate::authoring::build::junction_blends(source, current);
+        let joins = crate::authoring::build::junctions(source, current);
+        self.blends = joins.iter().map(|j| j.frames).collect();
         self.built = if current.clips.is_empty() {
             None
         } else {
             Some(
-                crate::authoring::build::build(source, current)
+                crate::authoring::build::build_with(source, current, &joins)
                     .map(Arc::new)
                     .map_err(|e| e.to_string()),
             )
@@ -664,6 +665,17 @@ impl ReApp {
                     self.message = Some(Message { error: true, text });
                 }
             }
+            // A worker that ended without saying so (it should not happen) ends the run.
+            if run.is_active()
+                && run.worker.as_ref().is_some_and(|w| w.is_finished())
+                && let Some(w) = &run.worker
+                && w.try_recv().is_none()
+            {
+                let text = "the search ended without a result".to_string();
+                run.status = RunStatus::Failed(text.clone());
+                run.worker = None;
+                self.message = Some(Message { error: true, text });
+            }
         }
         if let Some(Loading { path, rx, .. }) = &self.loading {
             match rx.try_recv() {
@@ -681,6 +693,7 @@ impl ReApp {
                 }
                 Err(mpsc::TryRecvError::Empty) => {}
                 Err(mpsc::TryRecvError::Disconnected) => {
+                    self.pending_project = None;
                     self.message = Some(Message {
                         error: true,
                         text: format!("{}: the loader stopped unexpectedly", path.display()),
@@ -783,6 +796,8 @@ impl ReApp {
             Some(p)
                 if p.classification.as_ref().is_some_and(|c| {
                     c.capture.frames != self.capture.as_ref().map_or(0, |c| c.motion.len_frames())
+                }) || p.timeline.clips.iter().any(|clip| {
+                    clip.end_frame > self.capture.as_ref().map_or(0, |c| c.motion.len_frames())
                 }) =>
             {
                 self.message = Some(Message {
@@ -1146,6 +1161,20 @@ impl ReApp {
         self.last_frame = Some(Instant::now());
         if let Some(c) = &self.capture {
             self.authoring.refresh(&c.motion);
+        }
+        // Timeline playback follows edits: its range is the authored motion as it is now.
+        if let Some(p) = &mut self.playback
+            && p.source == PlaySource::Timeline
+        {
+            match self.authoring.motion() {
+                Some(m) if p.ranges != [(0, m.len_frames())] => {
+                    p.ranges = vec![(0, m.len_frames().max(1))];
+                    p.index = 0;
+                    p.position = p.position.min(m.len_frames().saturating_sub(1) as f64);
+                }
+                Some(_) => {}
+                None => self.playback = None,
+            }
         }
         if let (Some(p), Some(c)) = (&mut self.playback, &self.capture) {
             p.advance(dt, c.motion.fps());

@@ -271,7 +271,7 @@ fn parameters_ui(app: &mut ReApp, ui: &mut egui::Ui, actions: &mut Vec<Action>) 
             actions.push(Action::Run);
         }
         match status {
-            Some(RunStatus::Running) | Some(RunStatus::Preparing(_)) => {
+            Some(RunStatus::Running) => {
                 if ui.button("Pause").clicked() {
                     actions.push(Action::Pause);
                 }
@@ -629,14 +629,28 @@ fn gallery_ui(app: &mut ReApp, ui: &mut egui::Ui, actions: &mut Vec<Action>) {
                             height: 96,
                         };
                         let size = Vec2::new(width as f32, 96.0);
-                        let texture = app.pictures.as_mut().and_then(|p| p.strip(&motion, key));
+                        let (rect, response) =
+                            ui.allocate_exact_size(size, Sense::click_and_drag());
+                        // Only strips on screen are rendered (and kept in the cache).
+                        let texture = if ui.is_rect_visible(rect) {
+                            app.pictures.as_mut().and_then(|p| p.strip(&motion, key))
+                        } else {
+                            None
+                        };
                         let response = match texture {
                             Some(id) => {
-                                ui.add(egui::Image::new((id, size)).sense(Sense::click_and_drag()))
+                                ui.painter().image(
+                                    id,
+                                    rect,
+                                    egui::Rect::from_min_max(
+                                        egui::pos2(0.0, 0.0),
+                                        egui::pos2(1.0, 1.0),
+                                    ),
+                                    Color32::WHITE,
+                                );
+                                response
                             }
                             None => {
-                                let (rect, response) =
-                                    ui.allocate_exact_size(size, Sense::click_and_drag());
                                 ui.painter().rect_filled(rect, 2.0, Color32::from_gray(60));
                                 ui.painter().text(
                                     rect.center(),
@@ -703,6 +717,7 @@ fn viewport_ui(app: &mut ReApp, ui: &mut egui::Ui, actions: &mut Vec<Action>) {
         });
         return;
     };
+    let capture_frames = capture.motion.len_frames();
     let on_timeline = app
         .playback
         .as_ref()
@@ -838,7 +853,7 @@ fn viewport_ui(app: &mut ReApp, ui: &mut egui::Ui, actions: &mut Vec<Action>) {
         if ui.button("Whole capture").clicked() {
             actions.push(Action::Play(Playback::new(
                 0,
-                motion.len_frames(),
+                capture_frames,
                 "whole capture",
             )));
         }

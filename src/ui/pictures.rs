@@ -76,6 +76,11 @@ impl Pictures {
 
     /// Starts a frame's budget of strip renders.
     pub fn begin_frame(&mut self) {
+        // Emptied between frames, never during one: a texture freed mid-frame would be missing
+        // from shapes already laid out.
+        if self.strips.len() >= STRIP_CACHE {
+            self.clear();
+        }
         self.frame_started = std::time::Instant::now();
         self.rendered = 0;
         self.missing = 0;
@@ -96,9 +101,6 @@ impl Pictures {
             return None;
         }
         self.rendered += 1;
-        if self.strips.len() >= STRIP_CACHE {
-            self.clear();
-        }
         let (target, _) = render_strip(
             &self.renderer,
             &self.device,

@@ -128,9 +128,17 @@ pub fn timeline_ui(app: &mut ReApp, ui: &mut egui::Ui, actions: &mut Vec<Action>
             );
             painter.rect_filled(lane, 3.0, Color32::from_gray(45));
             // The ruler: a tick a second, labelled in seconds and frames.
-            let step_secs = if zoom * fps as f32 >= 40.0 { 1.0 } else { 5.0 };
+            // Ticks at least 60 px apart, on 1, 2 or 5 times a power of ten seconds.
+            let px_per_sec = (zoom as f64 * fps).max(1e-9);
+            let raw = 60.0 / px_per_sec;
+            let magnitude = 10f64.powf(raw.log10().floor());
+            let step_secs = [1.0, 2.0, 5.0, 10.0]
+                .iter()
+                .map(|m| m * magnitude)
+                .find(|s| *s >= raw)
+                .unwrap_or(10.0 * magnitude);
             let mut t = 0.0;
-            while x_of((t * fps) as f32) < rect.right() {
+            while x_of((t * fps) as f32) < rect.right() && t.is_finite() {
                 let x = x_of((t * fps) as f32);
                 painter.line_segment(
                     [
@@ -142,7 +150,7 @@ pub fn timeline_ui(app: &mut ReApp, ui: &mut egui::Ui, actions: &mut Vec<Action>
                 painter.text(
                     Pos2::new(x + 2.0, ruler.top()),
                     egui::Align2::LEFT_TOP,
-                    format!("{t:.0} s · {}", (t * fps).round()),
+                    format!("{} s · {}", fmt_tick(t), (t * fps).round()),
                     egui::FontId::proportional(10.0),
                     Color32::GRAY,
                 );
@@ -368,6 +376,15 @@ pub fn timeline_ui(app: &mut ReApp, ui: &mut egui::Ui, actions: &mut Vec<Action>
     app.authoring.selected = selected;
     app.authoring.looping = looping;
     app.authoring.zoom = zoom;
+}
+
+/// A tick's time without needless decimals.
+fn fmt_tick(t: f64) -> String {
+    if (t - t.round()).abs() < 1e-9 {
+        format!("{t:.0}")
+    } else {
+        format!("{t:.1}")
+    }
 }
 
 /// The play index of clip `i`'s first play (clips before it may repeat).
