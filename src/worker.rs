@@ -455,3 +455,70 @@ pub fn run_to_end(job: Job, timeout: Duration) -> Vec<Event> {
     }
     events
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn progress(generation: usize) -> Progress {
+        Progress {
+            k: 3,
+            run: 0,
+            report: GenerationReport {
+                generation,
+                best_fitness: 1.0,
+                mean_fitness: 0.5,
+                improved: false,
+            },
+            runs_done: 0,
+            runs_total: 1,
+            generations: 10,
+        }
+    }
+
+    fn numbers(e: &Event) -> Vec<usize> {
+        match e {
+            Event::Generations(batch) => batch.iter().map(|p| p.report.generation).collect(),
+            other => panic!("{other:?}"),
+        }
+    }
+
+    #[test]
+    fn reports_wait_while_the_channel_is_full_and_go_out_together() {
+        let (tx, rx) = mpsc::sync_channel(2);
+        let mut out = Outbox {
+            tx,
+            pending: Vec::new(),
+            wake: Arc::new(|| {}),
+        };
+        for g in 0..5 {
+            assert!(out.generation(progress(g)).is_ok());
+        }
+        // Two fitted; three wait in the worker.
+        assert_eq!(out.pending.len(), 3);
+        assert_eq!(numbers(&rx.recv().unwrap()), [0]);
+        assert_eq!(numbers(&rx.recv().unwrap()), [1]);
+        // With room again, the next report takes the waiting ones with it, in order.
+        assert!(out.generation(progress(5)).is_ok());
+        assert_eq!(numbers(&rx.recv().unwrap()), [2, 3, 4, 5]);
+        // An event that must arrive goes after every report held back.
+        for g in 6..9 {
+            assert!(out.generation(progress(g)).is_ok());
+        }
+        let (reader, rx) = std::thread::scope(|s| {
+            let reader = s.spawn(move || {
+                let got: Vec<Event> = (0..3).map(|_| rx.recv().unwrap()).collect();
+                (got, rx)
+            });
+            assert!(out.must(Event::Failed("end".into())).is_ok());
+            reader.join().unwrap()
+        });
+        assert_eq!(numbers(&reader[0]), [6]);
+        assert_eq!(numbers(&reader[1]), [7]);
+        assert!(matches!(&reader[2], Event::Generations(b) if b.len() == 1));
+        assert!(matches!(rx.recv().unwrap(), Event::Failed(_)));
+        // A receiver that has gone stops the worker.
+        drop(rx);
+        assert!(out.generation(progress(9)).is_err());
+    }
+}

@@ -74,11 +74,8 @@ fn a_slow_reader_gets_every_generation_once_and_the_latest_best() {
     let gens = generations(&events);
     let numbers: Vec<usize> = gens.iter().map(|p| p.report.generation).collect();
     assert_eq!(numbers, (0..=300).collect::<Vec<_>>());
-    // The reader fell behind, so some reports must have come batched.
-    let batched = events
-        .iter()
-        .any(|e| matches!(e, Event::Generations(g) if g.len() > 1));
-    assert!(batched, "no coalescing although the reader fell behind");
+    // (Whether reports came batched depends on how far the reader fell behind on a loaded
+    // machine; the batching itself is tested exactly in the worker module's own tests.)
     assert!(wakes.load(Ordering::Relaxed) > 0);
 
     let last_best = events
