@@ -256,27 +256,32 @@ impl Classification {
                 found: c.schema,
             });
         }
-        let mut at = 0;
-        for (index, s) in c.segments.iter().enumerate() {
-            if s.start_frame != at || s.end_frame <= s.start_frame {
-                return Err(ReportError::Gap {
-                    path: source.to_string(),
-                    index,
-                });
-            }
-            at = s.end_frame;
-        }
-        if at != c.capture.frames {
-            return Err(ReportError::Gap {
-                path: source.to_string(),
-                index: c.segments.len(),
-            });
-        }
+        c.check_segments().map_err(|index| ReportError::Gap {
+            path: source.to_string(),
+            index,
+        })?;
         c.check_classes().map_err(|message| ReportError::Classes {
             path: source.to_string(),
             message,
         })?;
         Ok(c)
+    }
+
+    /// Checks that the segments tile the capture, each non-empty and continuing the one before;
+    /// the error is the index of the first that does not (`segments.len()` when they stop short
+    /// of the capture's end).
+    pub fn check_segments(&self) -> Result<(), usize> {
+        let mut at = 0;
+        for (index, s) in self.segments.iter().enumerate() {
+            if s.start_frame != at || s.end_frame <= s.start_frame {
+                return Err(index);
+            }
+            at = s.end_frame;
+        }
+        if at != self.capture.frames {
+            return Err(self.segments.len());
+        }
+        Ok(())
     }
 
     /// Checks that every class id, medoid and member index points where it should: class `i`

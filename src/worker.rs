@@ -392,11 +392,9 @@ fn search(
         let better = shown_at_k.is_none_or(|(k, f)| k != step.k || step.report.best_fitness > f);
         if step.report.improved
             && better
-            && let Some((k, run, ga)) = sweeper.current()
+            && let Some(result) = sweeper.current_result()
         {
-            shown_at_k = Some((k, step.report.best_fitness));
-            let seed = crate::analysis::sweep::run_seed(plan.seed, k, run);
-            let result = crate::analysis::sweep::run_result(ga, k, run, seed);
+            shown_at_k = Some((result.k, step.report.best_fitness));
             out.must(Event::Best(classify(&result, Vec::new(), true)))?;
         }
     }
@@ -425,13 +423,7 @@ fn report_finished(
 ) -> Result<(), Gone> {
     while *seen < sweeper.finished().len() {
         let run = &sweeper.finished()[*seen];
-        let point = SweepPoint {
-            k: run.k,
-            best_fitness: run.best.fitness,
-            silhouette: run.best.silhouette,
-            compression: run.best.compression,
-            reconstruction_error: run.best.reconstruction_error,
-        };
+        let point = SweepPoint::of(run);
         out.must(Event::KFinished(point, classify(run, vec![point], false)))?;
         *seen += 1;
     }

@@ -69,6 +69,17 @@ fn classify(motion: &Motion, path: &Path, k: usize) -> Classification {
     )
 }
 
+/// A timeline of the whole capture as one clip, untouched.
+fn untouched_clip(source: &Motion) -> Timeline {
+    let mut t = Timeline::default();
+    t.apply(&Edit::Insert {
+        at: 0,
+        clip: Clip::of_segment(0, 0, 0, source.len_frames()),
+    })
+    .unwrap();
+    t
+}
+
 fn max_rotation_error_deg(a: &Motion, b: &Motion) -> f64 {
     assert_eq!(a.len_frames(), b.len_frames());
     let mut worst: f64 = 0.0;
@@ -87,12 +98,7 @@ fn max_rotation_error_deg(a: &Motion, b: &Motion) -> f64 {
 fn a_capture_exported_as_one_untouched_clip_gives_back_its_channels() {
     let path = data("../shared/data/cmu86/86_01.bvh");
     let source = bvh::load(&path).unwrap().motion;
-    let mut t = Timeline::default();
-    t.apply(&Edit::Insert {
-        at: 0,
-        clip: Clip::of_segment(0, 0, 0, source.len_frames()),
-    })
-    .unwrap();
+    let t = untouched_clip(&source);
     let built = build::build(&source, &t).unwrap();
     let dir = scratch("untouched");
     let out = dir.join("86_01-authored.bvh");
@@ -218,12 +224,7 @@ fn authored_files_read_back_in_python_bvh() {
     // The untouched clip against its source, channel by channel.
     let path = data("../shared/data/cmu86/86_01.bvh");
     let source = bvh::load(&path).unwrap().motion;
-    let mut t = Timeline::default();
-    t.apply(&Edit::Insert {
-        at: 0,
-        clip: Clip::of_segment(0, 0, 0, source.len_frames()),
-    })
-    .unwrap();
+    let t = untouched_clip(&source);
     let untouched = dir.join("untouched.bvh");
     bvh::save(&build::build(&source, &t).unwrap(), &untouched).unwrap();
     let compared = Command::new(&python)

@@ -62,6 +62,19 @@ pub struct SweepPoint {
     pub reconstruction_error: f64,
 }
 
+impl SweepPoint {
+    /// The point of a run's best classification.
+    pub fn of(run: &RunResult) -> Self {
+        Self {
+            k: run.k,
+            best_fitness: run.best.fitness,
+            silhouette: run.best.silhouette,
+            compression: run.best.compression,
+            reconstruction_error: run.best.reconstruction_error,
+        }
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -103,16 +116,7 @@ impl SweepResult {
 
     /// The curve of best fitness against K.
     pub fn curve(&self) -> Vec<SweepPoint> {
-        self.best_per_k
-            .iter()
-            .map(|r| SweepPoint {
-                k: r.k,
-                best_fitness: r.best.fitness,
-                silhouette: r.best.silhouette,
-                compression: r.best.compression,
-                reconstruction_error: r.best.reconstruction_error,
-            })
-            .collect()
+        self.best_per_k.iter().map(SweepPoint::of).collect()
     }
 
     fn from_runs(best_per_k: Vec<RunResult>, select: KSelection) -> Self {
@@ -317,6 +321,17 @@ impl<'a> Sweeper<'a> {
             return;
         };
         let result = run_result(&ga, k, run, run_seed(self.plan.seed, k, run));
+        self.keep_if_best_at_k(result);
+        self.run += 1;
+        if self.run >= self.plan.runs_per_k {
+            self.best_per_k.extend(self.best_at_k.take());
+            self.run = 0;
+            self.k_index += 1;
+        }
+    }
+
+    /// Keeps `result` as the best at its K if it beats the one kept so far.
+    fn keep_if_best_at_k(&mut self, result: RunResult) {
         if self
             .best_at_k
             .as_ref()
@@ -324,12 +339,12 @@ impl<'a> Sweeper<'a> {
         {
             self.best_at_k = Some(result);
         }
-        self.run += 1;
-        if self.run >= self.plan.runs_per_k {
-            self.best_per_k.extend(self.best_at_k.take());
-            self.run = 0;
-            self.k_index += 1;
-        }
+    }
+
+    /// The run in progress as it stands, if any.
+    pub fn current_result(&self) -> Option<RunResult> {
+        let (k, run, ga) = self.current()?;
+        Some(run_result(ga, k, run, run_seed(self.plan.seed, k, run)))
     }
 
     /// The run in progress, if any: its K, run index and GA.
@@ -358,15 +373,8 @@ impl<'a> Sweeper<'a> {
     /// Chooses K among the runs finished so far. A sweep stopped early keeps its finished K and
     /// the best of a run cut short; `None` if nothing has run.
     pub fn finish(mut self) -> Option<SweepResult> {
-        if let Some((k, run, ga)) = self.current() {
-            let result = run_result(ga, k, run, run_seed(self.plan.seed, k, run));
-            if self
-                .best_at_k
-                .as_ref()
-                .is_none_or(|b| result.best.fitness > b.best.fitness)
-            {
-                self.best_at_k = Some(result);
-            }
+        if let Some(result) = self.current_result() {
+            self.keep_if_best_at_k(result);
         }
         self.best_per_k.extend(self.best_at_k.take());
         if self.best_per_k.is_empty() {
@@ -377,7 +385,7 @@ impl<'a> Sweeper<'a> {
 }
 
 /// The outcome of a GA run as it stands.
-pub fn run_result(ga: &Ga<'_>, k: usize, run: usize, seed: u64) -> RunResult {
+fn run_result(ga: &Ga<'_>, k: usize, run: usize, seed: u64) -> RunResult {
     let (genome, eval) = ga.best();
     RunResult {
         k,

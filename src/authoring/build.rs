@@ -230,8 +230,13 @@ fn window_peak(tail: &[Pose], head: &[Pose], j: Junction, fps: f64) -> f64 {
     if let Some(after) = head.get(n) {
         window.push(place.apply(after));
     }
+    peak_angular_speed(&window, fps)
+}
+
+/// The largest angular speed of any joint between consecutive poses, in radians per second.
+fn peak_angular_speed(poses: &[Pose], fps: f64) -> f64 {
     let mut peak: f64 = 0.0;
-    for w in window.windows(2) {
+    for w in poses.windows(2) {
         for (a, b) in w[0].rotations.iter().zip(&w[1].rotations) {
             peak = peak.max(crate::motion::euler::rotation_angle_between(*a, *b) * fps);
         }
@@ -308,14 +313,12 @@ pub fn build_with(
 /// motion, in radians per second, over the frames `range`.
 pub fn max_angular_speed(motion: &Motion, range: std::ops::Range<usize>) -> f64 {
     let poses = motion.poses();
-    let fps = motion.fps();
-    let mut best: f64 = 0.0;
-    for f in range.start.max(1)..range.end.min(poses.len()) {
-        for (a, b) in poses[f - 1].rotations.iter().zip(&poses[f].rotations) {
-            best = best.max(crate::motion::euler::rotation_angle_between(*a, *b) * fps);
-        }
+    let end = range.end.min(poses.len());
+    let start = range.start.max(1) - 1;
+    if start >= end {
+        return 0.0;
     }
-    best
+    peak_angular_speed(&poses[start..end], motion.fps())
 }
 
 #[cfg(test)]

@@ -109,21 +109,11 @@ impl Project {
     /// of at least 0).
     pub fn check(&self) -> Result<(), String> {
         if let Some(c) = &self.classification {
-            let mut at = 0;
-            for (index, s) in c.segments.iter().enumerate() {
-                if s.start_frame != at || s.end_frame <= s.start_frame {
-                    return Err(format!(
-                        "segment {index} does not continue the previous one"
-                    ));
-                }
-                at = s.end_frame;
-            }
-            if at != c.capture.frames {
-                return Err(format!(
-                    "the segments cover {at} frames of the {} classified",
-                    c.capture.frames
-                ));
-            }
+            c.check_segments().map_err(|index| {
+                format!(
+                    "segment {index} does not continue the previous one or the capture's frames"
+                )
+            })?;
             c.check_classes()?;
         }
         for (i, clip) in self.timeline.clips.iter().enumerate() {

@@ -535,10 +535,7 @@ fn band_ui(app: &ReApp, ui: &mut egui::Ui, actions: &mut Vec<Action>) {
         .hover_pos()
         .map(|pos| (((pos.x - rect.left()) / rect.width()) * frames as f32) as usize);
     if let (Some(c), Some(frame)) = (shown, at)
-        && let Some(s) = c
-            .segments
-            .iter()
-            .find(|s| (s.start_frame..s.end_frame).contains(&frame))
+        && let Some(s) = segment_at(c, frame)
     {
         let fps = capture.motion.fps();
         let response = response.on_hover_text(format!(
@@ -701,12 +698,11 @@ fn gallery_ui(app: &mut ReApp, ui: &mut egui::Ui, actions: &mut Vec<Action>) {
         });
 }
 
-/// The class of a frame in a classification.
-fn class_at(c: &Classification, frame: usize) -> Option<usize> {
+/// The segment holding a frame in a classification.
+fn segment_at(c: &Classification, frame: usize) -> Option<&crate::report::SegmentOut> {
     c.segments
         .iter()
         .find(|s| (s.start_frame..s.end_frame).contains(&frame))
-        .map(|s| s.class)
 }
 
 /// The 3D viewport: the playing pose on a ground grid, orbit with the mouse, transport below.
@@ -767,7 +763,9 @@ fn viewport_ui(app: &mut ReApp, ui: &mut egui::Ui, actions: &mut Vec<Action>) {
             .find(|((start, _), _)| *start <= frame)
             .map(|(_, clip)| clip.class)
     } else {
-        app.shown().and_then(|c| class_at(c, frame))
+        app.shown()
+            .and_then(|c| segment_at(c, frame))
+            .map(|s| s.class)
     };
     let color = class.map_or(geometry::srgb(200, 200, 200), geometry::class_color);
     let root = pose.translations[0].as_vec3();
