@@ -1,8 +1,12 @@
 #!/usr/bin/env bash
 # The ablation behind docs/quality.md: the default mode with one departure from the paper undone
 # at a time, scored at K = number of labels (strict Hungarian accuracy, mean of seeds 1-3), and the
-# three ways of choosing K (strict purity and NMI at the chosen K, mean of seeds 1-3).
+# ways of choosing K (strict and tolerant purity and strict NMI at the chosen K, mean of seeds 1-3).
+#
+# Usage: benches/ablation.sh [all|loo|k]   (default all; loo: the first table only, k: the second)
 set -euo pipefail
+part=${1:-all}
+case $part in all | loo | k) ;; *) echo "usage: $0 [all|loo|k]" >&2; exit 2 ;; esac
 cd "$(dirname "$0")/.."
 cargo build --release --quiet
 out=target/ablation
@@ -40,6 +44,7 @@ nlabels() {
     tail -n +2 "$labels" | cut -d, -f3 | grep -v '^~' | sort -u | wc -l
 }
 
+if [[ $part != k ]]; then
 echo "## Strict Hungarian accuracy at K = number of labels, mean of seeds 1-3"
 printf '| variant |'; for c in "${captures[@]}"; do printf ' %s |' "$(basename "$c")"; done; printf ' mean |\n'
 printf '|---|'; for _ in "${captures[@]}"; do printf -- '---|'; done; printf -- '---|\n'
@@ -56,16 +61,18 @@ for v in "${variants[@]}"; do
     done
     printf ' %s |\n' "$(awk -v t="$total" -v n=${#captures[@]} 'BEGIN { printf "%.3f", t / n }')"
 done
-
 echo
-echo "## Choosing K over the default sweep 2..20: chosen K per seed, strict purity / strict NMI"
+fi
+[[ $part == loo ]] && exit 0
+
+echo "## Choosing K over the default sweep 2..20: chosen K per seed, strict purity, tolerant purity, strict NMI"
 printf '| --k-select |'; for c in "${captures[@]}"; do printf ' %s (%s labels) |' "$(basename "$c")" "$(nlabels "$c")"; done; printf '\n'
 printf '|---|'; for _ in "${captures[@]}"; do printf -- '---|'; done; printf '\n'
-for sel in knee silhouette fitness; do
+for sel in log-knee knee silhouette fitness; do
     printf '| %s |' "$sel"
     for c in "${captures[@]}"; do
-        r=$(score "$c" "s['strict']['purity'],s['strict']['nmi']" --k-select $sel)
-        printf ' %s |' "$(echo "$r" | awk '{ printf "K %s: %s / %s", $1, $2, $3 }')"
+        r=$(score "$c" "s['strict']['purity'],s['tolerant']['purity'],s['strict']['nmi']" --k-select $sel)
+        printf ' %s |' "$(echo "$r" | awk '{ printf "K %s: %s, %s / %s", $1, $2, $3, $4 }')"
     done
     printf '\n'
 done

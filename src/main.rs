@@ -128,6 +128,8 @@ enum KSelectArg {
     Silhouette,
     /// The knee of E' against K (L-method).
     Knee,
+    /// The knee of ln E' against K: the K farthest below its chord.
+    LogKnee,
 }
 
 #[derive(Args, Clone)]
@@ -193,7 +195,7 @@ struct ClassifyArgs {
     /// The least length a medoid is charged in R under the floored objective, in seconds.
     #[arg(long, default_value_t = 1.0)]
     min_medoid_secs: f64,
-    /// How a sweep chooses K [default: knee; --faithful: fitness].
+    /// How a sweep chooses K [default: log-knee; --faithful: fitness].
     #[arg(long, value_enum)]
     k_select: Option<KSelectArg>,
     /// Drop the last candidate cut when it leaves a tail shorter than half the spacing
@@ -425,6 +427,7 @@ impl ClassifyArgs {
             Some(KSelectArg::Fitness) => KSelection::Fitness,
             Some(KSelectArg::Silhouette) => KSelection::Silhouette,
             Some(KSelectArg::Knee) => KSelection::Knee,
+            Some(KSelectArg::LogKnee) => KSelection::LogKnee,
             None => self.base().k_select(),
         }
     }
@@ -593,6 +596,7 @@ fn print_summary(c: &Classification, distinct: usize) {
         say!("sweep (K:F/E'): {}", curve.join(" "));
         let how = match c.params["k_select"].as_str() {
             Some("knee") => "the knee of E' against K (L-method)",
+            Some("log-knee") => "the knee of ln E' against K (farthest below its chord)",
             Some("silhouette") => "the highest silhouette",
             _ => "the highest F",
         };

@@ -337,6 +337,7 @@ fn search(
     };
     let mut params = serde_json::to_value(settings).unwrap_or_default();
     params["analysis_stride"] = serde_json::json!(prepared.stride);
+    params["k_select"] = serde_json::json!(settings.k_select());
     let classify = |run: &RunResult, sweep: Vec<SweepPoint>, running: bool| {
         let mut c = Classification::new(capture.clone(), prepared, run, sweep, params.clone());
         if running {

@@ -185,7 +185,7 @@ fn modes_echo_their_settings() {
     assert_eq!(p["mirror"], true);
     assert_eq!(p["kmedoids"], "faster-pam");
     assert_eq!(p["objective"], "floored-compression");
-    assert_eq!(p["k_select"], "knee");
+    assert_eq!(p["k_select"], "log-knee");
     assert_eq!(p["cut_every_secs"], 0.5);
     assert_eq!(p["features"]["velocity_weight"], 0.0);
     assert_eq!(p["merge_short_tail"], false);

@@ -4,7 +4,7 @@
 //! K by the highest fitness over 5..20, cuts every second, a velocity term). [`Mode::Default`]
 //! departs from it where that was measured to pay (see `docs/quality.md`): the set distance with
 //! mirroring, FasterPAM, compression floored at 1 s per medoid, cuts every 0.5 s, no velocity
-//! term, K at the knee of `E'` over 2..20.
+//! term, K at the knee of `ln E'` over 2..20.
 
 use serde::{Deserialize, Serialize};
 use thiserror::Error;
@@ -216,7 +216,7 @@ impl RunSettings {
     pub fn k_select(&self) -> KSelection {
         match self.mode {
             Mode::Faithful => KSelection::Fitness,
-            Mode::Default => KSelection::Knee,
+            Mode::Default => KSelection::LogKnee,
         }
     }
 
@@ -278,7 +278,7 @@ mod tests {
         assert_eq!(f.analysis_params().segment_metric, SegmentMetric::Utw);
         assert_eq!(f.analysis_params().features.velocity_weight, 0.01);
         assert_eq!(f.fitness_template().kmedoids, KMedoidsMethod::Paper);
-        assert_eq!(d.k_select(), KSelection::Knee);
+        assert_eq!(d.k_select(), KSelection::LogKnee);
     }
 
     #[test]

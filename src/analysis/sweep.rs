@@ -1,6 +1,6 @@
 //! The choice of K (section 6): run the GA for every K in a range, a few seeded runs each, keep the
 //! best run of each K and the whole score-against-K curve (Figure 3, right), and choose K by the
-//! highest fitness (the paper), the highest silhouette, or the knee of the reconstruction error
+//! highest fitness (the paper), the highest silhouette, or a knee of the reconstruction error
 //! ([`KSelection`]).
 //! Also the two-phase baseline the paper argues against: every candidate cut taken, then the same
 //! K-medoids.
@@ -89,6 +89,38 @@ mod tests {
     }
 
     #[test]
+    fn log_chord_knee_finds_the_point_farthest_below_the_log_chord() {
+        // ln y falls by ln 2 per step until x = 5, by ln 1.05 after: on a log scale the corner is
+        // x = 5 (index 3), though on a linear scale the drops after x = 3 already look small.
+        let xs: Vec<f64> = (2..=12).map(f64::from).collect();
+        let ys: Vec<f64> = xs
+            .iter()
+            .map(|&x| {
+                if x <= 5.0 {
+                    0.5f64.powf(x - 2.0)
+                } else {
+                    0.125 * (1.0f64 / 1.05).powf(x - 5.0)
+                }
+            })
+            .collect();
+        assert_eq!(log_chord_knee(&xs, &ys), Some(3));
+        // By hand for three points: ln y = 0, -2, -3 at x = 0, 1, 2; the chord is at -1.5 at
+        // x = 1, and the middle point lies 0.5 below it.
+        let e = std::f64::consts::E;
+        assert_eq!(
+            log_chord_knee(&[0.0, 1.0, 2.0], &[1.0, e.powi(-2), e.powi(-3)]),
+            Some(1)
+        );
+        // A curve bulging above its chord has no knee; zero errors are left out.
+        assert_eq!(log_chord_knee(&[0.0, 1.0, 2.0], &[1.0, 0.9, 0.1]), None);
+        assert_eq!(log_chord_knee(&[0.0, 1.0, 2.0], &[1.0, 0.1, 0.0]), None);
+        assert_eq!(
+            log_chord_knee(&[0.0, 1.0, 2.0, 3.0, 4.0], &[1.0, 0.1, 0.08, 0.05, 0.0]),
+            Some(1)
+        );
+    }
+
+    #[test]
     fn run_seeds_do_not_depend_on_the_range() {
         assert_eq!(run_seed(1, 8, 0), run_seed(1, 8, 0));
         assert_ne!(run_seed(1, 8, 0), run_seed(1, 9, 0));
@@ -120,22 +152,25 @@ impl SweepResult {
     }
 
     fn from_runs(best_per_k: Vec<RunResult>, select: KSelection) -> Self {
-        if select == KSelection::Knee {
-            let ks: Vec<f64> = best_per_k.iter().map(|r| r.k as f64).collect();
-            let errors: Vec<f64> = best_per_k
-                .iter()
-                .map(|r| r.best.reconstruction_error)
-                .collect();
-            if let Some(chosen) = l_method_knee(&ks, &errors) {
-                return Self {
-                    best_per_k,
-                    chosen,
-                    select,
-                };
-            }
+        let ks: Vec<f64> = best_per_k.iter().map(|r| r.k as f64).collect();
+        let errors: Vec<f64> = best_per_k
+            .iter()
+            .map(|r| r.best.reconstruction_error)
+            .collect();
+        let knee = match select {
+            KSelection::Knee => l_method_knee(&ks, &errors),
+            KSelection::LogKnee => log_chord_knee(&ks, &errors),
+            KSelection::Fitness | KSelection::Silhouette => None,
+        };
+        if let Some(chosen) = knee {
+            return Self {
+                best_per_k,
+                chosen,
+                select,
+            };
         }
         let score = |r: &RunResult| match select {
-            KSelection::Fitness | KSelection::Knee => r.best.fitness,
+            KSelection::Fitness | KSelection::Knee | KSelection::LogKnee => r.best.fitness,
             KSelection::Silhouette => r.best.silhouette,
         };
         let mut chosen = 0;
@@ -178,6 +213,40 @@ pub enum KSelection {
     /// the knee another class only splits a movement; before it, classes still merge movements.
     /// Needs at least four K; with fewer it falls back to [`KSelection::Fitness`].
     Knee,
+    /// The knee of `ln E'` against K: the K farthest below the straight line joining the first
+    /// and the last point of that curve ([`log_chord_knee`]). On a log scale a class that removes
+    /// a fifth of the error left counts the same whether it is the third class or the ninth, so a
+    /// short but distinct movement is not drowned by the large early drops the way it is on a
+    /// linear scale. Falls back to [`KSelection::Fitness`] when no point lies below the line.
+    LogKnee,
+}
+
+/// The knee of a decreasing curve on a log scale: the index of the point farthest below the
+/// chord of `ln y` against `x` from the first point to the last (vertical distance, which ranks
+/// points as the perpendicular distance does). Points with `y <= 0` (no error left) or a
+/// non-finite value are left out. Ties go to the smaller index. `None` with fewer than three
+/// points left, or when none lies strictly below the chord.
+pub fn log_chord_knee(xs: &[f64], ys: &[f64]) -> Option<usize> {
+    let points: Vec<(usize, f64, f64)> = xs
+        .iter()
+        .zip(ys)
+        .enumerate()
+        .filter(|(_, (x, y))| x.is_finite() && y.is_finite() && **y > 0.0)
+        .map(|(i, (&x, &y))| (i, x, y.ln()))
+        .collect();
+    let (&(_, x0, y0), &(_, x1, y1)) = (points.first()?, points.last()?);
+    if points.len() < 3 || x1 <= x0 {
+        return None;
+    }
+    let slope = (y1 - y0) / (x1 - x0);
+    let mut best: Option<(f64, usize)> = None;
+    for &(i, x, y) in &points[1..points.len() - 1] {
+        let below = y0 + slope * (x - x0) - y;
+        if below > 0.0 && best.is_none_or(|(b, _)| below > b) {
+            best = Some((below, i));
+        }
+    }
+    best.map(|(_, i)| i)
 }
 
 /// The knee of a curve by the L-method: the index `c` (not the first or last) minimising
@@ -215,7 +284,8 @@ pub fn l_method_knee(xs: &[f64], ys: &[f64]) -> Option<usize> {
 /// What a sweep runs: which K, how many seeded runs each, under which seed.
 #[derive(Clone, Debug, PartialEq)]
 pub struct SweepPlan {
-    /// The K values, in the order they run; increasing, for [`KSelection::Knee`] to read a curve.
+    /// The K values, in the order they run; increasing, for the knees of
+    /// [`KSelection`] to read a curve.
     pub ks: Vec<usize>,
     /// Seeded GA runs per K; the best is kept. At least 1.
     pub runs_per_k: usize,

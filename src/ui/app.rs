@@ -12,7 +12,7 @@ use eframe::egui;
 use super::panels;
 use super::pictures::Pictures;
 use super::settings::{self, Persisted};
-use crate::analysis::sweep::SweepPoint;
+use crate::analysis::sweep::{KSelection, SweepPoint};
 use crate::motion::{Motion, bvh};
 use crate::render::geometry;
 use crate::report::Classification;
@@ -102,6 +102,8 @@ pub struct Run {
     pub warning: Option<String>,
     /// Seconds the search took, once finished.
     pub search_secs: Option<f64>,
+    /// How the sweep chooses K, which decides what the third plot shows.
+    pub select: KSelection,
 }
 
 /// The file name of a path, for messages.
@@ -122,7 +124,9 @@ fn same_file(a: &Path, b: &Path) -> bool {
 impl Run {
     /// A finished run showing a saved classification (an opened project).
     pub fn finished(c: Arc<Classification>) -> Self {
-        let mut run = Self::new(None);
+        // A classification that does not say how K was chosen gets the plot that claims nothing.
+        let select = serde_json::from_value(c.params["k_select"].clone()).unwrap_or_default();
+        let mut run = Self::new(None, select);
         run.status = RunStatus::Finished;
         run.ks = c.sweep.iter().map(|p| p.k).collect();
         run.sweep = c.sweep.clone();
@@ -132,7 +136,7 @@ impl Run {
         run
     }
 
-    fn new(worker: Option<Worker>) -> Self {
+    fn new(worker: Option<Worker>, select: KSelection) -> Self {
         Self {
             worker,
             status: RunStatus::Preparing(0.0),
@@ -149,6 +153,7 @@ impl Run {
             result: None,
             warning: None,
             search_secs: None,
+            select,
         }
     }
 
@@ -872,7 +877,7 @@ impl ReApp {
         let ctx = ctx.clone();
         match Worker::start(job, Arc::new(move || ctx.request_repaint())) {
             Ok(worker) => {
-                self.run = Some(Run::new(Some(worker)));
+                self.run = Some(Run::new(Some(worker), self.persisted.run.k_select()));
                 self.show_k = None;
                 self.save_settings();
             }

@@ -2,11 +2,12 @@
 //! pass. Only the parameters panel edits state directly (its own settings).
 
 use eframe::egui::{self, Color32, RichText, Sense, Vec2};
-use egui_plot::{Legend, Line, Plot, PlotPoints, Points, VLine};
+use egui_plot::{Legend, Line, LineStyle, Plot, PlotPoints, Points, VLine};
 
 use super::app::{Action, Playback, ReApp, RunStatus};
 use super::pictures::StripKey;
 use crate::analysis::mode::{Mode, RunSettings};
+use crate::analysis::sweep::KSelection;
 use crate::render::geometry::{self, Scene, class_color_srgb};
 use crate::render::gpu::Look;
 use crate::render::sheet::other_members;
@@ -367,12 +368,53 @@ fn fmt_secs(s: f64) -> String {
     }
 }
 
+/// E' per K on a log scale, with the chord from the first K to the last once the sweep is done:
+/// the default mode chooses the K farthest below that chord ([`KSelection::LogKnee`]), so the
+/// user sees why.
+fn log_knee_plot(run: &super::app::Run, chosen: Option<usize>, height: f32, ui: &mut egui::Ui) {
+    ui.label(RichText::new("E' per K, log scale").strong())
+        .on_hover_text(
+            "K is the point farthest below the dashed chord from the first K to the last",
+        );
+    let points: Vec<[f64; 2]> = run
+        .sweep
+        .iter()
+        .filter(|p| p.reconstruction_error > 0.0)
+        .map(|p| [p.k as f64, p.reconstruction_error.log10()])
+        .collect();
+    // No legend: the panel is narrow, and the title and its hover text say what is drawn.
+    Plot::new("quality")
+        .height(height)
+        .x_axis_label("K")
+        .y_axis_formatter(|mark, _| format!("{:.1e}", 10f64.powf(mark.value)))
+        .allow_scroll(false)
+        .show(ui, |plot| {
+            plot.line(Line::new(
+                "E' (reconstruction error)",
+                PlotPoints::from(points.clone()),
+            ));
+            plot.points(Points::new("", PlotPoints::from(points.clone())).radius(3.0));
+            if run.result.is_some() && points.len() >= 3 {
+                let chord = vec![points[0], points[points.len() - 1]];
+                plot.line(
+                    Line::new("chord", PlotPoints::from(chord))
+                        .color(Color32::GRAY)
+                        .style(LineStyle::dashed_loose()),
+                );
+            }
+            if let Some(k) = chosen {
+                plot.vline(VLine::new("", k as f64).color(Color32::RED));
+            }
+        });
+}
+
 fn plots_ui(app: &ReApp, ui: &mut egui::Ui, actions: &mut Vec<Action>) {
     let Some(run) = &app.run else {
         ui.label("Plots appear when a run starts.");
         return;
     };
-    let height = ((ui.available_height() - 60.0) / 3.0).max(100.0);
+    // Room for the three titles, one of which wraps in the narrow panel, and their spacing.
+    let height = ((ui.available_height() - 96.0) / 3.0).max(100.0);
     // While the search runs: the run in progress. After it: the run of the K shown.
     let finished_run = (!run.is_active())
         .then(|| app.shown())
@@ -437,29 +479,33 @@ fn plots_ui(app: &ReApp, ui: &mut egui::Ui, actions: &mut Vec<Action>) {
                 actions.push(Action::ShowK(Some(k)));
             }
         }
-        ui.label(RichText::new("R and E' per K").strong());
-        Plot::new("quality")
-            .height(height)
-            .legend(Legend::default())
-            .x_axis_label("K")
-            .allow_scroll(false)
-            .show(ui, |plot| {
-                let r: PlotPoints = run
-                    .sweep
-                    .iter()
-                    .map(|p| [p.k as f64, p.compression])
-                    .collect();
-                let e: PlotPoints = run
-                    .sweep
-                    .iter()
-                    .map(|p| [p.k as f64, p.reconstruction_error])
-                    .collect();
-                plot.line(Line::new("R (compression)", r));
-                plot.line(Line::new("E' (reconstruction error)", e));
-                if let Some(k) = chosen {
-                    plot.vline(VLine::new("", k as f64).color(Color32::RED));
-                }
-            });
+        if run.select == KSelection::LogKnee {
+            log_knee_plot(run, chosen, height, ui);
+        } else {
+            ui.label(RichText::new("R and E' per K").strong());
+            Plot::new("quality")
+                .height(height)
+                .legend(Legend::default())
+                .x_axis_label("K")
+                .allow_scroll(false)
+                .show(ui, |plot| {
+                    let r: PlotPoints = run
+                        .sweep
+                        .iter()
+                        .map(|p| [p.k as f64, p.compression])
+                        .collect();
+                    let e: PlotPoints = run
+                        .sweep
+                        .iter()
+                        .map(|p| [p.k as f64, p.reconstruction_error])
+                        .collect();
+                    plot.line(Line::new("R (compression)", r));
+                    plot.line(Line::new("E' (reconstruction error)", e));
+                    if let Some(k) = chosen {
+                        plot.vline(VLine::new("", k as f64).color(Color32::RED));
+                    }
+                });
+        }
     } else {
         ui.label(RichText::new("R and E' of each new best").strong());
         Plot::new("quality")

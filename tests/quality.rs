@@ -1,0 +1,94 @@
+//! The default mode's quality on real captures, against their ground-truth labels, with the
+//! settings a user gets when giving no options (seed 1). These are the quality issue's targets,
+//! so a change that makes the default mode find worse classes fails here, not only in
+//! `benches/quality.sh`.
+
+#![allow(clippy::unwrap_used)] // Integration tests: a failed unwrap is a failed test.
+
+use std::path::{Path, PathBuf};
+
+use repertoire::analysis::mode::{Mode, RunSettings};
+use repertoire::analysis::scoring::{self, Labels, Scores};
+use repertoire::analysis::sweep::{self, KSelection};
+use repertoire::analysis::{self};
+use repertoire::motion::bvh;
+use repertoire::report::{CaptureInfo, Classification};
+
+fn data(rel: &str) -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("../shared/data")
+        .join(rel)
+}
+
+/// Classifies `../shared/data/{rel}.bvh` with `settings` and scores it against its labels.
+fn classify_and_score(rel: &str, settings: &RunSettings) -> (Classification, Scores) {
+    let path = data(&format!("{rel}.bvh"));
+    let motion = bvh::load(&path).unwrap().motion;
+    let prepared = analysis::prepare(&motion, &settings.analysis_params()).unwrap();
+    let (plan, _) = settings.plan(prepared.problem.cuts.max_segments()).unwrap();
+    let result = sweep::sweep(
+        &prepared.problem,
+        settings.fitness_template(),
+        &settings.ga_params(),
+        &plan,
+        |_| {},
+    )
+    .unwrap();
+    let c = Classification::new(
+        CaptureInfo {
+            path: path.display().to_string(),
+            frames: motion.len_frames(),
+            frame_time_secs: motion.frame_time_secs(),
+        },
+        &prepared,
+        result.chosen(),
+        result.curve(),
+        serde_json::json!({}),
+    );
+    let labels = Labels::load(data(&format!("{rel}.labels.csv"))).unwrap();
+    let scores = scoring::score(&c.frame_classes(), &labels, motion.frame_time_secs()).unwrap();
+    (c, scores)
+}
+
+#[test]
+fn the_default_sweep_finds_the_exercises_of_14_14() {
+    // The capture the linear knee of E' got wrong: it chose K = 5, which puts the 3.8 s of
+    // jumping jacks in the arm circles' class (strict purity 0.877, tolerant 0.908).
+    let settings = RunSettings::default();
+    assert_eq!(settings.k_select(), KSelection::LogKnee);
+    let (c, s) = classify_and_score("cmu_exercise/14_14", &settings);
+    assert!(c.k >= 6, "K = {} merges labelled movements", c.k);
+    assert!(
+        s.strict.purity >= 0.90 && s.tolerant.purity >= 0.97,
+        "K = {}: strict purity {:.3}, tolerant {:.3}",
+        c.k,
+        s.strict.purity,
+        s.tolerant.purity
+    );
+}
+
+#[test]
+fn at_k_labels_the_default_mode_beats_the_paper_on_86_01() {
+    // Subject 86's walk, jump, punch and kick, with transitions between them.
+    let default = RunSettings {
+        k: Some(4),
+        ..RunSettings::default()
+    };
+    let faithful = RunSettings {
+        k: Some(4),
+        ..RunSettings::for_mode(Mode::Faithful)
+    };
+    let (_, ours) = classify_and_score("cmu86/86_01", &default);
+    let (_, paper) = classify_and_score("cmu86/86_01", &faithful);
+    assert!(
+        ours.strict.hungarian >= 0.80,
+        "strict Hungarian {:.3}",
+        ours.strict.hungarian
+    );
+    assert!(
+        ours.strict.hungarian > paper.strict.hungarian + 0.1,
+        "default {:.3} against faithful {:.3}",
+        ours.strict.hungarian,
+        paper.strict.hungarian
+    );
+}
