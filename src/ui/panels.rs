@@ -188,7 +188,19 @@ fn parameters_ui(app: &mut ReApp, ui: &mut egui::Ui, actions: &mut Vec<Action>) 
             }
         });
         let mut auto = s.k.is_none();
-        ui.checkbox(&mut auto, "Choose K automatically");
+        let how = match s.k_select() {
+            KSelection::LogKnee => {
+                "Runs every K of the range and takes the knee of E' on a log scale: the K \
+                 farthest below the chord from the first K to the last (see the bottom plot)"
+            }
+            KSelection::Knee => "Runs every K of the range and takes the knee of E' (L-method)",
+            KSelection::Silhouette => "Runs every K of the range and takes the best silhouette",
+            KSelection::Fitness => {
+                "Runs every K of the range and takes the highest fitness F (the paper's section 6)"
+            }
+        };
+        ui.checkbox(&mut auto, "Choose K automatically")
+            .on_hover_text(how);
         if auto {
             s.k = None;
             ui.horizontal(|ui| {
