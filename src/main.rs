@@ -524,11 +524,7 @@ fn classify(args: &ClassifyArgs) -> Result<()> {
     };
     timings.push(("search", started.elapsed()));
 
-    let capture = CaptureInfo {
-        path: args.capture.display().to_string(),
-        frames: motion.len_frames(),
-        frame_time_secs: motion.frame_time_secs(),
-    };
+    let capture = CaptureInfo::of(&args.capture, motion);
     let mut params = args.echo(&analysis_params, prepared.stride, motion.fps());
     params["ks_run"] = serde_json::json!(ks);
     let chosen = result.chosen();

@@ -13,6 +13,7 @@ use thiserror::Error;
 use crate::analysis::Prepared;
 use crate::analysis::ga::{GenerationReport, StopReason};
 use crate::analysis::sweep::{RunResult, SweepPoint};
+use crate::motion::Motion;
 
 /// The schema tag of this version.
 pub const SCHEMA: &str = "repertoire.classification/1";
@@ -26,6 +27,17 @@ pub struct CaptureInfo {
     pub frames: usize,
     /// Source seconds per frame.
     pub frame_time_secs: f64,
+}
+
+impl CaptureInfo {
+    /// The capture `motion`, read from `path`.
+    pub fn of(path: &Path, motion: &Motion) -> Self {
+        Self {
+            path: path.display().to_string(),
+            frames: motion.len_frames(),
+            frame_time_secs: motion.frame_time_secs(),
+        }
+    }
 }
 
 /// One segment of the result.

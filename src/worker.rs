@@ -330,11 +330,7 @@ fn search(
         warning,
     })?;
     let searching = Instant::now();
-    let capture = CaptureInfo {
-        path: job.path.display().to_string(),
-        frames: job.motion.len_frames(),
-        frame_time_secs: job.motion.frame_time_secs(),
-    };
+    let capture = CaptureInfo::of(&job.path, &job.motion);
     let mut params = serde_json::to_value(settings).unwrap_or_default();
     params["analysis_stride"] = serde_json::json!(prepared.stride);
     params["k_select"] = serde_json::json!(settings.k_select());

@@ -57,11 +57,7 @@ fn classify(motion: &Motion, path: &Path, k: usize) -> Classification {
     )
     .unwrap();
     Classification::new(
-        CaptureInfo {
-            path: path.display().to_string(),
-            frames: motion.len_frames(),
-            frame_time_secs: motion.frame_time_secs(),
-        },
+        CaptureInfo::of(path, motion),
         &prepared,
         result.chosen(),
         result.curve(),

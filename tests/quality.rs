@@ -1,18 +1,21 @@
 //! The default mode's quality on real captures, against their ground-truth labels, with the
-//! settings a user gets when giving no options (seed 1). These are the quality issue's targets,
+//! settings a user gets when giving no options (seed 1), run by the app's worker. These are the
+//! quality issue's targets,
 //! so a change that makes the default mode find worse classes fails here, not only in
 //! `benches/quality.sh`.
 
 #![allow(clippy::unwrap_used)] // Integration tests: a failed unwrap is a failed test.
 
 use std::path::{Path, PathBuf};
+use std::sync::Arc;
+use std::time::Duration;
 
 use repertoire::analysis::mode::{Mode, RunSettings};
 use repertoire::analysis::scoring::{self, Labels, Scores};
-use repertoire::analysis::sweep::{self, KSelection};
-use repertoire::analysis::{self};
+use repertoire::analysis::sweep::KSelection;
 use repertoire::motion::bvh;
-use repertoire::report::{CaptureInfo, Classification};
+use repertoire::report::Classification;
+use repertoire::worker::{Event, Job, run_to_end};
 
 fn data(rel: &str) -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR"))
@@ -20,34 +23,28 @@ fn data(rel: &str) -> PathBuf {
         .join(rel)
 }
 
-/// Classifies `../shared/data/{rel}.bvh` with `settings` and scores it against its labels.
-fn classify_and_score(rel: &str, settings: &RunSettings) -> (Classification, Scores) {
+/// Classifies `../shared/data/{rel}.bvh` with `settings`, as the app's worker does, and scores
+/// the result against its labels.
+fn classify_and_score(rel: &str, settings: &RunSettings) -> (Arc<Classification>, Scores) {
     let path = data(&format!("{rel}.bvh"));
-    let motion = bvh::load(&path).unwrap().motion;
-    let prepared = analysis::prepare(&motion, &settings.analysis_params()).unwrap();
-    let (plan, _) = settings.plan(prepared.problem.cuts.max_segments()).unwrap();
-    let result = sweep::sweep(
-        &prepared.problem,
-        settings.fitness_template(),
-        &settings.ga_params(),
-        &plan,
-        |_| {},
-    )
-    .unwrap();
-    let c = Classification::new(
-        CaptureInfo {
-            path: path.display().to_string(),
-            frames: motion.len_frames(),
-            frame_time_secs: motion.frame_time_secs(),
-        },
-        &prepared,
-        result.chosen(),
-        result.curve(),
-        serde_json::json!({}),
-    );
+    let motion = Arc::new(bvh::load(&path).unwrap().motion);
+    let job = Job {
+        motion: motion.clone(),
+        path,
+        settings: settings.clone(),
+    };
+    let events = run_to_end(job, Duration::from_secs(600));
+    let Some(Event::Finished {
+        result: Some(c),
+        stopped: false,
+        ..
+    }) = events.last()
+    else {
+        panic!("the run did not finish: {:?}", events.last());
+    };
     let labels = Labels::load(data(&format!("{rel}.labels.csv"))).unwrap();
     let scores = scoring::score(&c.frame_classes(), &labels, motion.frame_time_secs()).unwrap();
-    (c, scores)
+    (c.clone(), scores)
 }
 
 #[test]

@@ -380,6 +380,32 @@ fn fmt_secs(s: f64) -> String {
     }
 }
 
+/// R and E' against `x`, from `[x, R, E']` points, with a red line at `marked`.
+fn r_and_e_plot(
+    ui: &mut egui::Ui,
+    title: &str,
+    x_label: &str,
+    height: f32,
+    points: impl Iterator<Item = [f64; 3]> + Clone,
+    marked: Option<f64>,
+) {
+    ui.label(RichText::new(title).strong());
+    Plot::new("quality")
+        .height(height)
+        .legend(Legend::default())
+        .x_axis_label(x_label)
+        .allow_scroll(false)
+        .show(ui, |plot| {
+            let r: PlotPoints = points.clone().map(|[x, r, _]| [x, r]).collect();
+            let e: PlotPoints = points.map(|[x, _, e]| [x, e]).collect();
+            plot.line(Line::new("R (compression)", r));
+            plot.line(Line::new("E' (reconstruction error)", e));
+            if let Some(x) = marked {
+                plot.vline(VLine::new("", x).color(Color32::RED));
+            }
+        });
+}
+
 /// E' per K on a log scale, with the chord from the first K to the last once the sweep is done:
 /// the default mode chooses the K farthest below that chord ([`KSelection::LogKnee`]), so the
 /// user sees why.
@@ -494,43 +520,23 @@ fn plots_ui(app: &ReApp, ui: &mut egui::Ui, actions: &mut Vec<Action>) {
         if run.select == KSelection::LogKnee {
             log_knee_plot(run, chosen, height, ui);
         } else {
-            ui.label(RichText::new("R and E' per K").strong());
-            Plot::new("quality")
-                .height(height)
-                .legend(Legend::default())
-                .x_axis_label("K")
-                .allow_scroll(false)
-                .show(ui, |plot| {
-                    let r: PlotPoints = run
-                        .sweep
-                        .iter()
-                        .map(|p| [p.k as f64, p.compression])
-                        .collect();
-                    let e: PlotPoints = run
-                        .sweep
-                        .iter()
-                        .map(|p| [p.k as f64, p.reconstruction_error])
-                        .collect();
-                    plot.line(Line::new("R (compression)", r));
-                    plot.line(Line::new("E' (reconstruction error)", e));
-                    if let Some(k) = chosen {
-                        plot.vline(VLine::new("", k as f64).color(Color32::RED));
-                    }
-                });
+            let points = run
+                .sweep
+                .iter()
+                .map(|p| [p.k as f64, p.compression, p.reconstruction_error]);
+            let marked = chosen.map(|k| k as f64);
+            r_and_e_plot(ui, "R and E' per K", "K", height, points, marked);
         }
     } else {
-        ui.label(RichText::new("R and E' of each new best").strong());
-        Plot::new("quality")
-            .height(height)
-            .legend(Legend::default())
-            .x_axis_label("generation")
-            .allow_scroll(false)
-            .show(ui, |plot| {
-                let r: PlotPoints = run.quality.iter().map(|q| [q[0], q[1]]).collect();
-                let e: PlotPoints = run.quality.iter().map(|q| [q[0], q[2]]).collect();
-                plot.line(Line::new("R (compression)", r));
-                plot.line(Line::new("E' (reconstruction error)", e));
-            });
+        let points = run.quality.iter().copied();
+        r_and_e_plot(
+            ui,
+            "R and E' of each new best",
+            "generation",
+            height,
+            points,
+            None,
+        );
     }
     if app.show_k.is_some() && ui.button("Show the chosen K again").clicked() {
         actions.push(Action::ShowK(None));
