@@ -223,6 +223,16 @@ impl Classification {
         }
     }
 
+    /// Whether this is a best-so-far classification of a search still running.
+    pub fn is_running(&self) -> bool {
+        self.stop_reason == "running"
+    }
+
+    /// How the run chose K, when the file says so.
+    pub fn k_select(&self) -> Option<crate::analysis::sweep::KSelection> {
+        serde_json::from_value(self.params["k_select"].clone()).ok()
+    }
+
     /// The seconds of capture a class covers, all its members together; 0 for no such class.
     pub fn class_secs(&self, class: usize) -> f64 {
         self.classes.get(class).map_or(0.0, |cl| {

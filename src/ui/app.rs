@@ -125,7 +125,7 @@ impl Run {
     /// A finished run showing a saved classification (an opened project).
     pub fn finished(c: Arc<Classification>) -> Self {
         // A classification that does not say how K was chosen gets the plot that claims nothing.
-        let select = serde_json::from_value(c.params["k_select"].clone()).unwrap_or_default();
+        let select = c.k_select().unwrap_or_default();
         let mut run = Self::new(None, select);
         run.status = RunStatus::Finished;
         run.ks = c.sweep.iter().map(|p| p.k).collect();

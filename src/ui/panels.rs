@@ -557,7 +557,7 @@ fn band_ui(app: &ReApp, ui: &mut egui::Ui, actions: &mut Vec<Action>) {
                 "{} segments in {} classes{}",
                 c.segments.len(),
                 c.classes.len(),
-                if c.stop_reason == "running" {
+                if c.is_running() {
                     " (best so far)"
                 } else {
                     ""
@@ -634,7 +634,7 @@ fn gallery_ui(app: &mut ReApp, ui: &mut egui::Ui, actions: &mut Vec<Action>) {
     };
     let motion = capture.motion.clone();
     let fps = motion.fps();
-    let title = if c.stop_reason == "running" {
+    let title = if c.is_running() {
         format!("Classes (K = {}, best so far)", c.k)
     } else {
         format!("Classes (K = {})", c.k)
