@@ -10,12 +10,12 @@ use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use repertoire::analysis::distance::DistanceTable;
 use repertoire::analysis::features::{FeatureParams, PoseFeatures};
-use repertoire::analysis::fitness::{Engine, FitnessParams, Objective, SegmentMetric};
+use repertoire::analysis::fitness::{Engine, FitnessParams};
 use repertoire::analysis::ga::{Ga, GaParams, repair};
-use repertoire::analysis::kmedoids::KMedoidsMethod;
+use repertoire::analysis::prepare;
 use repertoire::analysis::segments::Genome;
-use repertoire::analysis::{AnalysisParams, prepare};
 use repertoire::motion::{Motion, bvh};
+use repertoire::run::{Mode, RunSettings};
 
 fn capture() -> Motion {
     let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("../shared/data/cmu86/86_01.bvh");
@@ -25,48 +25,27 @@ fn capture() -> Motion {
     }
 }
 
-fn fitness(k: usize) -> FitnessParams {
-    FitnessParams {
-        k,
-        omega: 0.25,
-        kmedoids: KMedoidsMethod::Paper,
-        objective: Objective::Paper,
-        min_medoid_secs: 1.0,
-    }
-}
-
-/// Every engine in both modes (`true` for the default mode).
-const MODES: [(Engine, bool); 4] = [
-    (Engine::Fast, false),
-    (Engine::Reference, false),
-    (Engine::Fast, true),
-    (Engine::Reference, true),
+/// Every engine in both modes.
+const MODES: [(Engine, Mode); 4] = [
+    (Engine::Fast, Mode::Faithful),
+    (Engine::Reference, Mode::Faithful),
+    (Engine::Fast, Mode::Default),
+    (Engine::Reference, Mode::Default),
 ];
 
-/// The analysis of a mode: the paper's (`faithful`) or the default mode's.
-fn analysis(engine: Engine, default_mode: bool) -> AnalysisParams {
-    let mut p = AnalysisParams {
+/// A mode's settings, on `engine`.
+fn settings(engine: Engine, mode: Mode) -> RunSettings {
+    RunSettings {
         engine,
-        ..Default::default()
-    };
-    if default_mode {
-        p.cut_every_secs = 0.5;
-        p.segment_metric = SegmentMetric::Chamfer;
-        p.mirror = true;
-        p.features.velocity_weight = 0.0;
+        ..RunSettings::for_mode(mode)
     }
-    p
 }
 
-fn fitness_for(k: usize, default_mode: bool) -> FitnessParams {
-    if default_mode {
-        FitnessParams {
-            kmedoids: KMedoidsMethod::FasterPam,
-            objective: Objective::FlooredCompression,
-            ..fitness(k)
-        }
-    } else {
-        fitness(k)
+/// A mode's fitness at `k`.
+fn fitness_for(k: usize, mode: Mode) -> FitnessParams {
+    FitnessParams {
+        k,
+        ..RunSettings::for_mode(mode).fitness_template()
     }
 }
 
@@ -92,11 +71,11 @@ fn table(c: &mut Criterion) {
 fn evaluation(c: &mut Criterion) {
     let motion = capture();
     let mut group = c.benchmark_group("fitness_evaluation");
-    for (engine, default_mode) in MODES {
-        let mode = if default_mode { "default" } else { "faithful" };
-        let params = analysis(engine, default_mode);
+    for (engine, mode) in MODES {
+        let params = settings(engine, mode).analysis_params();
         let prepared = prepare(&motion, &params).unwrap_or_else(|e| panic!("{e}"));
-        let fitness = |k| fitness_for(k, default_mode);
+        let fitness = |k| fitness_for(k, mode);
+        let mode = mode.name();
         let mut rng = ChaCha8Rng::seed_from_u64(1);
         let genomes: Vec<Genome> = (0..64)
             .map(|_| {
@@ -128,11 +107,11 @@ fn generation(c: &mut Criterion) {
     let motion = capture();
     let mut group = c.benchmark_group("ga_generation");
     group.sample_size(10);
-    for (engine, default_mode) in MODES {
-        let mode = if default_mode { "default" } else { "faithful" };
-        let params = analysis(engine, default_mode);
+    for (engine, mode) in MODES {
+        let params = settings(engine, mode).analysis_params();
         let prepared = prepare(&motion, &params).unwrap_or_else(|e| panic!("{e}"));
-        let fitness = |k| fitness_for(k, default_mode);
+        let fitness = |k| fitness_for(k, mode);
+        let mode = mode.name();
         let ga_params = GaParams {
             generations: 500,
             patience: None,

@@ -9,6 +9,8 @@
 //! - [`analysis`]: pose features and distances, segment distance, K-medoids, fitness, the GA, the K
 //!   sweep and scoring against labels;
 //! - [`authoring`]: the timeline of classes, joining clips into a new motion, projects;
+//! - [`run`]: the one description of a run ([`run::RunSettings`]) and the one entry point that
+//!   runs it ([`run::classify`]), for the command line, the worker, the tests and the benchmarks;
 //! - [`report`]: the versioned JSON form of a classification, shared by the command line and tests;
 //! - [`worker`]: the `ga-worker` thread that streams a run's progress to the app.
 //!
@@ -21,6 +23,7 @@ pub mod motion;
 #[cfg(feature = "gui")]
 pub mod render;
 pub mod report;
+pub mod run;
 #[cfg(feature = "gui")]
 pub mod ui;
 pub mod worker;

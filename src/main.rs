@@ -5,18 +5,14 @@ use std::path::{Path, PathBuf};
 use std::time::{Duration, Instant};
 
 use anyhow::{Context, Result, bail};
-use clap::{Args, Parser, Subcommand, ValueEnum};
+use clap::{Args, Parser, Subcommand};
 use indicatif::{ProgressBar, ProgressStyle};
 
-use repertoire::analysis::fitness::{Engine, FitnessParams, Objective, SegmentMetric};
-use repertoire::analysis::ga::GaParams;
-use repertoire::analysis::kmedoids::KMedoidsMethod;
-use repertoire::analysis::mode::{Mode, RunSettings, clip_ks};
 use repertoire::analysis::scoring::{self, Labels, Scores};
-use repertoire::analysis::sweep::{self, KSelection, SweepPlan, SweepProgress};
-use repertoire::analysis::{self, AnalysisParams};
+use repertoire::analysis::sweep::KSelection;
 use repertoire::motion::{bvh, synth};
-use repertoire::report::{CaptureInfo, Classification};
+use repertoire::report::Classification;
+use repertoire::run::{self, Capture, Control, Report, RunSettings};
 
 /// Prints a line to stdout, quietly giving up when stdout is closed (as by `| head`).
 macro_rules! say {
@@ -79,141 +75,12 @@ struct SheetArgs {
     out: PathBuf,
 }
 
-#[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum, serde::Serialize)]
-#[serde(rename_all = "kebab-case")]
-enum Baseline {
-    /// The GA's unified search (the paper).
-    None,
-    /// Every candidate cut taken, then the same K-medoids: the two-phase approach.
-    Uniform,
-}
-
-#[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
-enum EngineArg {
-    /// Parallel table, cached segment distances, memoised parallel evaluation.
-    Fast,
-    /// Single-threaded, everything computed directly (for checking).
-    Reference,
-}
-
-#[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
-enum KMedoidsArg {
-    /// Section 4.2: first K segments as seeds, alternate until stable.
-    Paper,
-    /// PAM BUILD seeds, then FasterPAM swaps.
-    FasterPam,
-}
-
-#[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
-enum MetricArg {
-    /// Eq. 1: uniform time warping.
-    Utw,
-    /// Symmetric set (chamfer) distance of poses, blind to phase.
-    Chamfer,
-}
-
-#[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
-enum ObjectiveArg {
-    /// Eq. 5.
-    Paper,
-    /// Eq. 5 with every medoid charged at least --min-medoid-secs.
-    Floored,
-}
-
-#[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
-enum KSelectArg {
-    /// The highest fitness (the paper).
-    Fitness,
-    /// The highest medoid silhouette.
-    Silhouette,
-    /// The knee of E' against K (L-method).
-    Knee,
-    /// The knee of ln E' against K: the K farthest below its chord.
-    LogKnee,
-}
-
 #[derive(Args, Clone)]
 struct ClassifyArgs {
     /// The BVH capture.
     capture: PathBuf,
-    /// The number of classes (instead of a sweep).
-    #[arg(long, conflicts_with = "k_range")]
-    k: Option<usize>,
-    /// The range of K to sweep, both ends included [default: 2..20; --faithful: 5..20, as the
-    /// paper's section 6].
-    #[arg(long, value_parser = parse_range)]
-    k_range: Option<(usize, usize)>,
-    /// Seeded GA runs per K; the best is kept.
-    #[arg(long, default_value_t = 1)]
-    runs_per_k: usize,
-    /// Weight w of compression against reconstruction error (Eq. 5), in (0, 1].
-    #[arg(long, default_value_t = 0.25)]
-    omega: f64,
-    /// Seconds between candidate cuts [default: 0.5; --faithful: 1].
-    #[arg(long)]
-    cut_every_secs: Option<f64>,
-    /// GA population.
-    #[arg(long, default_value_t = 100)]
-    population: usize,
-    /// GA generations.
-    #[arg(long, default_value_t = 500)]
-    generations: usize,
-    /// Elites copied unchanged each generation.
-    #[arg(long, default_value_t = 10)]
-    elites: usize,
-    /// Stop when the best has not improved for this many generations (0: never stop early).
-    #[arg(long, default_value_t = 100)]
-    patience: usize,
-    /// The seed of every random choice.
-    #[arg(long, default_value_t = 1)]
-    seed: u64,
-    /// Analysis rate in frames per second (at most the capture's own).
-    #[arg(long, default_value_t = 30.0)]
-    analysis_fps: f64,
-    /// Evaluation engine; both give the same classification.
-    #[arg(long, value_enum, default_value = "fast")]
-    engine: EngineArg,
-    /// The paper's algorithm exactly (Eq. 1, its K-medoids, its velocity weight). Without it the
-    /// improved default mode runs; every option below can still be set by hand in either mode.
-    #[arg(long)]
-    faithful: bool,
-    /// Run a baseline instead of the GA.
-    #[arg(long, value_enum, default_value = "none")]
-    baseline: Baseline,
-    /// K-medoids algorithm inside the fitness [default: faster-pam; --faithful: paper].
-    #[arg(long, value_enum)]
-    kmedoids: Option<KMedoidsArg>,
-    /// Segment distance [default: chamfer; --faithful: utw].
-    #[arg(long, value_enum)]
-    segment_distance: Option<MetricArg>,
-    /// Let a segment match the mirror image of another [default: true; --faithful: false].
-    #[arg(long)]
-    mirror: Option<bool>,
-    /// Objective scoring a clustering [default: floored; --faithful: paper].
-    #[arg(long, value_enum)]
-    objective: Option<ObjectiveArg>,
-    /// The least length a medoid is charged in R under the floored objective, in seconds.
-    #[arg(long, default_value_t = 1.0)]
-    min_medoid_secs: f64,
-    /// How a sweep chooses K [default: log-knee; --faithful: fitness].
-    #[arg(long, value_enum)]
-    k_select: Option<KSelectArg>,
-    /// Drop the last candidate cut when it leaves a tail shorter than half the spacing
-    /// [default: false in both modes: measured to make no difference].
-    #[arg(long)]
-    merge_short_tail: Option<bool>,
-    /// Weight of pelvis height differences, per squared leg length.
-    #[arg(long, default_value_t = 1.0)]
-    height_weight: f64,
-    /// Weight of the velocity term, in s² [default: 0; --faithful: 0.01].
-    #[arg(long)]
-    velocity_weight: Option<f64>,
-    /// Weight of pelvis linear velocity inside the velocity term, per squared leg length.
-    #[arg(long, default_value_t = 1.0)]
-    root_velocity_weight: f64,
-    /// Override a joint's weight: NAME=WEIGHT (repeatable).
-    #[arg(long = "joint-weight", value_parser = parse_joint_weight)]
-    joint_weights: Vec<(String, f64)>,
+    #[command(flatten)]
+    settings: RunSettings,
     /// Write the result as JSON here.
     #[arg(long)]
     json: Option<PathBuf>,
@@ -266,30 +133,6 @@ struct SynthArgs {
     seed: u64,
 }
 
-fn parse_range(s: &str) -> Result<(usize, usize), String> {
-    let (a, b) = s
-        .split_once("..")
-        .ok_or_else(|| format!("{s:?}: expected A..B, e.g. 5..20"))?;
-    let a: usize = a.trim().parse().map_err(|e| format!("{a:?}: {e}"))?;
-    let b: usize = b
-        .trim()
-        .trim_start_matches('=')
-        .parse()
-        .map_err(|e| format!("{b:?}: {e}"))?;
-    if a == 0 || b < a {
-        return Err(format!("{s:?}: need 1 <= A <= B"));
-    }
-    Ok((a, b))
-}
-
-fn parse_joint_weight(s: &str) -> Result<(String, f64), String> {
-    let (name, w) = s
-        .rsplit_once('=')
-        .ok_or_else(|| format!("{s:?}: expected NAME=WEIGHT"))?;
-    let w: f64 = w.parse().map_err(|e| format!("{w:?}: {e}"))?;
-    Ok((name.to_string(), w))
-}
-
 fn main() -> std::process::ExitCode {
     let cli = Cli::parse();
     let outcome = match cli.command {
@@ -329,214 +172,70 @@ impl ClassifyArgs {
     /// The `classify` defaults for a capture.
     #[cfg(not(feature = "gui"))]
     fn parse_defaults(capture: PathBuf) -> Self {
-        #[derive(Parser)]
-        struct Wrapper {
-            #[command(flatten)]
-            args: ClassifyArgs,
+        Self {
+            capture,
+            settings: RunSettings::default(),
+            json: None,
+            timings: false,
+            quiet: false,
         }
-        let mut w = Wrapper::parse_from(["classify", "-"]);
-        w.args.capture = capture;
-        w.args
-    }
-
-    fn mode(&self) -> &'static str {
-        self.base().mode.name()
-    }
-
-    /// The mode's defaults with this command line's common options applied.
-    fn base(&self) -> RunSettings {
-        let mode = if self.faithful {
-            Mode::Faithful
-        } else {
-            Mode::Default
-        };
-        let d = RunSettings::for_mode(mode);
-        RunSettings {
-            k: self.k,
-            k_range: self.k_range.unwrap_or(d.k_range),
-            runs_per_k: self.runs_per_k,
-            omega: self.omega,
-            cut_every_secs: self.cut_every_secs.unwrap_or(d.cut_every_secs),
-            population: self.population,
-            generations: self.generations,
-            elites: self.elites,
-            patience: self.patience,
-            seed: self.seed,
-            analysis_fps: self.analysis_fps,
-            ..d
-        }
-    }
-
-    fn analysis_params(&self) -> AnalysisParams {
-        let mut p = AnalysisParams {
-            engine: match self.engine {
-                EngineArg::Fast => Engine::Fast,
-                EngineArg::Reference => Engine::Reference,
-            },
-            ..self.base().analysis_params()
-        };
-        if let Some(m) = self.segment_distance {
-            p.segment_metric = match m {
-                MetricArg::Utw => SegmentMetric::Utw,
-                MetricArg::Chamfer => SegmentMetric::Chamfer,
-            };
-        }
-        p.mirror = self.mirror.unwrap_or(p.mirror);
-        p.merge_short_tail = self.merge_short_tail.unwrap_or(p.merge_short_tail);
-        p.features.height_weight = self.height_weight;
-        p.features.velocity_weight = self.velocity_weight.unwrap_or(p.features.velocity_weight);
-        p.features.root_velocity_weight = self.root_velocity_weight;
-        p.features.joint_weights = self.joint_weights.iter().cloned().collect();
-        p
-    }
-
-    fn cut_every_secs(&self) -> f64 {
-        self.base().cut_every_secs
-    }
-
-    fn k_range(&self) -> (usize, usize) {
-        self.base().k_range
-    }
-
-    fn ga_params(&self) -> GaParams {
-        self.base().ga_params()
-    }
-
-    fn fitness_template(&self) -> FitnessParams {
-        let mut t = FitnessParams {
-            min_medoid_secs: self.min_medoid_secs,
-            ..self.base().fitness_template()
-        };
-        if let Some(m) = self.kmedoids {
-            t.kmedoids = match m {
-                KMedoidsArg::Paper => KMedoidsMethod::Paper,
-                KMedoidsArg::FasterPam => KMedoidsMethod::FasterPam,
-            };
-        }
-        if let Some(o) = self.objective {
-            t.objective = match o {
-                ObjectiveArg::Paper => Objective::Paper,
-                ObjectiveArg::Floored => Objective::FlooredCompression,
-            };
-        }
-        t
-    }
-
-    fn k_select(&self) -> KSelection {
-        match self.k_select {
-            Some(KSelectArg::Fitness) => KSelection::Fitness,
-            Some(KSelectArg::Silhouette) => KSelection::Silhouette,
-            Some(KSelectArg::Knee) => KSelection::Knee,
-            Some(KSelectArg::LogKnee) => KSelection::LogKnee,
-            None => self.base().k_select(),
-        }
-    }
-
-    /// Every option, echoed into the JSON.
-    fn echo(&self, analysis: &AnalysisParams, stride: usize, source_fps: f64) -> serde_json::Value {
-        serde_json::json!({
-            "mode": self.mode(),
-            "segment_distance": analysis.segment_metric,
-            "mirror": analysis.mirror,
-            "engine": analysis.engine,
-            "baseline": self.baseline,
-            "k": self.k,
-            "k_range": self.k.is_none().then_some([self.k_range().0, self.k_range().1]),
-            "runs_per_k": self.runs_per_k,
-            "omega": self.omega,
-            "cut_every_secs": self.cut_every_secs(),
-            "population": self.population,
-            "generations": self.generations,
-            "elites": self.elites,
-            "patience": self.patience,
-            "seed": self.seed,
-            "analysis_fps": self.analysis_fps,
-            "analysis_stride": stride,
-            "effective_analysis_fps": source_fps / stride as f64,
-            "kmedoids": self.fitness_template().kmedoids,
-            "objective": self.fitness_template().objective,
-            "min_medoid_secs": self.min_medoid_secs,
-            "k_select": self.k_select(),
-            "merge_short_tail": analysis.merge_short_tail,
-            "features": analysis.features,
-        })
     }
 }
 
 fn classify(args: &ClassifyArgs) -> Result<()> {
-    let mut timings: Vec<(&str, Duration)> = Vec::new();
     let started = Instant::now();
     let loaded = bvh::load(&args.capture)?;
-    timings.push(("parse", started.elapsed()));
+    let parse_time = started.elapsed();
     for w in &loaded.warnings {
         eprintln!("warning: {w}");
     }
-    let motion = &loaded.motion;
-    let analysis_params = args.analysis_params();
-    let prepared = analysis::prepare(motion, &analysis_params)
-        .with_context(|| format!("{}: preparing the analysis", args.capture.display()))?;
-    timings.push(("features", prepared.features_time));
-    timings.push(("distance table", prepared.table_time));
-
-    let max_k = prepared.problem.cuts.max_segments();
-    // A sweep is clipped to what the capture can hold; a K the user names is not.
-    let (ks, warning) = clip_ks(args.k, args.k_range(), max_k, args.cut_every_secs())
-        .with_context(|| args.capture.display().to_string())?;
-    if let Some(w) = warning {
-        eprintln!("warning: {}: {w}", args.capture.display());
-    }
-    let template = args.fitness_template();
-    let started = Instant::now();
-    let result = match args.baseline {
-        Baseline::Uniform => {
-            sweep::uniform_baseline(&prepared.problem, template, &ks, args.k_select())?
-        }
-        Baseline::None => {
-            let ga = args.ga_params();
-            let total = (ks.len() * args.runs_per_k.max(1) * ga.generations) as u64;
-            let bar = progress_bar(args.quiet, total);
+    let settings = &args.settings;
+    let ga = settings.ga_params();
+    let bar = progress_bar(
+        args.quiet || settings.baseline != run::Baseline::None,
+        0,
+    );
+    let mut on_report = |report: Report| {
+        match report {
+            Report::Prepared { warning, ks, .. } => {
+                if let Some(w) = warning {
+                    eprintln!("warning: {}: {w}", args.capture.display());
+                }
+                bar.set_length((ks.len() * settings.runs_per_k.max(1) * ga.generations) as u64);
+            }
             // Each run owns G generations of the bar, whether or not it stops early.
-            let mut runs_started = 0u64;
-            let mut current = None;
-            let result = sweep::sweep(
-                &prepared.problem,
-                template,
-                &ga,
-                &SweepPlan {
-                    ks: ks.clone(),
-                    runs_per_k: args.runs_per_k,
-                    seed: args.seed,
-                    select: args.k_select(),
-                },
-                |p: SweepProgress| {
-                    if current != Some((p.k, p.run)) {
-                        current = Some((p.k, p.run));
-                        runs_started += 1;
-                    }
-                    let done_before = (runs_started - 1) * ga.generations as u64;
-                    bar.set_position(done_before + p.report.generation as u64);
-                    bar.set_message(format!("K={} best F={:.4}", p.k, p.report.best_fitness));
-                },
-            )?;
-            bar.finish_and_clear();
-            result
+            Report::Generation(p) => {
+                bar.set_position((p.runs_done * ga.generations + p.report.generation) as u64);
+                bar.set_message(format!("K={} best F={:.4}", p.k, p.report.best_fitness));
+            }
+            Report::Preparing(_) | Report::Best(_) | Report::KFinished(..) => {}
         }
+        Control::Continue
     };
-    timings.push(("search", started.elapsed()));
+    let captures = [Capture {
+        path: args.capture.clone(),
+        motion: std::sync::Arc::new(loaded.motion),
+    }];
+    let outcome = run::classify(&captures, settings, &mut on_report)?;
+    bar.finish_and_clear();
+    let classification = outcome
+        .classification
+        .context("the search ended before it ran a generation")?;
 
-    let capture = CaptureInfo::of(&args.capture, motion);
-    let mut params = args.echo(&analysis_params, prepared.stride, motion.fps());
-    params["ks_run"] = serde_json::json!(ks);
-    let chosen = result.chosen();
-    let classification = Classification::new(capture, &prepared, chosen, result.curve(), params);
-
-    print_summary(&classification, chosen.distinct_evaluations);
+    print_summary(&classification, outcome.distinct_evaluations);
     if let Some(out) = &args.json {
         let text = serde_json::to_string_pretty(&classification)?;
         write_atomic(out, text.as_bytes())?;
         say!("wrote {}", out.display());
     }
     if args.timings {
+        let t = outcome.timings;
+        let timings = [
+            ("parse", parse_time),
+            ("features", t.features),
+            ("distance table", t.table),
+            ("search", t.search),
+        ];
         for (phase, t) in &timings {
             say!("time {phase:>15}: {:8.3} s", t.as_secs_f64());
         }
@@ -590,11 +289,11 @@ fn print_summary(c: &Classification, distinct: usize) {
             })
             .collect();
         say!("sweep (K:F/E'): {}", curve.join(" "));
-        let how = match c.params["k_select"].as_str() {
-            Some("knee") => "the knee of E' against K (L-method)",
-            Some("log-knee") => "the knee of ln E' against K (farthest below its chord)",
-            Some("silhouette") => "the highest silhouette",
-            _ => "the highest F",
+        let how = match c.k_select() {
+            Some(KSelection::Knee) => "the knee of E' against K (L-method)",
+            Some(KSelection::LogKnee) => "the knee of ln E' against K (farthest below its chord)",
+            Some(KSelection::Silhouette) => "the highest silhouette",
+            Some(KSelection::Fitness) | None => "the highest F",
         };
         say!("K = {} chosen by {how}", c.k);
     }

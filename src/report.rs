@@ -1,22 +1,31 @@
-//! The versioned JSON form of a classification (`repertoire.classification/1`), written by
-//! `repertoire classify --json` and read by `repertoire eval`, the app and the tests.
+//! The versioned JSON form of a classification (`repertoire.classification/2`), written by
+//! `repertoire classify --json` and the app, and read by `repertoire eval`, `author`, `sheet`, the
+//! app and the tests.
 //!
 //! Segments are in source frames, 0-based, end exclusive, and cover the capture without gaps.
 //! `medoid_segment` and `members` index `segments`; members include the medoid. Class ids are
 //! numbered by first appearance in time.
+//!
+//! Schema 2 types what schema 1 left loose: `params` is a [`RunParams`] (the resolved
+//! [`RunSettings`] and the facts derived from them) and `stop_reason` a [`StopReason`]. Files of
+//! schema 1 still read: [`Classification`]'s deserializer upgrades them (see `upgrade_v1`).
 
 use std::path::Path;
 
-use serde::{Deserialize, Serialize};
+use serde::{Deserialize, Deserializer, Serialize, Serializer};
 use thiserror::Error;
 
 use crate::analysis::Prepared;
-use crate::analysis::ga::{GenerationReport, StopReason};
-use crate::analysis::sweep::{RunResult, SweepPoint};
+use crate::analysis::ga::{self, GenerationReport};
+use crate::analysis::sweep::{KSelection, RunResult, SweepPoint};
 use crate::motion::Motion;
+use crate::run::RunSettings;
 
 /// The schema tag of this version.
-pub const SCHEMA: &str = "repertoire.classification/1";
+pub const SCHEMA: &str = "repertoire.classification/2";
+
+/// The schema tag of the first version, which this version still reads.
+pub const SCHEMA_V1: &str = "repertoire.classification/1";
 
 /// The capture a classification was made from.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -37,6 +46,64 @@ impl CaptureInfo {
             frames: motion.len_frames(),
             frame_time_secs: motion.frame_time_secs(),
         }
+    }
+}
+
+/// The settings a run used, and the facts derived from them.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct RunParams {
+    /// The settings, with every "mode's choice" filled in ([`RunSettings::resolved`]).
+    #[serde(flatten)]
+    pub settings: RunSettings,
+    /// Source frames per analysis frame.
+    pub analysis_stride: usize,
+    /// The analysis rate actually used: the source rate over the stride.
+    pub effective_analysis_fps: f64,
+    /// The K the search ran, in order.
+    pub ks_run: Vec<usize>,
+}
+
+/// Why the search behind a classification ended, or that it has not.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum StopReason {
+    /// The chosen run ran all its generations.
+    Generations,
+    /// The chosen run stopped improving for `patience` generations.
+    Stalled,
+    /// No search ran: a baseline segmentation was clustered.
+    Baseline,
+    /// The user stopped the search; this is the best found until then.
+    Stopped,
+    /// The search is still running; this is the best so far.
+    Running,
+}
+
+impl StopReason {
+    /// The reason a finished run stopped; `None` (a baseline) gives [`StopReason::Baseline`].
+    pub fn of(run: Option<ga::StopReason>) -> Self {
+        match run {
+            Some(ga::StopReason::Generations) => Self::Generations,
+            Some(ga::StopReason::Stalled) => Self::Stalled,
+            None => Self::Baseline,
+        }
+    }
+
+    /// The name as the JSON spells it.
+    pub fn name(self) -> &'static str {
+        match self {
+            Self::Generations => "generations",
+            Self::Stalled => "stalled",
+            Self::Baseline => "baseline",
+            Self::Stopped => "stopped",
+            Self::Running => "running",
+        }
+    }
+}
+
+impl std::fmt::Display for StopReason {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.name())
     }
 }
 
@@ -85,13 +152,14 @@ impl From<&GenerationReport> for HistoryOut {
 
 /// A whole classification result.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(remote = "Self")]
 pub struct Classification {
     /// Always [`SCHEMA`].
     pub schema: String,
     /// The capture.
     pub capture: CaptureInfo,
-    /// Every option the run used, echoed.
-    pub params: serde_json::Value,
+    /// The settings the run used, echoed.
+    pub params: RunParams,
     /// The chosen number of classes.
     pub k: usize,
     /// The objective of the mode that ran (Eq. 5 for the faithful mode).
@@ -100,8 +168,8 @@ pub struct Classification {
     pub compression: f64,
     /// Eq. 4.
     pub reconstruction_error: f64,
-    /// Why the chosen run stopped: `generations`, `stalled`, or `baseline` (no search).
-    pub stop_reason: String,
+    /// Why the search stopped, or that it is still running.
+    pub stop_reason: StopReason,
     /// The segments, in time order.
     pub segments: Vec<SegmentOut>,
     /// The classes, by id.
@@ -136,7 +204,7 @@ pub enum ReportError {
         message: String,
     },
     /// The schema tag is not one this version reads.
-    #[error("{path}: schema {found:?} is not {SCHEMA:?}")]
+    #[error("{path}: schema {found:?} is not {SCHEMA:?} (nor {SCHEMA_V1:?})")]
     Schema {
         /// The file.
         path: String,
@@ -169,7 +237,7 @@ impl Classification {
         prepared: &Prepared,
         run: &RunResult,
         sweep: Vec<SweepPoint>,
-        params: serde_json::Value,
+        params: RunParams,
     ) -> Self {
         let eval = &run.best;
         // Cluster index -> class id, by first appearance in time.
@@ -210,12 +278,7 @@ impl Classification {
             fitness: eval.fitness,
             compression: eval.compression,
             reconstruction_error: eval.reconstruction_error,
-            stop_reason: match run.stop_reason {
-                Some(StopReason::Generations) => "generations",
-                Some(StopReason::Stalled) => "stalled",
-                None => "baseline",
-            }
-            .to_string(),
+            stop_reason: StopReason::of(run.stop_reason),
             segments,
             classes,
             sweep,
@@ -225,12 +288,12 @@ impl Classification {
 
     /// Whether this is a best-so-far classification of a search still running.
     pub fn is_running(&self) -> bool {
-        self.stop_reason == "running"
+        self.stop_reason == StopReason::Running
     }
 
-    /// How the run chose K, when the file says so.
-    pub fn k_select(&self) -> Option<crate::analysis::sweep::KSelection> {
-        serde_json::from_value(self.params["k_select"].clone()).ok()
+    /// How the run chose K, when the file says so (a schema 1 file from the app may not).
+    pub fn k_select(&self) -> Option<KSelection> {
+        self.params.settings.k_select
     }
 
     /// The seconds of capture a class covers, all its members together; 0 for no such class.
@@ -243,6 +306,26 @@ impl Classification {
                 .sum();
             frames as f64 * self.capture.frame_time_secs
         })
+    }
+
+    /// Up to `count` members of class `class` other than its medoid, spread evenly over its
+    /// members in time: indices into `segments`. Empty for no such class.
+    pub fn other_members(&self, class: usize, count: usize) -> Vec<usize> {
+        let Some(cl) = self.classes.get(class) else {
+            return Vec::new();
+        };
+        let others: Vec<usize> = cl
+            .members
+            .iter()
+            .copied()
+            .filter(|&m| m != cl.medoid_segment)
+            .collect();
+        if others.len() <= count {
+            return others;
+        }
+        (0..count)
+            .map(|i| others[i * (others.len() - 1) / (count - 1).max(1)])
+            .collect()
     }
 
     /// The class of every source frame.
@@ -266,18 +349,33 @@ impl Classification {
 
     /// Parses and checks a classification; `source` names it in errors.
     pub fn parse(text: &str, source: &str) -> Result<Self, ReportError> {
-        let c: Self = serde_json::from_str(text).map_err(|e| ReportError::Json {
+        let value: serde_json::Value =
+            serde_json::from_str(text).map_err(|e| ReportError::Json {
+                path: source.to_string(),
+                line: e.line(),
+                column: e.column(),
+                message: e.to_string(),
+            })?;
+        let found = value.get("schema").and_then(|s| s.as_str()).unwrap_or("");
+        if found != SCHEMA && found != SCHEMA_V1 {
+            return Err(ReportError::Schema {
+                path: source.to_string(),
+                found: found.to_string(),
+            });
+        }
+        // A schema 2 file is read from its text, so that a wrong field names its line.
+        let c: Self = if found == SCHEMA {
+            let mut de = serde_json::Deserializer::from_str(text);
+            Self::deserialize(&mut de).and_then(|c| de.end().map(|()| c))
+        } else {
+            serde_json::from_value(value)
+        }
+        .map_err(|e| ReportError::Json {
             path: source.to_string(),
             line: e.line(),
             column: e.column(),
             message: e.to_string(),
         })?;
-        if c.schema != SCHEMA {
-            return Err(ReportError::Schema {
-                path: source.to_string(),
-                found: c.schema,
-            });
-        }
         c.check_segments().map_err(|index| ReportError::Gap {
             path: source.to_string(),
             index,
@@ -343,5 +441,198 @@ impl Classification {
             ));
         }
         Ok(())
+    }
+}
+
+impl Serialize for Classification {
+    fn serialize<S: Serializer>(&self, serializer: S) -> Result<S::Ok, S::Error> {
+        Classification::serialize(self, serializer)
+    }
+}
+
+/// Reads schema 2, and schema 1 upgraded; refuses any other schema.
+impl<'de> Deserialize<'de> for Classification {
+    fn deserialize<D: Deserializer<'de>>(deserializer: D) -> Result<Self, D::Error> {
+        use serde::de::Error as _;
+        let mut value = serde_json::Value::deserialize(deserializer)?;
+        match value.get("schema").and_then(|s| s.as_str()) {
+            Some(SCHEMA) => {}
+            Some(SCHEMA_V1) => upgrade_v1(&mut value),
+            found => {
+                return Err(D::Error::custom(format!(
+                    "schema {:?} is not {SCHEMA:?} (nor {SCHEMA_V1:?})",
+                    found.unwrap_or("(none)")
+                )));
+            }
+        }
+        Classification::deserialize(value).map_err(D::Error::custom)
+    }
+}
+
+/// Rewrites a schema 1 classification as schema 2, in place. Schema 1 wrote `params` in two
+/// shapes: the command line's echo (feature weights nested under `features`) and the app's
+/// settings (no `ks_run` nor `effective_analysis_fps`). Both become a [`RunParams`]; a setting
+/// the file did not record takes its default, except `k_select`, which stays unknown.
+fn upgrade_v1(value: &mut serde_json::Value) {
+    use serde_json::{Value, json};
+    let frame_time = value
+        .pointer("/capture/frame_time_secs")
+        .and_then(Value::as_f64);
+    let ks: Vec<Value> = value
+        .get("sweep")
+        .and_then(Value::as_array)
+        .map(|s| s.iter().filter_map(|p| p.get("k").cloned()).collect())
+        .unwrap_or_default();
+    let Some(obj) = value.as_object_mut() else {
+        return;
+    };
+    obj.insert("schema".into(), json!(SCHEMA));
+    let params = obj.entry("params").or_insert_with(|| json!({}));
+    if !params.is_object() {
+        *params = json!({});
+    }
+    let Some(params) = params.as_object_mut() else {
+        return;
+    };
+    if let Some(Value::Object(features)) = params.remove("features") {
+        for key in ["height_weight", "velocity_weight", "root_velocity_weight"] {
+            if let Some(v) = features.get(key) {
+                params.insert(key.into(), v.clone());
+            }
+        }
+        if let Some(Value::Object(weights)) = features.get("joint_weights") {
+            let pairs: Vec<Value> = weights.iter().map(|(n, w)| json!([n, w])).collect();
+            params.insert("joint_weights".into(), Value::Array(pairs));
+        }
+    }
+    let stride = params
+        .get("analysis_stride")
+        .and_then(Value::as_u64)
+        .unwrap_or(1)
+        .max(1);
+    params.insert("analysis_stride".into(), json!(stride));
+    if !params.contains_key("effective_analysis_fps")
+        && let Some(t) = frame_time.filter(|t| *t > 0.0)
+    {
+        params.insert("effective_analysis_fps".into(), json!(1.0 / t / stride as f64));
+    }
+    params.entry("ks_run").or_insert(Value::Array(ks));
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::analysis::fitness::{Engine, Objective, SegmentMetric};
+    use crate::analysis::kmedoids::KMedoidsMethod;
+    use crate::run::{Baseline, Mode};
+
+    /// A small schema 1 classification whose `params` and `stop_reason` are `params` and `stop`.
+    fn v1(params: &str, stop: &str) -> String {
+        format!(
+            r#"{{
+  "schema": "repertoire.classification/1",
+  "capture": {{ "path": "take.bvh", "frames": 4, "frame_time_secs": 0.0083333333 }},
+  "params": {params},
+  "k": 2, "fitness": 1.5, "compression": 0.5, "reconstruction_error": 0.25,
+  "stop_reason": "{stop}",
+  "segments": [
+    {{ "start_frame": 0, "end_frame": 2, "class": 0 }},
+    {{ "start_frame": 2, "end_frame": 4, "class": 1 }}
+  ],
+  "classes": [
+    {{ "id": 0, "medoid_segment": 0, "members": [0] }},
+    {{ "id": 1, "medoid_segment": 1, "members": [1] }}
+  ],
+  "sweep": [
+    {{ "k": 2, "best_fitness": 1.5, "silhouette": 0.1, "compression": 0.5, "reconstruction_error": 0.25 }}
+  ],
+  "history": []
+}}"#
+        )
+    }
+
+    #[test]
+    fn a_schema_1_file_of_the_command_line_reads_typed() {
+        // The command line's echo: feature weights nested, every choice spelled out.
+        let params = r#"{ "mode": "faithful", "segment_distance": "utw", "mirror": false,
+            "engine": "reference", "baseline": "uniform", "k": null, "k_range": [5, 7],
+            "runs_per_k": 1, "omega": 0.25, "cut_every_secs": 1.0, "population": 100,
+            "generations": 500, "elites": 10, "patience": 100, "seed": 9, "analysis_fps": 30.0,
+            "analysis_stride": 4, "effective_analysis_fps": 30.0, "kmedoids": "paper",
+            "objective": "floored-compression", "min_medoid_secs": 1.0, "k_select": "fitness",
+            "merge_short_tail": false, "ks_run": [5, 6, 7],
+            "features": { "height_weight": 2.0, "velocity_weight": 0.01,
+                          "root_velocity_weight": 1.0, "joint_weights": { "Hips": 3.0 } } }"#;
+        let c = Classification::parse(&v1(params, "baseline"), "old.json").unwrap();
+        assert_eq!(c.schema, SCHEMA);
+        assert_eq!(c.stop_reason, StopReason::Baseline);
+        let s = &c.params.settings;
+        assert_eq!(s.mode, Mode::Faithful);
+        assert_eq!(s.engine, Engine::Reference);
+        assert_eq!(s.baseline, Baseline::Uniform);
+        assert_eq!(s.k_range, Some((5, 7)));
+        assert_eq!(s.seed, 9);
+        assert_eq!(s.segment_distance, Some(SegmentMetric::Utw));
+        assert_eq!(s.kmedoids, Some(KMedoidsMethod::Paper));
+        assert_eq!(s.objective, Some(Objective::FlooredCompression));
+        assert_eq!(s.k_select, Some(KSelection::Fitness));
+        assert_eq!(s.height_weight, 2.0);
+        assert_eq!(s.velocity_weight, Some(0.01));
+        assert_eq!(s.joint_weights, vec![("Hips".to_string(), 3.0)]);
+        assert_eq!(c.params.analysis_stride, 4);
+        assert_eq!(c.params.ks_run, vec![5, 6, 7]);
+    }
+
+    #[test]
+    fn a_schema_1_file_of_the_app_reads_typed() {
+        // The app wrote its settings, the stride and (later) how K was chosen; nothing else.
+        let params = r#"{ "mode": "default", "k": null, "k_range": [2, 20], "runs_per_k": 1,
+            "omega": 0.25, "cut_every_secs": 0.5, "population": 100, "generations": 500,
+            "elites": 10, "patience": 100, "seed": 1, "analysis_fps": 30.0,
+            "analysis_stride": 4 }"#;
+        let c = Classification::parse(&v1(params, "running"), "app.json").unwrap();
+        assert!(c.is_running());
+        // A file that does not say how K was chosen claims nothing.
+        assert_eq!(c.k_select(), None);
+        assert_eq!(c.params.ks_run, vec![2]);
+        assert!((c.params.effective_analysis_fps - 30.0).abs() < 1e-6);
+        assert_eq!(c.params.settings.k_range(), (2, 20));
+        // Embedded in another document (a project), it reads the same way.
+        let inner: Classification = serde_json::from_str(&v1(params, "stalled")).unwrap();
+        assert_eq!(inner.stop_reason, StopReason::Stalled);
+    }
+
+    #[test]
+    fn other_members_spread_over_the_class_and_leave_out_the_medoid() {
+        let mut c = Classification::parse(&v1("{}", "generations"), "c.json").unwrap();
+        c.classes[0].members = vec![0, 2, 4, 6, 8, 10];
+        c.classes[0].medoid_segment = 4;
+        assert_eq!(c.other_members(0, 3), vec![0, 6, 10]);
+        assert_eq!(c.other_members(0, 1), vec![0]);
+        assert_eq!(c.other_members(0, 9), vec![0, 2, 6, 8, 10]);
+        assert_eq!(c.other_members(7, 3), Vec::<usize>::new());
+    }
+
+    #[test]
+    fn schema_2_round_trips_and_other_schemas_are_refused() {
+        let old = Classification::parse(&v1("{}", "generations"), "old.json").unwrap();
+        let text = serde_json::to_string_pretty(&old).unwrap();
+        assert!(text.contains(SCHEMA));
+        let again = Classification::parse(&text, "new.json").unwrap();
+        assert_eq!(again, old);
+        let value: serde_json::Value = serde_json::from_str(&text).unwrap();
+        assert_eq!(value["stop_reason"], "generations");
+        assert!(value["params"]["ks_run"].is_array());
+
+        let future = text.replace(SCHEMA, "repertoire.classification/9");
+        let e = Classification::parse(&future, "future.json").unwrap_err();
+        assert!(matches!(e, ReportError::Schema { .. }), "{e}");
+        assert!(serde_json::from_str::<Classification>(&future).is_err());
+        // A wrong field in a schema 2 file names its line.
+        let bad = text.replace("\"stop_reason\": \"generations\"", "\"stop_reason\": \"later\"");
+        match Classification::parse(&bad, "bad.json") {
+            Err(ReportError::Json { line, .. }) => assert!(line > 1, "line {line}"),
+            other => panic!("{other:?}"),
+        }
     }
 }

@@ -23,12 +23,11 @@ use std::sync::{Arc, Mutex};
 use std::thread::JoinHandle;
 use std::time::{Duration, Instant};
 
-use crate::analysis::ga::GenerationReport;
-use crate::analysis::mode::RunSettings;
-use crate::analysis::sweep::{RunResult, SweepPoint, Sweeper};
-use crate::analysis::{self, Prepared};
+use crate::analysis::sweep::SweepPoint;
 use crate::motion::Motion;
-use crate::report::{CaptureInfo, Classification};
+use crate::report::Classification;
+pub use crate::run::Progress;
+use crate::run::{self, Capture, Control, Report, RunSettings};
 
 /// Something that wakes the receiving side (a UI's `request_repaint`).
 pub type Waker = Arc<dyn Fn() + Send + Sync>;
@@ -45,33 +44,6 @@ pub enum Command {
     Resume,
     /// Finish now: the result so far is reported as [`Event::Finished`] with `stopped` set.
     Stop,
-}
-
-/// One generation of one run, with where it stands in the whole sweep.
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct Progress {
-    /// The K of the run.
-    pub k: usize,
-    /// The run's index at this K.
-    pub run: usize,
-    /// The generation's report.
-    pub report: GenerationReport,
-    /// GA runs finished before this one.
-    pub runs_done: usize,
-    /// GA runs in the sweep.
-    pub runs_total: usize,
-    /// Generations per run, `G` (a run may stop earlier).
-    pub generations: usize,
-}
-
-impl Progress {
-    /// The fraction of the sweep done, counting every run as `G` generations (so it is a lower
-    /// bound: runs that stall early jump ahead).
-    pub fn fraction(&self) -> f64 {
-        let per_run = self.generations.max(1) as f64;
-        let done = self.runs_done as f64 + (self.report.generation as f64 / per_run).min(1.0);
-        (done / self.runs_total.max(1) as f64).clamp(0.0, 1.0)
-    }
 }
 
 /// What the worker reports.
@@ -160,8 +132,8 @@ impl Worker {
                 // A panic in the search must not leave the UI waiting: it becomes a failure.
                 let outcome =
                     std::panic::catch_unwind(std::panic::AssertUnwindSafe(move || match pool {
-                        Ok(pool) => pool.install(move || run(&job, &command_rx, &flag, &mut out)),
-                        Err(_) => run(&job, &command_rx, &flag, &mut out),
+                        Ok(pool) => pool.install(move || run(&job, command_rx, &flag, &mut out)),
+                        Err(_) => run(&job, command_rx, &flag, &mut out),
                     }));
                 if let Err(panic) = outcome {
                     let what = panic
@@ -256,175 +228,102 @@ impl Outbox {
 /// The receiver has gone: the worker can stop.
 struct Gone;
 
-fn run(job: &Job, commands: &Receiver<Command>, cancel: &AtomicBool, out: &mut Outbox) {
-    let started = Instant::now();
-    let analysis_params = job.settings.analysis_params();
-    // Table progress comes from rayon's threads; forward it from here, at most every 50 ms.
-    let latest = Mutex::new(None::<f64>);
-    let done = AtomicBool::new(false);
-    let prepared = std::thread::scope(|scope| {
-        let forward = std::thread::Builder::new()
-            .name("ga-progress".into())
-            .spawn_scoped(scope, || {
-                let mut sent = -1.0;
-                while !done.load(Ordering::Relaxed) {
-                    std::thread::sleep(Duration::from_millis(50));
-                    let f = latest.lock().ok().and_then(|l| *l);
-                    if let Some(f) = f
-                        && f > sent
-                    {
-                        sent = f;
-                        // A full channel only means the UI has not caught up: skip this one.
-                        if out.tx.try_send(Event::Preparing(f)).is_ok() {
-                            (out.wake)();
-                        }
-                    }
+/// Runs the job through [`run::classify`], turning its reports into events and the UI's commands
+/// into its answers: a paused worker waits inside the callback, and only there.
+fn run(job: &Job, commands: Receiver<Command>, cancel: &AtomicBool, out: &mut Outbox) {
+    let captures = [Capture {
+        path: job.path.clone(),
+        motion: job.motion.clone(),
+    }];
+    // The callback may be called from the thread building the table, so it must be `Send`;
+    // the command receiver is not `Sync`, so it is reached through a lock.
+    let commands = Mutex::new(commands);
+    let mut paused = false;
+    let mut gone = false;
+    let mut on_report = |report: Report| -> Control {
+        let sent = match report {
+            Report::Preparing(f) => {
+                // A full channel only means the UI has not caught up: skip this one.
+                if out.tx.try_send(Event::Preparing(f)).is_ok() {
+                    (out.wake)();
                 }
-            });
-        let result = analysis::prepare_reporting(&job.motion, &analysis_params, &|f| {
-            if let Ok(mut l) = latest.lock() {
-                *l = Some(f);
+                // Commands wait until the search starts, as the table cannot stop midway.
+                return if cancel.load(Ordering::Relaxed) {
+                    Control::Stop
+                } else {
+                    Control::Continue
+                };
             }
-        });
-        done.store(true, Ordering::Relaxed);
-        if let Ok(forward) = forward {
-            let _ = forward.join();
+            Report::Prepared {
+                ks,
+                cuts,
+                analysis_frames,
+                secs,
+                warning,
+            } => out.must(Event::Prepared {
+                ks,
+                cuts,
+                analysis_frames,
+                secs,
+                warning,
+            }),
+            Report::Generation(p) => out.generation(p),
+            Report::Best(c) => out.must(Event::Best(c)),
+            Report::KFinished(point, c) => out.must(Event::KFinished(point, c)),
+        };
+        if sent.is_err() {
+            gone = true;
+            return Control::Stop;
         }
-        result
-    });
-    let prepared = match prepared {
-        Ok(p) => p,
-        Err(e) => {
-            let _ = out.must(Event::Failed(format!("{}: {e}", job.path.display())));
-            return;
+        match commands.lock() {
+            Ok(commands) => obey(&commands, cancel, &mut paused, &mut gone),
+            Err(_) => Control::Stop,
         }
     };
-    let _ = search(job, &prepared, started, commands, cancel, out);
+    let outcome = run::classify(&captures, &job.settings, &mut on_report);
+    if gone {
+        return;
+    }
+    let _ = match outcome {
+        Ok(outcome) => out.must(Event::Finished {
+            result: outcome.classification.map(Arc::new),
+            stopped: outcome.stopped,
+            secs: outcome.timings.search.as_secs_f64(),
+        }),
+        Err(e) => out.must(Event::Failed(e.to_string())),
+    };
 }
 
-fn search(
-    job: &Job,
-    prepared: &Prepared,
-    started: Instant,
+/// Takes the commands waiting, holding here while paused; says whether the run should stop
+/// (Stop, a dropped [`Worker`], or a UI that has gone, which also sets `gone`).
+fn obey(
     commands: &Receiver<Command>,
     cancel: &AtomicBool,
-    out: &mut Outbox,
-) -> Result<(), Gone> {
-    let settings = &job.settings;
-    let max_k = prepared.problem.cuts.max_segments();
-    let (plan, warning) = match settings.plan(max_k) {
-        Ok(p) => p,
-        Err(e) => return out.must(Event::Failed(format!("{}: {e}", job.path.display()))),
-    };
-    let template = settings.fitness_template();
-    let mut sweeper = match Sweeper::new(&prepared.problem, template, &settings.ga_params(), &plan)
-    {
-        Ok(s) => s,
-        Err(e) => return out.must(Event::Failed(format!("{}: {e}", job.path.display()))),
-    };
-    out.must(Event::Prepared {
-        ks: plan.ks.clone(),
-        cuts: prepared.problem.cuts.bits(),
-        analysis_frames: prepared.problem.cuts.frames(),
-        secs: started.elapsed().as_secs_f64(),
-        warning,
-    })?;
-    let searching = Instant::now();
-    let capture = CaptureInfo::of(&job.path, &job.motion);
-    let mut params = serde_json::to_value(settings).unwrap_or_default();
-    params["analysis_stride"] = serde_json::json!(prepared.stride);
-    params["k_select"] = serde_json::json!(settings.k_select());
-    let classify = |run: &RunResult, sweep: Vec<SweepPoint>, running: bool| {
-        let mut c = Classification::new(capture.clone(), prepared, run, sweep, params.clone());
-        if running {
-            c.stop_reason = "running".into();
-        }
-        Arc::new(c)
-    };
-    let mut paused = false;
-    let mut stopped = false;
-    let mut finished_seen = 0;
-    // The best fitness shown at the K running now: a later run's first strings may be worse.
-    let mut shown_at_k: Option<(usize, f64)> = None;
+    paused: &mut bool,
+    gone: &mut bool,
+) -> Control {
     loop {
-        // Commands first: a paused worker blocks here, and only here.
-        loop {
-            let command = if paused {
-                commands.recv().map_err(|_| TryRecvError::Disconnected)
-            } else {
-                commands.try_recv()
-            };
-            match command {
-                Ok(Command::Pause) => paused = true,
-                Ok(Command::Resume) => paused = false,
-                Ok(Command::Stop) => {
-                    stopped = true;
-                    break;
-                }
-                Err(TryRecvError::Empty) => break,
-                Err(TryRecvError::Disconnected) => return Err(Gone),
+        let command = if *paused {
+            commands.recv().map_err(|_| TryRecvError::Disconnected)
+        } else {
+            commands.try_recv()
+        };
+        match command {
+            Ok(Command::Pause) => *paused = true,
+            Ok(Command::Resume) => *paused = false,
+            Ok(Command::Stop) => return Control::Stop,
+            Err(TryRecvError::Empty) => break,
+            Err(TryRecvError::Disconnected) => {
+                *gone = true;
+                return Control::Stop;
             }
         }
-        if cancel.load(Ordering::Relaxed) {
-            return Err(Gone);
-        }
-        if stopped {
-            break;
-        }
-        let step = match sweeper.step() {
-            Ok(Some(step)) => step,
-            Ok(None) => break,
-            Err(e) => return out.must(Event::Failed(format!("{}: {e}", job.path.display()))),
-        };
-        report_finished(&sweeper, &mut finished_seen, &classify, out)?;
-        let (runs_total, runs_done) = sweeper.runs();
-        out.generation(Progress {
-            k: step.k,
-            run: step.run,
-            report: step.report,
-            runs_done,
-            runs_total,
-            generations: settings.generations,
-        })?;
-        let better = shown_at_k.is_none_or(|(k, f)| k != step.k || step.report.best_fitness > f);
-        if step.report.improved
-            && better
-            && let Some(result) = sweeper.current_result()
-        {
-            shown_at_k = Some((result.k, step.report.best_fitness));
-            out.must(Event::Best(classify(&result, Vec::new(), true)))?;
-        }
     }
-    report_finished(&sweeper, &mut finished_seen, &classify, out)?;
-    let secs = searching.elapsed().as_secs_f64();
-    let result = sweeper.finish().map(|r| {
-        let chosen = r.chosen().clone();
-        classify(&chosen, r.curve(), false)
-    });
-    out.must(Event::Finished {
-        result,
-        stopped,
-        secs,
-    })
-}
-
-/// Makes the classification of a run: `(run, sweep curve, still running)`.
-type Classify<'a> = dyn Fn(&RunResult, Vec<SweepPoint>, bool) -> Arc<Classification> + 'a;
-
-/// Sends [`Event::KFinished`] for every K the sweeper finished since `seen`.
-fn report_finished(
-    sweeper: &Sweeper<'_>,
-    seen: &mut usize,
-    classify: &Classify<'_>,
-    out: &mut Outbox,
-) -> Result<(), Gone> {
-    while *seen < sweeper.finished().len() {
-        let run = &sweeper.finished()[*seen];
-        let point = SweepPoint::of(run);
-        out.must(Event::KFinished(point, classify(run, vec![point], false)))?;
-        *seen += 1;
+    if cancel.load(Ordering::Relaxed) {
+        *gone = true;
+        return Control::Stop;
     }
-    Ok(())
+    Control::Continue
 }
 
 /// Runs a job to the end on this thread's worker and collects every event: for tests and the
@@ -448,6 +347,7 @@ pub fn run_to_end(job: Job, timeout: Duration) -> Vec<Event> {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::analysis::ga::GenerationReport;
 
     fn progress(generation: usize) -> Progress {
         Progress {

@@ -7,16 +7,15 @@
 
 use std::path::{Path, PathBuf};
 use std::process::Command;
+use std::sync::Arc;
 
-use repertoire::analysis::mode::RunSettings;
-use repertoire::analysis::sweep::{self, SweepPlan};
-use repertoire::analysis::{self};
 use repertoire::authoring::build::{self, max_angular_speed};
 use repertoire::authoring::timeline::{Clip, Edit, Timeline};
 use repertoire::authoring::{medoid_sequence, timeline};
 use repertoire::motion::euler::rotation_angle_between;
 use repertoire::motion::{Motion, bvh};
-use repertoire::report::{CaptureInfo, Classification};
+use repertoire::report::Classification;
+use repertoire::run::{self, Capture, Control, RunSettings};
 
 fn data(rel: &str) -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join(rel)
@@ -40,29 +39,17 @@ fn classify(motion: &Motion, path: &Path, k: usize) -> Classification {
         generations: 40,
         population: 40,
         elites: 4,
+        seed: 3,
         ..Default::default()
     };
-    let prepared = analysis::prepare(motion, &settings.analysis_params()).unwrap();
-    let result = sweep::sweep(
-        &prepared.problem,
-        settings.fitness_template(),
-        &settings.ga_params(),
-        &SweepPlan {
-            ks: vec![k],
-            runs_per_k: 1,
-            seed: 3,
-            select: settings.k_select(),
-        },
-        |_| {},
-    )
-    .unwrap();
-    Classification::new(
-        CaptureInfo::of(path, motion),
-        &prepared,
-        result.chosen(),
-        result.curve(),
-        serde_json::json!({}),
-    )
+    let captures = [Capture {
+        path: path.to_path_buf(),
+        motion: Arc::new(motion.clone()),
+    }];
+    run::classify(&captures, &settings, &mut |_| Control::Continue)
+        .unwrap()
+        .classification
+        .unwrap()
 }
 
 /// A timeline of the whole capture as one clip, untouched.

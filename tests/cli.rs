@@ -5,7 +5,11 @@
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
 
-use repertoire::report::Classification;
+use repertoire::analysis::fitness::{Engine, Objective, SegmentMetric};
+use repertoire::analysis::kmedoids::KMedoidsMethod;
+use repertoire::analysis::sweep::KSelection;
+use repertoire::report::{Classification, StopReason};
+use repertoire::run::Mode;
 
 fn bin() -> Command {
     Command::new(env!("CARGO_BIN_EXE_repertoire"))
@@ -76,7 +80,10 @@ fn classify_writes_the_documented_json() {
     ] {
         assert!(raw["params"].get(key).is_some(), "params misses {key}");
     }
-    assert_eq!(c.schema, "repertoire.classification/1");
+    assert_eq!(c.schema, "repertoire.classification/2");
+    assert_eq!(raw["stop_reason"], "generations");
+    assert_eq!(raw["params"]["k_select"], "log-knee");
+    assert_eq!(raw["params"]["ks_run"], serde_json::json!([6]));
     assert_eq!(c.capture.frames, 2700);
     assert_eq!(c.k, 6);
     assert_eq!(c.classes.len(), 6);
@@ -151,7 +158,7 @@ fn uniform_baseline_takes_every_cut() {
         c.sweep.iter().map(|p| p.k).collect::<Vec<_>>(),
         vec![5, 6, 7]
     );
-    assert_eq!(c.stop_reason, "baseline");
+    assert_eq!(c.stop_reason, StopReason::Baseline);
     // The default mode cuts every half second; asked to, it folds the 2-frame tail into the last
     // segment: 40 segments of 0.5 s and one slightly longer.
     let args = [
@@ -179,28 +186,28 @@ fn modes_echo_their_settings() {
     let capture = root().join("../shared/data/cmu_exercise/13_30.bvh");
     let short = ["--generations", "20", "--k-range", "5..6"];
     let default = classify(&capture, &short, &dir.join("d.json"));
-    let p = &default.params;
-    assert_eq!(p["mode"], "default");
-    assert_eq!(p["segment_distance"], "chamfer");
-    assert_eq!(p["mirror"], true);
-    assert_eq!(p["kmedoids"], "faster-pam");
-    assert_eq!(p["objective"], "floored-compression");
-    assert_eq!(p["k_select"], "log-knee");
-    assert_eq!(p["cut_every_secs"], 0.5);
-    assert_eq!(p["features"]["velocity_weight"], 0.0);
-    assert_eq!(p["merge_short_tail"], false);
+    let p = &default.params.settings;
+    assert_eq!(p.mode, Mode::Default);
+    assert_eq!(p.segment_distance, Some(SegmentMetric::Chamfer));
+    assert_eq!(p.mirror, Some(true));
+    assert_eq!(p.kmedoids, Some(KMedoidsMethod::FasterPam));
+    assert_eq!(p.objective, Some(Objective::FlooredCompression));
+    assert_eq!(p.k_select, Some(KSelection::LogKnee));
+    assert_eq!(p.cut_every_secs, Some(0.5));
+    assert_eq!(p.velocity_weight, Some(0.0));
+    assert_eq!(p.merge_short_tail, Some(false));
     let mut args = short.to_vec();
     args.push("--faithful");
     let faithful = classify(&capture, &args, &dir.join("f.json"));
-    let p = &faithful.params;
-    assert_eq!(p["mode"], "faithful");
-    assert_eq!(p["segment_distance"], "utw");
-    assert_eq!(p["mirror"], false);
-    assert_eq!(p["kmedoids"], "paper");
-    assert_eq!(p["objective"], "paper");
-    assert_eq!(p["k_select"], "fitness");
-    assert_eq!(p["cut_every_secs"], 1.0);
-    assert_eq!(p["features"]["velocity_weight"], 0.01);
+    let p = &faithful.params.settings;
+    assert_eq!(p.mode, Mode::Faithful);
+    assert_eq!(p.segment_distance, Some(SegmentMetric::Utw));
+    assert_eq!(p.mirror, Some(false));
+    assert_eq!(p.kmedoids, Some(KMedoidsMethod::Paper));
+    assert_eq!(p.objective, Some(Objective::Paper));
+    assert_eq!(p.k_select, Some(KSelection::Fitness));
+    assert_eq!(p.cut_every_secs, Some(1.0));
+    assert_eq!(p.velocity_weight, Some(0.01));
     // Without a range the faithful mode sweeps the paper's 5..20.
     let out = run(bin()
         .arg("classify")
@@ -209,7 +216,7 @@ fn modes_echo_their_settings() {
         .arg(dir.join("r.json")));
     assert!(out.status.success());
     let r = Classification::load(&dir.join("r.json")).unwrap();
-    assert_eq!(r.params["k_range"], serde_json::json!([5, 20]));
+    assert_eq!(r.params.settings.k_range, Some((5, 20)));
     assert_eq!(r.sweep.first().unwrap().k, 5);
     std::fs::remove_dir_all(dir).ok();
 }
@@ -227,7 +234,7 @@ fn reference_engine_gives_the_same_json() {
     assert_eq!(fast.classes, reference.classes);
     assert_eq!(fast.fitness.to_bits(), reference.fitness.to_bits());
     assert_eq!(fast.history, reference.history);
-    assert_eq!(reference.params["engine"], "reference");
+    assert_eq!(reference.params.settings.engine, Engine::Reference);
     std::fs::remove_dir_all(dir).ok();
 }
 

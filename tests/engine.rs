@@ -9,12 +9,12 @@ use std::sync::Arc;
 use glam::{DQuat, DVec3};
 use repertoire::analysis::distance::DistanceTable;
 use repertoire::analysis::features::{FeatureParams, PoseFeatures, counterparts};
-use repertoire::analysis::fitness::{Engine, FitnessParams, Objective, SegmentMetric};
+use repertoire::analysis::fitness::{Engine, FitnessParams};
 use repertoire::analysis::ga::{Ga, GaError, GaParams};
-use repertoire::analysis::kmedoids::KMedoidsMethod;
+use repertoire::analysis::prepare;
 use repertoire::analysis::sweep;
-use repertoire::analysis::{AnalysisParams, prepare};
 use repertoire::motion::{Motion, Pose, bvh};
+use repertoire::run::{Mode, RunSettings};
 
 fn data(rel: &str) -> std::path::PathBuf {
     std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
@@ -26,13 +26,19 @@ fn load(rel: &str) -> Motion {
     bvh::load(&data(rel)).expect("load").motion
 }
 
+/// The faithful mode's settings, on `engine`.
+fn faithful(engine: Engine) -> RunSettings {
+    RunSettings {
+        engine,
+        ..RunSettings::for_mode(Mode::Faithful)
+    }
+}
+
+/// The faithful mode's fitness at `k`.
 fn fitness(k: usize) -> FitnessParams {
     FitnessParams {
         k,
-        omega: 0.25,
-        kmedoids: KMedoidsMethod::Paper,
-        objective: Objective::Paper,
-        min_medoid_secs: 1.0,
+        ..faithful(Engine::Fast).fitness_template()
     }
 }
 
@@ -48,12 +54,7 @@ fn fast_engine_equals_reference_engine() {
     let motion = load("cmu86/86_01.bvh");
     let mut results = Vec::new();
     for engine in [Engine::Reference, Engine::Fast] {
-        let params = AnalysisParams {
-            analysis_fps: 30.0,
-            engine,
-            ..Default::default()
-        };
-        let prepared = prepare(&motion, &params).unwrap();
+        let prepared = prepare(&motion, &faithful(engine).analysis_params()).unwrap();
         let mut ga = Ga::new(&prepared.problem, fitness(4), short_ga(60), 11).unwrap();
         ga.run(|_| {});
         let (genome, eval) = ga.best();
@@ -164,7 +165,7 @@ fn distance_ignores_position_and_heading_but_not_height() {
 #[test]
 fn k_equal_to_the_segment_count_gives_r_1_e_0_f_4() {
     let motion = load("cmu_exercise/13_30.bvh");
-    let prepared = prepare(&motion, &AnalysisParams::default()).unwrap();
+    let prepared = prepare(&motion, &faithful(Engine::Fast).analysis_params()).unwrap();
     let n = prepared.problem.cuts.max_segments();
     let mut ga = Ga::new(&prepared.problem, fitness(n), short_ga(3), 1).unwrap();
     ga.run(|_| {});
@@ -178,7 +179,7 @@ fn k_equal_to_the_segment_count_gives_r_1_e_0_f_4() {
 #[test]
 fn too_many_classes_is_a_clear_error() {
     let motion = load("cmu_exercise/13_30.bvh");
-    let prepared = prepare(&motion, &AnalysisParams::default()).unwrap();
+    let prepared = prepare(&motion, &faithful(Engine::Fast).analysis_params()).unwrap();
     let n = prepared.problem.cuts.max_segments();
     let err = sweep::sweep(
         &prepared.problem,
@@ -200,7 +201,7 @@ fn too_many_classes_is_a_clear_error() {
 #[test]
 fn same_seed_same_classes_other_seed_other_search() {
     let motion = load("cmu86/86_01.bvh");
-    let prepared = prepare(&motion, &AnalysisParams::default()).unwrap();
+    let prepared = prepare(&motion, &faithful(Engine::Fast).analysis_params()).unwrap();
     let run = |seed| {
         let mut ga = Ga::new(&prepared.problem, fitness(6), short_ga(40), seed).unwrap();
         ga.run(|_| {});
@@ -220,7 +221,7 @@ fn same_seed_same_classes_other_seed_other_search() {
 #[test]
 fn elitism_never_loses_the_best() {
     let motion = load("cmu_exercise/13_30.bvh");
-    let prepared = prepare(&motion, &AnalysisParams::default()).unwrap();
+    let prepared = prepare(&motion, &faithful(Engine::Fast).analysis_params()).unwrap();
     let mut ga = Ga::new(&prepared.problem, fitness(6), short_ga(80), 3).unwrap();
     ga.run(|_| {});
     let h = ga.history();
@@ -236,31 +237,24 @@ fn elitism_never_loses_the_best() {
     );
 }
 
-/// The default mode's analysis: set distance, mirroring, no short tail.
-fn default_mode(engine: Engine) -> AnalysisParams {
-    let mut p = AnalysisParams {
+/// The default mode's settings, on `engine`.
+fn default_mode(engine: Engine) -> RunSettings {
+    RunSettings {
         engine,
-        cut_every_secs: 0.5,
-        segment_metric: SegmentMetric::Chamfer,
-        mirror: true,
-        merge_short_tail: true,
-        ..Default::default()
-    };
-    p.features.velocity_weight = 0.0;
-    p
+        ..RunSettings::default()
+    }
 }
 
 #[test]
 fn default_mode_fast_engine_equals_reference_engine() {
     let motion = load("cmu_exercise/13_30.bvh");
     let fitness = FitnessParams {
-        kmedoids: KMedoidsMethod::FasterPam,
-        objective: Objective::FlooredCompression,
-        ..fitness(5)
+        k: 5,
+        ..default_mode(Engine::Fast).fitness_template()
     };
     let mut results = Vec::new();
     for engine in [Engine::Reference, Engine::Fast] {
-        let prepared = prepare(&motion, &default_mode(engine)).unwrap();
+        let prepared = prepare(&motion, &default_mode(engine).analysis_params()).unwrap();
         let mut ga = Ga::new(&prepared.problem, fitness, short_ga(30), 4).unwrap();
         ga.run(|_| {});
         let (genome, eval) = ga.best();

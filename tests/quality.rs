@@ -8,14 +8,12 @@
 
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
-use std::time::Duration;
 
-use repertoire::analysis::mode::{Mode, RunSettings};
 use repertoire::analysis::scoring::{self, Labels, Scores};
 use repertoire::analysis::sweep::KSelection;
 use repertoire::motion::bvh;
 use repertoire::report::Classification;
-use repertoire::worker::{Event, Job, run_to_end};
+use repertoire::run::{self, Capture, Control, Mode, RunSettings};
 
 fn data(rel: &str) -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR"))
@@ -23,28 +21,21 @@ fn data(rel: &str) -> PathBuf {
         .join(rel)
 }
 
-/// Classifies `../shared/data/{rel}.bvh` with `settings`, as the app's worker does, and scores
-/// the result against its labels.
-fn classify_and_score(rel: &str, settings: &RunSettings) -> (Arc<Classification>, Scores) {
+/// Classifies `../shared/data/{rel}.bvh` with `settings` through the one entry point the app's
+/// worker and the command line use, and scores the result against its labels.
+fn classify_and_score(rel: &str, settings: &RunSettings) -> (Classification, Scores) {
     let path = data(&format!("{rel}.bvh"));
     let motion = Arc::new(bvh::load(&path).unwrap().motion);
-    let job = Job {
-        motion: motion.clone(),
+    let captures = [Capture {
         path,
-        settings: settings.clone(),
-    };
-    let events = run_to_end(job, Duration::from_secs(600));
-    let Some(Event::Finished {
-        result: Some(c),
-        stopped: false,
-        ..
-    }) = events.last()
-    else {
-        panic!("the run did not finish: {:?}", events.last());
-    };
+        motion: motion.clone(),
+    }];
+    let outcome = run::classify(&captures, settings, &mut |_| Control::Continue).unwrap();
+    assert!(!outcome.stopped);
+    let c = outcome.classification.unwrap();
     let labels = Labels::load(data(&format!("{rel}.labels.csv"))).unwrap();
     let scores = scoring::score(&c.frame_classes(), &labels, motion.frame_time_secs()).unwrap();
-    (c.clone(), scores)
+    (c, scores)
 }
 
 #[test]

@@ -9,9 +9,10 @@ use std::sync::Arc;
 use std::sync::atomic::{AtomicUsize, Ordering};
 use std::time::Duration;
 
-use repertoire::analysis::mode::RunSettings;
 use repertoire::analysis::sweep::{self, SweepPlan};
 use repertoire::motion::synth::{self, SynthParams};
+use repertoire::report::StopReason;
+use repertoire::run::RunSettings;
 use repertoire::worker::{self, Command, Event, Job, Progress, Worker};
 
 fn job(k: Option<usize>, generations: usize, patience: usize) -> Job {
@@ -26,7 +27,7 @@ fn job(k: Option<usize>, generations: usize, patience: usize) -> Job {
         path: PathBuf::from("synth-30s.bvh"),
         settings: RunSettings {
             k,
-            k_range: (2, 4),
+            k_range: Some((2, 4)),
             population: 20,
             elites: 2,
             generations,
@@ -97,8 +98,8 @@ fn a_slow_reader_gets_every_generation_once_and_the_latest_best() {
     assert_eq!(result.k, 4);
     assert_eq!(result.fitness, last_best.fitness);
     assert_eq!(result.segments, last_best.segments);
-    assert_eq!(last_best.stop_reason, "running");
-    assert_eq!(result.stop_reason, "generations");
+    assert_eq!(last_best.stop_reason, StopReason::Running);
+    assert_eq!(result.stop_reason, StopReason::Generations);
     // The best fitness reported never falls.
     assert!(
         gens.windows(2)
@@ -143,7 +144,10 @@ fn pause_holds_the_search_and_stop_returns_the_result_so_far() {
     }
     let (result, stopped) = last.unwrap();
     assert!(stopped);
-    assert_eq!(result.unwrap().k, 3);
+    let result = result.unwrap();
+    assert_eq!(result.k, 3);
+    // A stopped run says so (it used to be saved as a baseline).
+    assert_eq!(result.stop_reason, StopReason::Stopped);
     // The thread ends by itself.
     for _ in 0..100 {
         if w.is_finished() {

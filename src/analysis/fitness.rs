@@ -14,7 +14,9 @@ use super::kmedoids::{self, KMedoidsMethod};
 use super::segments::{CandidateCuts, CellMins, Genome, Segment, SegmentCache, segment_distance};
 
 /// How fitness evaluations are carried out. Both engines give identical results.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[derive(
+    Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize, Default, clap::ValueEnum,
+)]
 #[serde(rename_all = "kebab-case")]
 pub enum Engine {
     /// Parallel table, cached segment distances, memoised and parallel evaluations.
@@ -25,7 +27,9 @@ pub enum Engine {
 }
 
 /// How two segments are compared.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[derive(
+    Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize, Default, clap::ValueEnum,
+)]
 #[serde(rename_all = "kebab-case")]
 pub enum SegmentMetric {
     /// Eq. 1: uniform time warping, frame by frame.
@@ -33,11 +37,14 @@ pub enum SegmentMetric {
     Utw,
     /// The symmetric set (chamfer) distance of [`CellMins::distance`]: blind to phase, so two
     /// stretches of the same cyclic movement match whatever their length and starting point.
+    #[value(help = "Symmetric set (chamfer) distance of poses, blind to phase")]
     Chamfer,
 }
 
 /// Which objective scores a clustering.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[derive(
+    Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize, Default, clap::ValueEnum,
+)]
 #[serde(rename_all = "kebab-case")]
 pub enum Objective {
     /// Eq. 5: `F = 1 / (w R + (1 - w) E')`.
@@ -46,6 +53,10 @@ pub enum Objective {
     /// Eq. 5 with every medoid charged at least `min_medoid_secs` in `R`, so that a class spent
     /// on a short outlier (a stumble, the last fraction of a second of a capture) costs as much
     /// compression as one spent on a real movement.
+    #[value(
+        name = "floored",
+        help = "Eq. 5 with every medoid charged at least --min-medoid-secs"
+    )]
     FlooredCompression,
 }
 

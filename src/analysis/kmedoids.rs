@@ -9,7 +9,9 @@
 use serde::{Deserialize, Serialize};
 
 /// Which K-medoids algorithm clusters the segments inside the fitness.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[derive(
+    Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize, Default, clap::ValueEnum,
+)]
 #[serde(rename_all = "kebab-case")]
 pub enum KMedoidsMethod {
     /// Section 4.2 exactly: first K segments as seeds, alternate until assignments settle.
@@ -17,6 +19,7 @@ pub enum KMedoidsMethod {
     Paper,
     /// PAM's BUILD seeds, then FasterPAM's eager swaps (Schubert and Rousseeuw 2021), which reach
     /// a lower Eq. 2 cost; see [`super::fasterpam`].
+    #[value(help = "PAM BUILD seeds, then FasterPAM swaps")]
     FasterPam,
 }
 

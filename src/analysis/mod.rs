@@ -12,7 +12,6 @@ pub mod features;
 pub mod fitness;
 pub mod ga;
 pub mod kmedoids;
-pub mod mode;
 pub mod scoring;
 pub mod segments;
 pub mod sweep;

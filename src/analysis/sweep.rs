@@ -199,7 +199,9 @@ pub struct SweepProgress {
 }
 
 /// How the sweep chooses K from its runs.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[derive(
+    Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize, Default, clap::ValueEnum,
+)]
 #[serde(rename_all = "kebab-case")]
 pub enum KSelection {
     /// The highest fitness (section 6 of the paper).
@@ -207,17 +209,20 @@ pub enum KSelection {
     Fitness,
     /// The highest medoid silhouette of the best run at each K (Kaufman and Rousseeuw's criterion
     /// for K-medoids), which compares clusterings with different K on one scale.
+    #[value(help = "The highest medoid silhouette")]
     Silhouette,
     /// The knee of the reconstruction error `E'` against K, found by the L-method of Salvador and
     /// Chan (2004): the K that splits the curve into the two straight lines fitting it best. Past
     /// the knee another class only splits a movement; before it, classes still merge movements.
     /// Needs at least four K; with fewer it falls back to [`KSelection::Fitness`].
+    #[value(help = "The knee of E' against K (L-method)")]
     Knee,
     /// The knee of `ln E'` against K: the K farthest below the straight line joining the first
     /// and the last point of that curve ([`log_chord_knee`]). On a log scale a class that removes
     /// a fifth of the error left counts the same whether it is the third class or the ninth, so a
     /// short but distinct movement is not drowned by the large early drops the way it is on a
     /// linear scale. Falls back to [`KSelection::Fitness`] when no point lies below the line.
+    #[value(help = "The knee of ln E' against K: the K farthest below its chord")]
     LogKnee,
 }
 

@@ -9,7 +9,7 @@ use serde::{Deserialize, Serialize};
 use thiserror::Error;
 
 use super::timeline::Timeline;
-use crate::analysis::mode::RunSettings;
+use crate::run::RunSettings;
 use crate::report::Classification;
 
 /// The most times a clip may repeat in a row (the timeline's Repeat box allows as many).

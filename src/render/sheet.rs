@@ -86,26 +86,6 @@ pub fn render_strip(
     Ok((target, camera))
 }
 
-/// Up to `count` members of a class other than its medoid, spread over its members in time:
-/// indices into `classification.segments`.
-pub fn other_members(c: &Classification, class: usize, count: usize) -> Vec<usize> {
-    let Some(cl) = c.classes.get(class) else {
-        return Vec::new();
-    };
-    let others: Vec<usize> = cl
-        .members
-        .iter()
-        .copied()
-        .filter(|&m| m != cl.medoid_segment)
-        .collect();
-    if others.len() <= count {
-        return others;
-    }
-    (0..count)
-        .map(|i| others[i * (others.len() - 1) / (count - 1).max(1)])
-        .collect()
-}
-
 /// The sizes of a class sheet.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct SheetLayout {
@@ -188,7 +168,7 @@ pub fn class_sheet(
         let mut x = layout.gap + layout.swatch + layout.gap;
         let mut segments = vec![(class.medoid_segment, layout.medoid_width)];
         segments.extend(
-            other_members(c, class.id, layout.members)
+            c.other_members(class.id, layout.members)
                 .into_iter()
                 .map(|m| (m, layout.member_width)),
         );

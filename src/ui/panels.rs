@@ -10,7 +10,6 @@ use crate::analysis::mode::{Mode, RunSettings};
 use crate::analysis::sweep::KSelection;
 use crate::render::geometry::{self, Scene, class_color_srgb};
 use crate::render::gpu::Look;
-use crate::render::sheet::other_members;
 use crate::report::Classification;
 
 /// The colour of class `i` for egui.
@@ -676,7 +675,7 @@ fn gallery_ui(app: &mut ReApp, ui: &mut egui::Ui, actions: &mut Vec<Action>) {
                     let member_width = ((room * 0.2 / 20.0).floor() * 20.0) as u32;
                     let mut strips = vec![(class.medoid_segment, medoid_width, "medoid")];
                     strips.extend(
-                        other_members(&c, class.id, 3)
+                        c.other_members(class.id, 3)
                             .into_iter()
                             .map(|m| (m, member_width, "member")),
                     );

@@ -7,7 +7,7 @@ use std::path::{Path, PathBuf};
 
 use serde::{Deserialize, Serialize};
 
-use crate::analysis::mode::RunSettings;
+use crate::run::RunSettings;
 
 /// Recent files kept.
 pub const RECENT_MAX: usize = 10;

@@ -1,0 +1,380 @@
+//! [`classify`]: prepare a capture, search it (or cluster a baseline), and build the result,
+//! reporting through a callback that can also pause and stop the search.
+
+use std::path::PathBuf;
+use std::sync::{Arc, Mutex};
+use std::time::{Duration, Instant};
+
+use thiserror::Error;
+
+use super::settings::{Baseline, RunSettings, SettingsError};
+use crate::analysis::ga::{GaError, GenerationReport};
+use crate::analysis::sweep::{self, RunResult, SweepPoint, Sweeper};
+use crate::analysis::{self, AnalysisError, Prepared};
+use crate::motion::Motion;
+use crate::report::{CaptureInfo, Classification, RunParams, StopReason};
+
+/// A capture to classify.
+#[derive(Clone, Debug)]
+pub struct Capture {
+    /// Where it came from, for the result's `capture.path` and for messages.
+    pub path: PathBuf,
+    /// The motion.
+    pub motion: Arc<Motion>,
+}
+
+/// One generation of one run, with where it stands in the whole sweep.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Progress {
+    /// The K of the run.
+    pub k: usize,
+    /// The run's index at this K.
+    pub run: usize,
+    /// The generation's report.
+    pub report: GenerationReport,
+    /// GA runs finished before this one.
+    pub runs_done: usize,
+    /// GA runs in the sweep.
+    pub runs_total: usize,
+    /// Generations per run, `G` (a run may stop earlier).
+    pub generations: usize,
+}
+
+impl Progress {
+    /// The fraction of the sweep done, counting every run as `G` generations (so it is a lower
+    /// bound: runs that stall early jump ahead).
+    pub fn fraction(&self) -> f64 {
+        let per_run = self.generations.max(1) as f64;
+        let done = self.runs_done as f64 + (self.report.generation as f64 / per_run).min(1.0);
+        (done / self.runs_total.max(1) as f64).clamp(0.0, 1.0)
+    }
+}
+
+/// What [`classify`] reports as it goes, in this order: `Preparing` (several), `Prepared`, then
+/// `Generation`, `Best` and `KFinished` interleaved.
+#[derive(Clone, Debug)]
+pub enum Report {
+    /// Preparing the capture (features and the distance table): the fraction done, 0 to 1,
+    /// increasing, at most every 50 ms. Sent from whichever thread is building the table.
+    Preparing(f64),
+    /// The capture is ready and the search starts.
+    Prepared {
+        /// The K the sweep will run.
+        ks: Vec<usize>,
+        /// Candidate cuts.
+        cuts: usize,
+        /// Analysis frames.
+        analysis_frames: usize,
+        /// Seconds spent preparing.
+        secs: f64,
+        /// Set when the K range was clipped to the capture.
+        warning: Option<String>,
+    },
+    /// A generation ran.
+    Generation(Progress),
+    /// A better classification at the K running now, marked [`StopReason::Running`].
+    Best(Arc<Classification>),
+    /// A K finished: its point of the score-against-K curve and its best classification.
+    KFinished(SweepPoint, Arc<Classification>),
+}
+
+/// What the caller's callback tells the run.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Control {
+    /// Carry on.
+    Continue,
+    /// End the search at the next generation, keeping the best so far. Said while preparing,
+    /// it takes effect once the table is built.
+    Stop,
+}
+
+/// Time spent in each phase.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct Timings {
+    /// Pose features.
+    pub features: Duration,
+    /// The distance table (and the set-distance cells).
+    pub table: Duration,
+    /// The search (or the baseline).
+    pub search: Duration,
+}
+
+/// How a run ended.
+#[derive(Clone, Debug)]
+pub struct Outcome {
+    /// The chosen classification, with the whole sweep curve; `None` when stopped before any
+    /// generation ran.
+    pub classification: Option<Classification>,
+    /// Whether the callback stopped it.
+    pub stopped: bool,
+    /// Time per phase.
+    pub timings: Timings,
+    /// Strings the chosen run actually evaluated.
+    pub distinct_evaluations: usize,
+}
+
+/// Why a run could not be made.
+#[derive(Debug, Error)]
+pub enum RunError {
+    /// No capture was given.
+    #[error("no capture to classify")]
+    NoCapture,
+    /// More than one capture was given.
+    #[error("{0} captures given: this version classifies one capture at a time")]
+    Several(usize),
+    /// The settings cannot run on this capture.
+    #[error("{path}: {source}")]
+    Settings {
+        /// The capture.
+        path: String,
+        /// What is wrong.
+        source: SettingsError,
+    },
+    /// The capture could not be prepared.
+    #[error("{path}: {source}")]
+    Analysis {
+        /// The capture.
+        path: String,
+        /// What is wrong.
+        source: AnalysisError,
+    },
+    /// The search could not start or failed.
+    #[error("{path}: {source}")]
+    Search {
+        /// The capture.
+        path: String,
+        /// What is wrong.
+        source: GaError,
+    },
+}
+
+/// The callback [`classify`] reports to. It may be called from another thread while the table
+/// is built (never two calls at once), hence `Send`.
+pub type Callback<'a> = dyn FnMut(Report) -> Control + Send + 'a;
+
+/// Classifies `captures` under `settings`: prepares the capture, runs the sweep (or the
+/// baseline) and builds the chosen classification. `progress` hears every step and can stop
+/// the run ([`Control::Stop`]) or hold it (by not returning). The same settings and capture give
+/// the same classification, whatever the thread count and whoever calls.
+pub fn classify(
+    captures: &[Capture],
+    settings: &RunSettings,
+    progress: &mut Callback<'_>,
+) -> Result<Outcome, RunError> {
+    let capture = match captures {
+        [] => return Err(RunError::NoCapture),
+        [one] => one,
+        more => return Err(RunError::Several(more.len())),
+    };
+    let path = capture.path.display().to_string();
+    settings.check().map_err(|source| RunError::Settings {
+        path: path.clone(),
+        source,
+    })?;
+    let started = Instant::now();
+    let (prepared, stop) = prepare(&capture.motion, settings, progress).map_err(|source| {
+        RunError::Analysis {
+            path: path.clone(),
+            source,
+        }
+    })?;
+    let (plan, warning) = settings
+        .plan(prepared.problem.cuts.max_segments())
+        .map_err(|source| RunError::Settings {
+            path: path.clone(),
+            source,
+        })?;
+    let mut stopped = stop == Control::Stop;
+    let search = Search {
+        capture: CaptureInfo::of(&capture.path, &capture.motion),
+        prepared: &prepared,
+        params: RunParams {
+            settings: settings.resolved(),
+            analysis_stride: prepared.stride,
+            effective_analysis_fps: capture.motion.fps() / prepared.stride as f64,
+            ks_run: plan.ks.clone(),
+        },
+    };
+    let search_error = |source| RunError::Search {
+        path: path.clone(),
+        source,
+    };
+    let prepared_report = Report::Prepared {
+        ks: plan.ks.clone(),
+        cuts: prepared.problem.cuts.bits(),
+        analysis_frames: prepared.problem.cuts.frames(),
+        secs: started.elapsed().as_secs_f64(),
+        warning,
+    };
+    let mut timings = Timings {
+        features: prepared.features_time,
+        table: prepared.table_time,
+        search: Duration::ZERO,
+    };
+    let searching = Instant::now();
+    let template = settings.fitness_template();
+    let result = if settings.baseline == Baseline::Uniform {
+        let result =
+            sweep::uniform_baseline(&prepared.problem, template, &plan.ks, plan.select)
+                .map_err(search_error)?;
+        let _ = progress(prepared_report);
+        Some(result)
+    } else {
+        let mut sweeper =
+            Sweeper::new(&prepared.problem, template, &settings.ga_params(), &plan)
+                .map_err(search_error)?;
+        if progress(prepared_report) == Control::Stop {
+            stopped = true;
+        }
+        if !stopped {
+            stopped = search
+                .run(&mut sweeper, settings.generations, progress)
+                .map_err(search_error)?;
+        }
+        sweeper.finish()
+    };
+    timings.search = searching.elapsed();
+    let classification = result.map(|r| {
+        let chosen = r.chosen();
+        let mut c = search.classification(chosen, r.curve());
+        if stopped {
+            c.stop_reason = StopReason::Stopped;
+        }
+        (c, chosen.distinct_evaluations)
+    });
+    let distinct_evaluations = classification.as_ref().map_or(0, |(_, d)| *d);
+    Ok(Outcome {
+        classification: classification.map(|(c, _)| c),
+        stopped,
+        timings,
+        distinct_evaluations,
+    })
+}
+
+/// Prepares the motion, forwarding the table's progress to the callback from whichever thread
+/// fills it, one call at a time and at most every 50 ms. Also says whether the callback asked to
+/// stop meanwhile.
+fn prepare(
+    motion: &Motion,
+    settings: &RunSettings,
+    progress: &mut Callback<'_>,
+) -> Result<(Prepared, Control), AnalysisError> {
+    struct Forward<'p, 'a> {
+        progress: &'p mut Callback<'a>,
+        sent: f64,
+        at: Option<Instant>,
+        control: Control,
+    }
+    let forward = Mutex::new(Forward {
+        progress,
+        sent: -1.0,
+        at: None,
+        control: Control::Continue,
+    });
+    let prepared = analysis::prepare_reporting(motion, &settings.analysis_params(), &|f| {
+        let Ok(mut fw) = forward.lock() else {
+            return;
+        };
+        let due = fw
+            .at
+            .is_none_or(|t| t.elapsed() >= Duration::from_millis(50));
+        if f > fw.sent && (due || f >= 1.0) {
+            fw.sent = f;
+            fw.at = Some(Instant::now());
+            if (fw.progress)(Report::Preparing(f)) == Control::Stop {
+                fw.control = Control::Stop;
+            }
+        }
+    })?;
+    let control = forward.lock().map_or(Control::Continue, |fw| fw.control);
+    Ok((prepared, control))
+}
+
+/// What every classification of one search shares.
+struct Search<'p> {
+    capture: CaptureInfo,
+    prepared: &'p Prepared,
+    params: RunParams,
+}
+
+impl Search<'_> {
+    /// The classification of `run`, with the sweep curve `sweep`.
+    fn classification(&self, run: &RunResult, sweep: Vec<SweepPoint>) -> Classification {
+        Classification::new(
+            self.capture.clone(),
+            self.prepared,
+            run,
+            sweep,
+            self.params.clone(),
+        )
+    }
+
+    /// Steps the sweep to its end, reporting each generation, each better classification at the
+    /// K running and each finished K. Returns whether the callback stopped it.
+    fn run(
+        &self,
+        sweeper: &mut Sweeper<'_>,
+        generations: usize,
+        progress: &mut Callback<'_>,
+    ) -> Result<bool, GaError> {
+        let mut finished_seen = 0;
+        // The best fitness shown at the K running now: a later run's first strings may be worse.
+        let mut shown_at_k: Option<(usize, f64)> = None;
+        loop {
+            let Some(step) = sweeper.step()? else {
+                self.report_finished(sweeper, &mut finished_seen, progress);
+                return Ok(false);
+            };
+            let mut control = self.report_finished(sweeper, &mut finished_seen, progress);
+            let (runs_total, runs_done) = sweeper.runs();
+            let report = Report::Generation(Progress {
+                k: step.k,
+                run: step.run,
+                report: step.report,
+                runs_done,
+                runs_total,
+                generations,
+            });
+            if progress(report) == Control::Stop {
+                control = Control::Stop;
+            }
+            let better =
+                shown_at_k.is_none_or(|(k, f)| k != step.k || step.report.best_fitness > f);
+            if step.report.improved
+                && better
+                && let Some(result) = sweeper.current_result()
+            {
+                shown_at_k = Some((result.k, step.report.best_fitness));
+                let mut c = self.classification(&result, Vec::new());
+                c.stop_reason = StopReason::Running;
+                if progress(Report::Best(Arc::new(c))) == Control::Stop {
+                    control = Control::Stop;
+                }
+            }
+            if control == Control::Stop {
+                return Ok(true);
+            }
+        }
+    }
+
+    /// Reports every K the sweeper finished since `seen`; says whether the callback asked to
+    /// stop.
+    fn report_finished(
+        &self,
+        sweeper: &Sweeper<'_>,
+        seen: &mut usize,
+        progress: &mut Callback<'_>,
+    ) -> Control {
+        let mut control = Control::Continue;
+        while *seen < sweeper.finished().len() {
+            let run = &sweeper.finished()[*seen];
+            let point = SweepPoint::of(run);
+            let c = Arc::new(self.classification(run, vec![point]));
+            if progress(Report::KFinished(point, c)) == Control::Stop {
+                control = Control::Stop;
+            }
+            *seen += 1;
+        }
+        control
+    }
+}

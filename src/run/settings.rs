@@ -1,0 +1,548 @@
+//! The description of a run: every knob of the app's parameters panel and of the command line's
+//! `classify`, in one struct, [`RunSettings`]. The command line flattens it into its arguments
+//! (it derives [`clap::Args`]), the app edits and persists it, the result echoes it, and the tests
+//! and benchmarks build their presets from [`RunSettings::for_mode`].
+//!
+//! [`Mode::Faithful`] is the paper's algorithm exactly (sections 3-6: Eq. 1, its K-medoids, Eq. 5,
+//! K by the highest fitness over 5..20, cuts every second, a velocity term). [`Mode::Default`]
+//! departs from it where that was measured to pay (see `docs/quality.md`): the set distance with
+//! mirroring, FasterPAM, compression floored at 1 s per medoid, cuts every 0.5 s, no velocity
+//! term, K at the knee of `ln E'` over 2..20.
+//!
+//! A field that is an `Option` and says "the mode's choice" is `None` until the user sets it;
+//! [`RunSettings::resolved`] fills each in from the mode, and the accessors
+//! ([`RunSettings::k_range`], [`RunSettings::analysis_params`], …) read through it.
+
+use serde::{Deserialize, Serialize};
+use thiserror::Error;
+
+use crate::analysis::AnalysisParams;
+use crate::analysis::fitness::{Engine, FitnessParams, Objective, SegmentMetric};
+use crate::analysis::ga::GaParams;
+use crate::analysis::kmedoids::KMedoidsMethod;
+use crate::analysis::sweep::{KSelection, SweepPlan};
+
+/// Which algorithm runs.
+#[derive(
+    Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize, Default, clap::ValueEnum,
+)]
+#[serde(rename_all = "kebab-case")]
+pub enum Mode {
+    /// The improved default.
+    #[default]
+    Default,
+    /// The paper's algorithm exactly.
+    Faithful,
+}
+
+impl Mode {
+    /// The mode's name as the JSON and the command line spell it.
+    pub fn name(self) -> &'static str {
+        match self {
+            Mode::Default => "default",
+            Mode::Faithful => "faithful",
+        }
+    }
+}
+
+/// What searches the segmentation.
+#[derive(
+    Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize, Default, clap::ValueEnum,
+)]
+#[serde(rename_all = "kebab-case")]
+pub enum Baseline {
+    /// The GA's unified search (the paper).
+    #[default]
+    None,
+    /// Every candidate cut taken, then the same K-medoids: the two-phase approach.
+    Uniform,
+}
+
+/// Everything a user sets for one run. [`RunSettings::for_mode`] gives each mode's defaults.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize, clap::Args)]
+#[serde(default)]
+pub struct RunSettings {
+    /// The paper's algorithm exactly (Eq. 1, its K-medoids, its velocity weight). Without it the
+    /// improved default mode runs; every option below can still be set by hand in either mode.
+    #[arg(
+        long = "faithful",
+        num_args = 0,
+        default_missing_value = "faithful",
+        default_value = "default",
+        value_enum
+    )]
+    pub mode: Mode,
+    /// The number of classes (instead of a sweep).
+    #[arg(long, conflicts_with = "k_range")]
+    pub k: Option<usize>,
+    /// The range of K to sweep, both ends included [default: 2..20; --faithful: 5..20, as the
+    /// paper's section 6].
+    #[arg(long, value_parser = parse_range)]
+    pub k_range: Option<(usize, usize)>,
+    /// Seeded GA runs per K; the best is kept.
+    #[arg(long, default_value_t = 1)]
+    pub runs_per_k: usize,
+    /// Weight w of compression against reconstruction error (Eq. 5), in (0, 1].
+    #[arg(long, default_value_t = 0.25)]
+    pub omega: f64,
+    /// Seconds between candidate cuts [default: 0.5; --faithful: 1].
+    #[arg(long)]
+    pub cut_every_secs: Option<f64>,
+    /// GA population `P`.
+    #[arg(long, default_value_t = 100)]
+    pub population: usize,
+    /// GA generations `G`.
+    #[arg(long, default_value_t = 500)]
+    pub generations: usize,
+    /// Elites copied unchanged each generation.
+    #[arg(long, default_value_t = 10)]
+    pub elites: usize,
+    /// Stop when the best has not improved for this many generations (0: never stop early).
+    #[arg(long, default_value_t = 100)]
+    pub patience: usize,
+    /// The seed of every random choice.
+    #[arg(long, default_value_t = 1)]
+    pub seed: u64,
+    /// Analysis rate in frames per second (at most the capture's own).
+    #[arg(long, default_value_t = 30.0)]
+    pub analysis_fps: f64,
+    /// Evaluation engine; both give the same classification.
+    #[arg(long, value_enum, default_value_t = Engine::Fast)]
+    pub engine: Engine,
+    /// Run a baseline instead of the GA.
+    #[arg(long, value_enum, default_value_t = Baseline::None)]
+    pub baseline: Baseline,
+    /// K-medoids algorithm inside the fitness [default: faster-pam; --faithful: paper].
+    #[arg(long, value_enum)]
+    pub kmedoids: Option<KMedoidsMethod>,
+    /// Segment distance [default: chamfer; --faithful: utw].
+    #[arg(long, value_enum)]
+    pub segment_distance: Option<SegmentMetric>,
+    /// Let a segment match the mirror image of another [default: true; --faithful: false].
+    #[arg(long)]
+    pub mirror: Option<bool>,
+    /// Objective scoring a clustering [default: floored; --faithful: paper].
+    #[arg(long, value_enum)]
+    pub objective: Option<Objective>,
+    /// The least length a medoid is charged in R under the floored objective, in seconds.
+    #[arg(long, default_value_t = 1.0)]
+    pub min_medoid_secs: f64,
+    /// How a sweep chooses K [default: log-knee; --faithful: fitness].
+    #[arg(long, value_enum)]
+    pub k_select: Option<KSelection>,
+    /// Drop the last candidate cut when it leaves a tail shorter than half the spacing
+    /// [default: false in both modes: measured to make no difference].
+    #[arg(long)]
+    pub merge_short_tail: Option<bool>,
+    /// Weight of pelvis height differences, per squared leg length.
+    #[arg(long, default_value_t = 1.0)]
+    pub height_weight: f64,
+    /// Weight of the velocity term, in s² [default: 0; --faithful: 0.01].
+    #[arg(long)]
+    pub velocity_weight: Option<f64>,
+    /// Weight of pelvis linear velocity inside the velocity term, per squared leg length.
+    #[arg(long, default_value_t = 1.0)]
+    pub root_velocity_weight: f64,
+    /// Override a joint's weight: NAME=WEIGHT (repeatable).
+    #[arg(long = "joint-weight", value_parser = parse_joint_weight)]
+    pub joint_weights: Vec<(String, f64)>,
+}
+
+impl Default for RunSettings {
+    fn default() -> Self {
+        Self::for_mode(Mode::Default)
+    }
+}
+
+/// Settings that cannot run.
+#[derive(Debug, Error, PartialEq)]
+pub enum SettingsError {
+    /// The K range is empty or starts at 0.
+    #[error("K range {0}..{1} must satisfy 1 <= A <= B")]
+    KRange(usize, usize),
+    /// K is 0.
+    #[error("K must be at least 1")]
+    ZeroK,
+    /// A number is out of its range.
+    #[error("{name} = {value} must be {rule}")]
+    OutOfRange {
+        /// The setting.
+        name: &'static str,
+        /// Its value.
+        value: f64,
+        /// What it must be.
+        rule: &'static str,
+    },
+    /// Even the smallest K of the range does not fit the capture.
+    #[error(
+        "the capture allows at most {max_k} segments (one per {every_secs} s of candidate cuts), \
+         fewer than the smallest K of the range {from}..{to}"
+    )]
+    RangeTooLarge {
+        /// Most segments the cuts allow.
+        max_k: usize,
+        /// Cut spacing.
+        every_secs: f64,
+        /// Range start.
+        from: usize,
+        /// Range end.
+        to: usize,
+    },
+}
+
+impl RunSettings {
+    /// The defaults of a mode: every "mode's choice" left to the mode.
+    pub fn for_mode(mode: Mode) -> Self {
+        Self {
+            mode,
+            k: None,
+            k_range: None,
+            runs_per_k: 1,
+            omega: 0.25,
+            cut_every_secs: None,
+            population: 100,
+            generations: 500,
+            elites: 10,
+            patience: 100,
+            seed: 1,
+            analysis_fps: 30.0,
+            engine: Engine::Fast,
+            baseline: Baseline::None,
+            kmedoids: None,
+            segment_distance: None,
+            mirror: None,
+            objective: None,
+            min_medoid_secs: 1.0,
+            k_select: None,
+            merge_short_tail: None,
+            height_weight: 1.0,
+            velocity_weight: None,
+            root_velocity_weight: 1.0,
+            joint_weights: Vec::new(),
+        }
+    }
+
+    /// These settings with every "mode's choice" filled in from the mode: what a result echoes.
+    pub fn resolved(&self) -> Self {
+        let faithful = self.mode == Mode::Faithful;
+        Self {
+            k_range: Some(self.k_range()),
+            cut_every_secs: Some(self.cut_every_secs()),
+            kmedoids: Some(self.kmedoids.unwrap_or(if faithful {
+                KMedoidsMethod::Paper
+            } else {
+                KMedoidsMethod::FasterPam
+            })),
+            segment_distance: Some(self.segment_distance.unwrap_or(if faithful {
+                SegmentMetric::Utw
+            } else {
+                SegmentMetric::Chamfer
+            })),
+            mirror: Some(self.mirror.unwrap_or(!faithful)),
+            objective: Some(self.objective.unwrap_or(if faithful {
+                Objective::Paper
+            } else {
+                Objective::FlooredCompression
+            })),
+            k_select: Some(self.k_select()),
+            merge_short_tail: Some(self.merge_short_tail.unwrap_or(false)),
+            velocity_weight: Some(
+                self.velocity_weight
+                    .unwrap_or(if faithful { 0.01 } else { 0.0 }),
+            ),
+            ..self.clone()
+        }
+    }
+
+    /// The K range swept when `k` is `None`, both ends included.
+    pub fn k_range(&self) -> (usize, usize) {
+        self.k_range.unwrap_or(match self.mode {
+            Mode::Default => (2, 20),
+            Mode::Faithful => (5, 20),
+        })
+    }
+
+    /// Seconds between candidate cuts.
+    pub fn cut_every_secs(&self) -> f64 {
+        self.cut_every_secs.unwrap_or(match self.mode {
+            Mode::Default => 0.5,
+            Mode::Faithful => 1.0,
+        })
+    }
+
+    /// Checks what can be checked without a capture.
+    pub fn check(&self) -> Result<(), SettingsError> {
+        if self.k == Some(0) {
+            return Err(SettingsError::ZeroK);
+        }
+        let (a, b) = self.k_range();
+        if self.k.is_none() && (a == 0 || b < a) {
+            return Err(SettingsError::KRange(a, b));
+        }
+        let positive = |name, value: f64| {
+            if value.is_finite() && value > 0.0 {
+                Ok(())
+            } else {
+                Err(SettingsError::OutOfRange {
+                    name,
+                    value,
+                    rule: "a positive number",
+                })
+            }
+        };
+        positive("cut spacing (s)", self.cut_every_secs())?;
+        positive("analysis rate (fps)", self.analysis_fps)?;
+        if !(self.omega > 0.0 && self.omega <= 1.0) {
+            return Err(SettingsError::OutOfRange {
+                name: "w",
+                value: self.omega,
+                rule: "in (0, 1]",
+            });
+        }
+        Ok(())
+    }
+
+    /// How the motion is prepared: the segment distance, mirroring, cuts and feature weights.
+    pub fn analysis_params(&self) -> AnalysisParams {
+        let r = self.resolved();
+        let mut p = AnalysisParams {
+            analysis_fps: r.analysis_fps,
+            cut_every_secs: r.cut_every_secs(),
+            engine: r.engine,
+            segment_metric: r.segment_distance.unwrap_or_default(),
+            mirror: r.mirror.unwrap_or_default(),
+            merge_short_tail: r.merge_short_tail.unwrap_or_default(),
+            ..Default::default()
+        };
+        p.features.height_weight = r.height_weight;
+        p.features.velocity_weight = r.velocity_weight.unwrap_or_default();
+        p.features.root_velocity_weight = r.root_velocity_weight;
+        p.features.joint_weights = r.joint_weights.iter().cloned().collect();
+        p
+    }
+
+    /// Every fitness parameter but K (set to 1 here).
+    pub fn fitness_template(&self) -> FitnessParams {
+        let r = self.resolved();
+        FitnessParams {
+            k: 1,
+            omega: r.omega,
+            kmedoids: r.kmedoids.unwrap_or_default(),
+            objective: r.objective.unwrap_or_default(),
+            min_medoid_secs: r.min_medoid_secs,
+        }
+    }
+
+    /// The GA parameters.
+    pub fn ga_params(&self) -> GaParams {
+        GaParams {
+            population: self.population,
+            generations: self.generations,
+            elites: self.elites,
+            patience: (self.patience > 0).then_some(self.patience),
+        }
+    }
+
+    /// How a sweep chooses K.
+    pub fn k_select(&self) -> KSelection {
+        self.k_select.unwrap_or(match self.mode {
+            Mode::Faithful => KSelection::Fitness,
+            Mode::Default => KSelection::LogKnee,
+        })
+    }
+
+    /// The K to run for a capture that allows at most `max_k` segments, and a warning when the
+    /// range had to be clipped to it. A K the user fixed is never clipped (the GA reports it).
+    pub fn ks(&self, max_k: usize) -> Result<(Vec<usize>, Option<String>), SettingsError> {
+        self.check()?;
+        clip_ks(self.k, self.k_range(), max_k, self.cut_every_secs())
+    }
+
+    /// The sweep plan for a capture that allows at most `max_k` segments, with the warning of
+    /// [`RunSettings::ks`].
+    pub fn plan(&self, max_k: usize) -> Result<(SweepPlan, Option<String>), SettingsError> {
+        let (ks, warning) = self.ks(max_k)?;
+        Ok((
+            SweepPlan {
+                ks,
+                runs_per_k: self.runs_per_k.max(1),
+                seed: self.seed,
+                select: self.k_select(),
+            },
+            warning,
+        ))
+    }
+}
+
+/// The K to run: `[k]` when fixed, else the range clipped to `max_k` with a warning saying so.
+pub fn clip_ks(
+    k: Option<usize>,
+    (from, to): (usize, usize),
+    max_k: usize,
+    every_secs: f64,
+) -> Result<(Vec<usize>, Option<String>), SettingsError> {
+    if let Some(k) = k {
+        return Ok((vec![k], None));
+    }
+    if from > max_k {
+        return Err(SettingsError::RangeTooLarge {
+            max_k,
+            every_secs,
+            from,
+            to,
+        });
+    }
+    if to > max_k {
+        let warning = format!(
+            "the capture allows at most {max_k} segments, so K is swept over {from}..{max_k}"
+        );
+        return Ok(((from..=max_k).collect(), Some(warning)));
+    }
+    Ok(((from..=to).collect(), None))
+}
+
+/// Parses `A..B` (or `A..=B`), both ends included, `1 <= A <= B`.
+pub fn parse_range(s: &str) -> Result<(usize, usize), String> {
+    let (a, b) = s
+        .split_once("..")
+        .ok_or_else(|| format!("{s:?}: expected A..B, e.g. 5..20"))?;
+    let a: usize = a.trim().parse().map_err(|e| format!("{a:?}: {e}"))?;
+    let b: usize = b
+        .trim()
+        .trim_start_matches('=')
+        .parse()
+        .map_err(|e| format!("{b:?}: {e}"))?;
+    if a == 0 || b < a {
+        return Err(format!("{s:?}: need 1 <= A <= B"));
+    }
+    Ok((a, b))
+}
+
+/// Parses `NAME=WEIGHT`; the name may itself contain `=` (the last one splits).
+pub fn parse_joint_weight(s: &str) -> Result<(String, f64), String> {
+    let (name, w) = s
+        .rsplit_once('=')
+        .ok_or_else(|| format!("{s:?}: expected NAME=WEIGHT"))?;
+    let w: f64 = w.parse().map_err(|e| format!("{w:?}: {e}"))?;
+    Ok((name.to_string(), w))
+}
+
+#[cfg(test)]
+mod tests {
+    use clap::Parser;
+
+    use super::*;
+
+    /// The settings as the command line parses them from `args`.
+    fn parsed(args: &[&str]) -> RunSettings {
+        #[derive(Parser)]
+        struct Wrapper {
+            #[command(flatten)]
+            settings: RunSettings,
+        }
+        let argv = std::iter::once("repertoire").chain(args.iter().copied());
+        Wrapper::parse_from(argv).settings
+    }
+
+    #[test]
+    fn modes_have_the_documented_defaults() {
+        let d = RunSettings::for_mode(Mode::Default);
+        let f = RunSettings::for_mode(Mode::Faithful);
+        assert_eq!((d.k_range(), d.cut_every_secs()), ((2, 20), 0.5));
+        assert_eq!((f.k_range(), f.cut_every_secs()), ((5, 20), 1.0));
+        assert_eq!(d.analysis_params().segment_metric, SegmentMetric::Chamfer);
+        assert!(d.analysis_params().mirror);
+        assert_eq!(d.analysis_params().features.velocity_weight, 0.0);
+        assert!(!d.analysis_params().merge_short_tail);
+        assert_eq!(f.analysis_params().segment_metric, SegmentMetric::Utw);
+        assert!(!f.analysis_params().mirror);
+        assert_eq!(f.analysis_params().features.velocity_weight, 0.01);
+        assert_eq!(f.fitness_template().kmedoids, KMedoidsMethod::Paper);
+        assert_eq!(d.fitness_template().kmedoids, KMedoidsMethod::FasterPam);
+        assert_eq!(
+            d.fitness_template().objective,
+            Objective::FlooredCompression
+        );
+        assert_eq!(d.k_select(), KSelection::LogKnee);
+        assert_eq!(f.k_select(), KSelection::Fitness);
+    }
+
+    #[test]
+    fn the_command_line_defaults_are_the_library_defaults() {
+        assert_eq!(parsed(&[]), RunSettings::for_mode(Mode::Default));
+        assert_eq!(
+            parsed(&["--faithful"]),
+            RunSettings::for_mode(Mode::Faithful)
+        );
+        let s = parsed(&[
+            "--k-range",
+            "3..=9",
+            "--objective",
+            "floored",
+            "--kmedoids",
+            "faster-pam",
+            "--mirror",
+            "false",
+            "--joint-weight",
+            "Hips=2",
+        ]);
+        assert_eq!(s.k_range(), (3, 9));
+        assert_eq!(s.objective, Some(Objective::FlooredCompression));
+        assert_eq!(s.kmedoids, Some(KMedoidsMethod::FasterPam));
+        assert_eq!(s.mirror, Some(false));
+        assert_eq!(s.joint_weights, vec![("Hips".to_string(), 2.0)]);
+    }
+
+    #[test]
+    fn what_the_user_sets_wins_over_the_mode() {
+        let s = RunSettings {
+            segment_distance: Some(SegmentMetric::Utw),
+            mirror: Some(false),
+            velocity_weight: Some(0.5),
+            ..RunSettings::default()
+        };
+        let p = s.analysis_params();
+        assert_eq!(p.segment_metric, SegmentMetric::Utw);
+        assert!(!p.mirror);
+        assert_eq!(p.features.velocity_weight, 0.5);
+        // Resolving twice changes nothing, and a resolved copy prepares the same way.
+        assert_eq!(s.resolved().resolved(), s.resolved());
+        assert_eq!(s.resolved().analysis_params(), p);
+    }
+
+    #[test]
+    fn ranges_are_clipped_to_the_capture_but_a_fixed_k_is_not() {
+        assert_eq!(
+            clip_ks(None, (2, 5), 10, 0.5).unwrap(),
+            (vec![2, 3, 4, 5], None)
+        );
+        let (ks, warning) = clip_ks(None, (2, 20), 4, 0.5).unwrap();
+        assert_eq!(ks, vec![2, 3, 4]);
+        assert!(warning.unwrap().contains("2..4"));
+        assert_eq!(clip_ks(Some(30), (2, 20), 4, 0.5).unwrap().0, vec![30]);
+        assert!(matches!(
+            clip_ks(None, (5, 20), 4, 1.0),
+            Err(SettingsError::RangeTooLarge { max_k: 4, .. })
+        ));
+    }
+
+    #[test]
+    fn bad_settings_are_named() {
+        let mut s = RunSettings {
+            omega: 0.0,
+            ..Default::default()
+        };
+        assert!(s.check().unwrap_err().to_string().contains("w = 0"));
+        s.omega = 0.25;
+        s.k_range = Some((6, 3));
+        assert_eq!(s.check(), Err(SettingsError::KRange(6, 3)));
+        s.k = Some(4);
+        assert_eq!(s.check(), Ok(()));
+        assert!(parse_range("0..3").is_err());
+        assert!(parse_range("5").is_err());
+        assert_eq!(
+            parse_joint_weight("a=b=1.5"),
+            Ok(("a=b".to_string(), 1.5))
+        );
+    }
+}
