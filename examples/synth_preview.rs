@@ -10,7 +10,7 @@ use std::path::{Path, PathBuf};
 
 use anyhow::Context;
 use glam::{DQuat, DVec3};
-use repertoire::motion::euler::euler_from_quat;
+use repertoire::motion::rotation::euler_from_quat;
 use repertoire::motion::synth::{SynthCapture, SynthParams, generate};
 use repertoire::motion::{ChannelKind, Motion};
 

@@ -14,7 +14,7 @@ use repertoire::analysis::{self};
 use repertoire::authoring::build::{self, max_angular_speed};
 use repertoire::authoring::timeline::{Clip, Edit, Timeline};
 use repertoire::authoring::{medoid_sequence, timeline};
-use repertoire::motion::euler::rotation_angle_between;
+use repertoire::motion::rotation::rotation_angle_between;
 use repertoire::motion::{Motion, bvh};
 use repertoire::report::{CaptureInfo, Classification};
 

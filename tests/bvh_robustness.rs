@@ -3,7 +3,7 @@
 //!
 //! `parse` must never panic (each call runs under `catch_unwind`, and a panic fails the test with
 //! its seed and iteration), and every error must name the file. Beyond that, bvh_anim itself must
-//! never have panicked: a `LibraryPanic` means the pre-scan let through something it should not.
+//! never have panicked: a `LibraryPanic` means the validator let through something it should not.
 
 // Test-only code: helpers outside `#[test]` functions may unwrap too.
 #![allow(clippy::unwrap_used)]
@@ -308,7 +308,7 @@ fn fuzz(base: &str, name: &str, seed: u64, iterations: usize) -> Tally {
                 );
                 assert!(
                     !matches!(e, BvhError::LibraryPanic { .. }),
-                    "the pre-scan let bvh_anim panic: seed {seed} iteration {iteration}: {message}\n{}",
+                    "the validator let bvh_anim panic: seed {seed} iteration {iteration}: {message}\n{}",
                     String::from_utf8_lossy(&bytes)
                 );
                 if matches!(e, BvhError::Mismatch { .. }) {

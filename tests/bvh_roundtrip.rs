@@ -6,7 +6,7 @@
 use std::path::{Path, PathBuf};
 
 use glam::DQuat;
-use repertoire::motion::euler::{quat_from_channels, rotation_angle_between};
+use repertoire::motion::rotation::{quat_from_channels, rotation_angle_between};
 use repertoire::motion::{ChannelKind, Motion, bvh};
 
 const CMU: &str = concat!(

@@ -304,7 +304,7 @@ fn mirrored_features_are_the_features_of_the_mirrored_motion() {
     let features = PoseFeatures::extract(&motion, 4, &params).unwrap();
     let claimed = features.mirrored(&motion).unwrap();
     let actual = PoseFeatures::extract(&mirrored_cmu(&motion), 4, &params).unwrap();
-    let angle = |a: DQuat, b: DQuat| repertoire::motion::euler::rotation_angle_between(a, b);
+    let angle = |a: DQuat, b: DQuat| repertoire::motion::rotation::rotation_angle_between(a, b);
     for (a, b) in claimed.rotations.iter().zip(&actual.rotations) {
         assert!(angle(*a, *b) < 1e-9, "{a} vs {b}");
     }
@@ -342,7 +342,7 @@ fn a_left_knee_raise_matches_a_right_one_only_when_mirrored() {
     // Frames (at 30 fps) where the left hip flexes most, and where the right one does (the
     // mirrored left hip is the right hip).
     let flex = |f: &PoseFeatures, t: usize| {
-        repertoire::motion::euler::rotation_angle_between(
+        repertoire::motion::rotation::rotation_angle_between(
             f.rotations[t * c + knee],
             DQuat::IDENTITY,
         )

@@ -14,6 +14,7 @@ use glam::{DQuat, DVec3};
 use serde::{Deserialize, Serialize};
 use thiserror::Error;
 
+use crate::motion::rotation::{rotation_angle_between, split_heading};
 use crate::motion::{Motion, Pose, Skeleton};
 
 /// The body part a joint name denotes, which decides its default weight.
@@ -224,8 +225,7 @@ pub fn find_pelvis(motion: &Motion) -> usize {
     let moves = |j: usize| {
         poses.iter().any(|p| {
             p.translations[j].distance(first.translations[j]) > 1e-6
-                || crate::motion::euler::rotation_angle_between(p.rotations[j], first.rotations[j])
-                    > 1e-6
+                || rotation_angle_between(p.rotations[j], first.rotations[j]) > 1e-6
         })
     };
     let depth = |mut j: usize| {
@@ -276,18 +276,6 @@ pub fn leg_length(skeleton: &Skeleton, pose: &Pose) -> f64 {
     } else {
         1.0
     }
-}
-
-/// Splits a world rotation into heading (about the world up axis, y) and tilt: `q = heading * tilt`.
-pub fn split_heading(q: DQuat) -> (DQuat, DQuat) {
-    let twist = DQuat::from_xyzw(0.0, q.y, 0.0, q.w);
-    let length = twist.length();
-    let heading = if length > 1e-9 {
-        twist / length
-    } else {
-        DQuat::IDENTITY
-    };
-    (heading, heading.conjugate() * q)
 }
 
 /// The features of every analysis frame, stored flat for a fast distance loop.
@@ -429,7 +417,7 @@ impl PoseFeatures {
         let mut pose = 0.0;
         let mut velocity = 0.0;
         for k in 0..c {
-            let angle = crate::motion::euler::rotation_angle_between(ra[k], rb[k]);
+            let angle = rotation_angle_between(ra[k], rb[k]);
             pose += self.weights[k] * angle * angle;
             velocity += self.weights[k] * (va[k] - vb[k]).length_squared();
         }
@@ -656,15 +644,6 @@ mod tests {
                 "{name}"
             );
         }
-    }
-
-    #[test]
-    fn heading_split_removes_only_yaw() {
-        let yaw = DQuat::from_rotation_y(1.2);
-        let tilt = DQuat::from_rotation_x(0.3);
-        let (h, t) = split_heading(yaw * tilt);
-        assert!(crate::motion::euler::rotation_angle_between(h, yaw) < 1e-9);
-        assert!(crate::motion::euler::rotation_angle_between(t, tilt) < 1e-9);
     }
 
     #[test]

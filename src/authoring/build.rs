@@ -20,7 +20,7 @@ use glam::{DQuat, DVec3};
 use thiserror::Error;
 
 use super::timeline::Timeline;
-use crate::analysis::features::split_heading;
+use crate::motion::rotation::split_heading;
 use crate::motion::{Motion, MotionError, Pose};
 
 /// Building failures.
@@ -238,7 +238,7 @@ fn peak_angular_speed(poses: &[Pose], fps: f64) -> f64 {
     let mut peak: f64 = 0.0;
     for w in poses.windows(2) {
         for (a, b) in w[0].rotations.iter().zip(&w[1].rotations) {
-            peak = peak.max(crate::motion::euler::rotation_angle_between(*a, *b) * fps);
+            peak = peak.max(crate::motion::rotation::rotation_angle_between(*a, *b) * fps);
         }
     }
     peak

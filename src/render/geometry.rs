@@ -11,7 +11,7 @@ use glam::camera::rh::proj::directx as webgpu;
 use glam::camera::rh::view;
 use glam::{DQuat, DVec3, Mat4, Vec3, Vec4};
 
-use crate::analysis::features::split_heading;
+use crate::motion::rotation::split_heading;
 use crate::motion::{Motion, Pose, Skeleton};
 
 /// A mesh vertex as the toon shader reads it.

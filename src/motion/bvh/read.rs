@@ -1,290 +1,21 @@
-//! BVH read and write: the file form at the edge of the runtime [`Motion`].
+//! The BVH reader: our validator in front of `bvh_anim`, which reads every number once.
 //!
-//! # Reading
-//! The parse itself is done by the `bvh_anim` 0.4 crate, but that crate is "alpha quality" (see
-//! `shared/STACK.md`): it panics on a second `HIERARCHY`, a nameless `ROOT`/`JOINT` or an `End`
-//! without `Site`, aborts the whole process when a `Frames:` or `CHANNELS` count makes it reserve
-//! too much memory, and silently accepts a `CHANNELS` count that disagrees with the names listed.
-//! So every byte it sees has first passed our own light pre-scan ([`parse`] does both):
-//!
-//! 1. The pre-scan checks UTF-8, the whole hierarchy (one `HIERARCHY`, one `ROOT`, named joints,
-//!    `End Site`, balanced braces, nesting depth at most [`MAX_DEPTH`], at most [`MAX_JOINTS`]
-//!    joints, `CHANNELS` counts that match their names and form a valid set), the `MOTION` header
-//!    (a `Frames:` count, a positive finite `Frame Time:`) and every motion value (numeric, finite,
-//!    and exactly one value per channel on each row).
-//! 2. It then hands `bvh_anim` a sanitised copy in which the `Frames:` count is the number of
-//!    complete rows actually present (so its up-front reservation is bounded by the file's real
-//!    size) and a truncated final row is blanked out. Line numbers are unchanged.
-//! 3. The call runs inside [`std::panic::catch_unwind`] as a last defence.
-//! 4. Its result is cross-checked against the pre-scan (joints, parents, channels, offsets, frame
-//!    count, frame time, the first and last rows); any disagreement is an error, never a guess.
-//!
-//! `bvh_anim` stores numbers as `f32`. They are widened to `f64` through their shortest decimal
-//! form, which gives back exactly the file's decimal for values with up to seven significant digits
-//! (every capture we have), and is never further than half an `f32` step from it otherwise.
-//!
-//! # Policy: warnings and errors
-//! - A `Frames:` count that disagrees with the rows present loads the rows present, with a warning.
-//! - A final row with too few values (a file cut short) is dropped with a warning; a short row
-//!   anywhere else is an error.
-//! - Non-numeric, NaN or infinite values, rows with too many values, a zero, negative or non-finite
-//!   frame time, and every structural problem are errors naming the line.
-//!
-//! # Runtime form
-//! Joints are stored depth-first, parents first, in file order. A joint's rotation is the product
-//! of its rotation channels in listed order ([`euler::quat_from_channels`], radians). Position
-//! channels replace the joint's `OFFSET` as its local translation (Bandai files have six channels on
-//! every joint); without them the translation is the `OFFSET`.
-//!
-//! # Writing
-//! [`write()`] is our own exporter (`bvh_anim`'s writes two decimals and wrong frame times): the same
-//! joint names, offsets, channel order and `End Site`s; the frame time in its shortest exact form;
-//! channel values with six decimals, rotations as Euler angles in each joint's own channel order,
-//! in degrees. [`save`] writes to a temporary file beside the target and renames it over the target.
+//! The validator walks the hierarchy and the header and checks the shape of each motion row, but
+//! it computes no offset or motion value; those come from `bvh_anim` alone. See the parent module
+//! for the order of the steps and `docs/bvh-reader.md` for what stays ours and why.
 
 use std::borrow::Cow;
 use std::fmt::Write as _;
-use std::io::{self, Read as _, Write};
+use std::io::Read as _;
 use std::path::Path;
 use std::sync::Arc;
-use std::sync::atomic::{AtomicU64, Ordering};
 
 use glam::DVec3;
-use thiserror::Error;
 
-use super::euler;
-use super::{Axis, Channel, ChannelKind, Joint, Motion, MotionError, Pose, Skeleton};
+use super::{BvhError, Loaded, MAX_DEPTH, MAX_FILE_BYTES, MAX_JOINTS, bvh_tokens, file_label};
+use crate::motion::rotation;
+use crate::motion::{Axis, Channel, ChannelKind, Joint, Motion, Pose, Skeleton};
 
-/// The largest file [`load`] and [`parse`] accept, in bytes (512 MiB).
-pub const MAX_FILE_BYTES: u64 = 512 * 1024 * 1024;
-/// The deepest nesting of `{` blocks the loader accepts.
-pub const MAX_DEPTH: usize = 256;
-/// The most joints (`ROOT` and `JOINT`, not `End Site`) the loader accepts.
-pub const MAX_JOINTS: usize = 10_000;
-
-/// A loaded motion and the problems that were tolerated while loading it.
-#[derive(Clone, Debug)]
-pub struct Loaded {
-    /// The motion in runtime form.
-    pub motion: Motion,
-    /// User-facing sentences naming the file and line of each tolerated problem.
-    pub warnings: Vec<String>,
-}
-
-/// Why a BVH file could not be read or written. Every variant names the file; those about a place
-/// in the file name its 1-based line.
-#[derive(Debug, Error)]
-pub enum BvhError {
-    /// The file could not be read, written or renamed.
-    #[error("{file}: {source}")]
-    Io {
-        /// The file name.
-        file: String,
-        /// The underlying error.
-        source: io::Error,
-    },
-    /// The file is larger than [`MAX_FILE_BYTES`].
-    #[error("{file}: the file has {bytes} bytes, more than the limit of {limit}")]
-    TooLarge {
-        /// The file name.
-        file: String,
-        /// The file's size, or a lower bound on it.
-        bytes: u64,
-        /// The limit.
-        limit: u64,
-    },
-    /// A byte sequence is not valid UTF-8.
-    #[error("{file}:{line}: not UTF-8 text (byte 0x{byte:02X} at column {column})")]
-    NotUtf8 {
-        /// The file name.
-        file: String,
-        /// The line holding the first bad byte.
-        line: usize,
-        /// The 1-based byte column of the bad byte.
-        column: usize,
-        /// The bad byte.
-        byte: u8,
-    },
-    /// The file breaks the BVH grammar.
-    #[error("{file}:{line}: {message}")]
-    Syntax {
-        /// The file name.
-        file: String,
-        /// The line at fault (the last line when the file ends early).
-        line: usize,
-        /// What is wrong, as a sentence fragment.
-        message: String,
-    },
-    /// A `CHANNELS` count disagrees with the channel names listed after it.
-    #[error("{file}:{line}: CHANNELS says {declared} but lists {listed} names")]
-    ChannelCount {
-        /// The file name.
-        file: String,
-        /// The `CHANNELS` line.
-        line: usize,
-        /// The count the line gives.
-        declared: usize,
-        /// The number of names it lists.
-        listed: usize,
-    },
-    /// A `CHANNELS` line lists a set the loader cannot interpret.
-    #[error("{file}:{line}: unsupported CHANNELS set: {message}")]
-    BadChannels {
-        /// The file name.
-        file: String,
-        /// The `CHANNELS` line.
-        line: usize,
-        /// What is wrong with the set.
-        message: String,
-    },
-    /// The hierarchy nests deeper than [`MAX_DEPTH`].
-    #[error("{file}:{line}: the hierarchy nests deeper than {limit} levels")]
-    TooDeep {
-        /// The file name.
-        file: String,
-        /// The line of the `{` that went too deep.
-        line: usize,
-        /// The limit.
-        limit: usize,
-    },
-    /// The hierarchy has more than [`MAX_JOINTS`] joints.
-    #[error("{file}:{line}: the hierarchy has more than {limit} joints")]
-    TooManyJoints {
-        /// The file name.
-        file: String,
-        /// The line of the joint over the limit.
-        line: usize,
-        /// The limit.
-        limit: usize,
-    },
-    /// The frame time is not a positive finite number of seconds.
-    #[error("{file}:{line}: Frame Time {value} is not a positive finite number of seconds")]
-    BadFrameTime {
-        /// The file name.
-        file: String,
-        /// The `Frame Time:` line.
-        line: usize,
-        /// The value as written.
-        value: String,
-    },
-    /// A motion value is not a finite number.
-    #[error("{file}:{line}: value {index} `{token}` is not a finite number")]
-    BadValue {
-        /// The file name.
-        file: String,
-        /// The motion line.
-        line: usize,
-        /// The 1-based position of the value on its line.
-        index: usize,
-        /// The value as written (cut to 40 characters).
-        token: String,
-    },
-    /// A motion row has the wrong number of values (and is not a truncated final row).
-    #[error("{file}:{line}: the row has {got} values, the hierarchy declares {expected} channels")]
-    RowLength {
-        /// The file name.
-        file: String,
-        /// The motion line.
-        line: usize,
-        /// The number of values on the line.
-        got: usize,
-        /// The hierarchy's channel count.
-        expected: usize,
-    },
-    /// `bvh_anim` refused the sanitised file.
-    #[error("{file}{}: bvh_anim could not read the file: {message}", line_suffix(*.line))]
-    Library {
-        /// The file name.
-        file: String,
-        /// The line `bvh_anim` blames, when it names one.
-        line: Option<usize>,
-        /// `bvh_anim`'s message.
-        message: String,
-    },
-    /// `bvh_anim` panicked (caught); the pre-scan should have prevented it.
-    #[error("{file}: bvh_anim panicked while reading the file: {message}")]
-    LibraryPanic {
-        /// The file name.
-        file: String,
-        /// The panic message.
-        message: String,
-    },
-    /// `bvh_anim` read something other than the pre-scan found.
-    #[error("{file}{}: bvh_anim and the pre-scan disagree: {message}", line_suffix(*.line))]
-    Mismatch {
-        /// The file name.
-        file: String,
-        /// The line concerned, when one is.
-        line: Option<usize>,
-        /// What differs.
-        message: String,
-    },
-    /// The data read does not form a valid runtime motion.
-    #[error("{file}: {source}")]
-    Motion {
-        /// The file name.
-        file: String,
-        /// The invariant broken.
-        source: MotionError,
-    },
-}
-
-/// `:N` for a line number, nothing for none.
-fn line_suffix(line: Option<usize>) -> String {
-    line.map(|l| format!(":{l}")).unwrap_or_default()
-}
-
-impl BvhError {
-    /// The file name the error names.
-    pub fn file(&self) -> &str {
-        match self {
-            BvhError::Io { file, .. }
-            | BvhError::TooLarge { file, .. }
-            | BvhError::NotUtf8 { file, .. }
-            | BvhError::Syntax { file, .. }
-            | BvhError::ChannelCount { file, .. }
-            | BvhError::BadChannels { file, .. }
-            | BvhError::TooDeep { file, .. }
-            | BvhError::TooManyJoints { file, .. }
-            | BvhError::BadFrameTime { file, .. }
-            | BvhError::BadValue { file, .. }
-            | BvhError::RowLength { file, .. }
-            | BvhError::Library { file, .. }
-            | BvhError::LibraryPanic { file, .. }
-            | BvhError::Mismatch { file, .. }
-            | BvhError::Motion { file, .. } => file,
-        }
-    }
-
-    /// The 1-based line the error is about, when it is about one.
-    pub fn line(&self) -> Option<usize> {
-        match self {
-            BvhError::NotUtf8 { line, .. }
-            | BvhError::Syntax { line, .. }
-            | BvhError::ChannelCount { line, .. }
-            | BvhError::BadChannels { line, .. }
-            | BvhError::TooDeep { line, .. }
-            | BvhError::TooManyJoints { line, .. }
-            | BvhError::BadFrameTime { line, .. }
-            | BvhError::BadValue { line, .. }
-            | BvhError::RowLength { line, .. } => Some(*line),
-            BvhError::Library { line, .. } | BvhError::Mismatch { line, .. } => *line,
-            BvhError::Io { .. }
-            | BvhError::TooLarge { .. }
-            | BvhError::LibraryPanic { .. }
-            | BvhError::Motion { .. } => None,
-        }
-    }
-}
-
-/// The name used for `path` in messages: its file name, or the whole path when it has none.
-fn file_label(path: &Path) -> String {
-    path.file_name()
-        .map(|n| n.to_string_lossy().into_owned())
-        .unwrap_or_else(|| path.display().to_string())
-}
-
-/// Reads and parses a BVH file of at most [`MAX_FILE_BYTES`].
 pub fn load(path: &Path) -> Result<Loaded, BvhError> {
     load_reporting(path, &|_| {})
 }
@@ -345,7 +76,7 @@ pub fn parse_reporting(
     // A byte-order mark would hide the HIERARCHY keyword from bvh_anim; it is not on a line of its
     // own, so removing it keeps line numbers.
     let text = text.strip_prefix('\u{feff}').unwrap_or(text);
-    let scan = prescan(text, source)?;
+    let scan = validate(text, source)?;
     if scan.rows == 0 {
         // A capture with no poses has nothing to classify, play or draw.
         return Err(BvhError::Syntax {
@@ -356,9 +87,9 @@ pub fn parse_reporting(
     }
     progress(0.2);
     let sanitised = sanitise(text, &scan);
-    let bvh = run_bvh_anim(sanitised.as_bytes(), source)?;
+    let bvh = run_bvh_anim(&sanitised, source)?;
     progress(0.8);
-    let motion = convert(&bvh, &scan, source)?;
+    let motion = convert(&bvh, &scan, text, source)?;
     progress(1.0);
     Ok(Loaded {
         motion,
@@ -386,18 +117,21 @@ fn check_utf8<'a>(bytes: &'a [u8], file: &str) -> Result<&'a str, BvhError> {
 }
 
 // ------------------------------------------------------------------------------------------------
-// Pre-scan
+// Validator
 // ------------------------------------------------------------------------------------------------
 
-/// One joint as the pre-scan read it.
+/// One joint as the validator walked it. The offsets are only located (by line), never read:
+/// their values come from `bvh_anim`.
 #[derive(Debug)]
 struct ScanJoint {
     name: String,
     parent: Option<usize>,
     line: usize,
-    offset: Option<DVec3>,
+    /// The line of the joint's `OFFSET`.
+    offset_line: Option<usize>,
     channels: Option<Vec<Channel>>,
-    end_site: Option<DVec3>,
+    /// The line of the `OFFSET` in the joint's `End Site`, when it has one.
+    end_site_line: Option<usize>,
     has_children: bool,
 }
 
@@ -409,19 +143,17 @@ struct LineEdit {
     text: String,
 }
 
-/// What the pre-scan learnt.
+/// What the validator learnt: the structure, the header, and the number of rows.
 #[derive(Debug)]
 struct Scan {
     joints: Vec<ScanJoint>,
     channel_count: usize,
+    /// Our reading of `Frame Time:` (see the module docs of the parent for why it is ours).
     frame_time_secs: f64,
     /// The `Frame Time:` line, 1-based.
     frame_time_line: usize,
     /// Complete rows, the frames that will load.
     rows: usize,
-    /// The first and last complete rows with their lines, for the cross-check.
-    first_row: Option<(usize, Vec<f64>)>,
-    last_row: Option<(usize, Vec<f64>)>,
     edits: Vec<LineEdit>,
     warnings: Vec<String>,
 }
@@ -432,12 +164,6 @@ fn numbered_lines(text: &str) -> impl Iterator<Item = (usize, &str)> {
         let l = l.strip_suffix('\r').unwrap_or(l);
         (i + 1, l)
     })
-}
-
-/// Tokens as `bvh_anim` splits hierarchy and `Frames:` lines: on ASCII whitespace and `:`.
-fn bvh_tokens(line: &str) -> impl Iterator<Item = &str> {
-    line.split(|c: char| c.is_ascii_whitespace() || c == ':')
-        .filter(|t| !t.is_empty())
 }
 
 /// Words separated by ASCII whitespace.
@@ -459,10 +185,53 @@ fn shorten(token: &str) -> String {
 /// pathological digit strings away from bvh_anim's unmaintained float parser (lexical-core 0.4).
 const MAX_NUMBER_CHARS: usize = 64;
 
-/// Parses a number the way the loader accepts it: Rust's `f64` grammar, at most
-/// [`MAX_NUMBER_CHARS`] long, finite, and within `f32` range (bvh_anim stores `f32`).
+/// Whether `token` is spelled as a finite decimal numeral, at most [`MAX_NUMBER_CHARS`] long:
+/// `[+-]? (digits [. digits?] | . digits) ([eE] [+-]? digits)?`. This is the finite part of Rust's
+/// `f64` grammar (it also takes `inf` and `nan`), checked byte by byte without computing the value.
+/// Everything else (words, `nan`, `inf`, a `:` that bvh_anim would split an OFFSET on, a
+/// non-ASCII space that it would split a row on) is refused here, so bvh_anim is only ever handed
+/// rows of numerals whose tokens it splits exactly as we count them.
+fn is_numeral(token: &str) -> bool {
+    let b = token.as_bytes();
+    if b.len() > MAX_NUMBER_CHARS {
+        return false;
+    }
+    let digits = |i: &mut usize| {
+        let start = *i;
+        while *i < b.len() && b[*i].is_ascii_digit() {
+            *i += 1;
+        }
+        *i - start
+    };
+    let mut i = 0;
+    if matches!(b.first(), Some(b'+' | b'-')) {
+        i += 1;
+    }
+    let mut mantissa = digits(&mut i);
+    if b.get(i) == Some(&b'.') {
+        i += 1;
+        mantissa += digits(&mut i);
+    }
+    if mantissa == 0 {
+        return false;
+    }
+    if matches!(b.get(i), Some(b'e' | b'E')) {
+        i += 1;
+        if matches!(b.get(i), Some(b'+' | b'-')) {
+            i += 1;
+        }
+        if digits(&mut i) == 0 {
+            return false;
+        }
+    }
+    i == b.len()
+}
+
+/// Parses a number as the loader accepts it: a numeral ([`is_numeral`]), finite and within `f32`
+/// range (bvh_anim stores `f32`). Only for the values bvh_anim never sees: the `Frame Time:` (it
+/// keeps whole nanoseconds) and a truncated final row, which is dropped but must still be numbers.
 fn finite_number(token: &str) -> Option<f64> {
-    if token.len() > MAX_NUMBER_CHARS {
+    if !is_numeral(token) {
         return None;
     }
     let v: f64 = token.parse().ok()?;
@@ -499,8 +268,8 @@ fn channel_from_name(name: &str) -> Option<Channel> {
     Some(Channel { kind, axis })
 }
 
-/// The pre-scan of the whole text. See the module docs for what it checks.
-fn prescan(text: &str, file: &str) -> Result<Scan, BvhError> {
+/// The validator's walk of the whole text. See the parent module's docs for what it checks.
+fn validate(text: &str, file: &str) -> Result<Scan, BvhError> {
     let syntax = |line: usize, message: String| BvhError::Syntax {
         file: file.to_owned(),
         line,
@@ -602,7 +371,7 @@ fn prescan(text: &str, file: &str) -> Result<Scan, BvhError> {
                     });
                 }
                 if let Some(p) = parent {
-                    if joints[p].end_site.is_some() {
+                    if joints[p].end_site_line.is_some() {
                         return Err(syntax(
                             n,
                             format!(
@@ -617,9 +386,9 @@ fn prescan(text: &str, file: &str) -> Result<Scan, BvhError> {
                     name,
                     parent,
                     line: n,
-                    offset: None,
+                    offset_line: None,
                     channels: None,
-                    end_site: None,
+                    end_site_line: None,
                     has_children: false,
                 });
                 pending = Some(Pending {
@@ -646,7 +415,7 @@ fn prescan(text: &str, file: &str) -> Result<Scan, BvhError> {
                             .into(),
                     ));
                 }
-                if joint.has_children || joint.end_site.is_some() {
+                if joint.has_children || joint.end_site_line.is_some() {
                     return Err(syntax(
                         n,
                         format!(
@@ -687,15 +456,15 @@ fn prescan(text: &str, file: &str) -> Result<Scan, BvhError> {
                     None => return Err(syntax(n, "`}` without a matching `{`".into())),
                     Some(Block::Joint(j)) => {
                         let joint = &joints[j];
-                        if joint.offset.is_none() {
+                        if joint.offset_line.is_none() {
                             return Err(syntax(
                                 n,
                                 format!("{} (line {}) has no OFFSET", joint.name, joint.line),
                             ));
                         }
-                        if !joint.has_children && joint.end_site.is_none() {
+                        if !joint.has_children && joint.end_site_line.is_none() {
                             // bvh_anim misplaces such a joint's parent, so it is refused here
-                            // with a clear message rather than by the cross-check.
+                            // with a clear message rather than by the structural invariant.
                             return Err(syntax(
                                 n,
                                 format!(
@@ -706,7 +475,7 @@ fn prescan(text: &str, file: &str) -> Result<Scan, BvhError> {
                         }
                     }
                     Some(Block::EndSite(j)) => {
-                        if joints[j].end_site.is_none() {
+                        if joints[j].end_site_line.is_none() {
                             return Err(syntax(
                                 n,
                                 format!("the End Site of {} has no OFFSET", joints[j].name),
@@ -726,19 +495,13 @@ fn prescan(text: &str, file: &str) -> Result<Scan, BvhError> {
                         format!("expected `OFFSET x y z`, found `{}`", shorten(line.trim())),
                     ));
                 }
-                let mut v = [0.0; 3];
-                for (slot, tok) in v.iter_mut().zip(&ws[1..]) {
-                    *slot = finite_number(tok).ok_or_else(|| {
-                        syntax(
-                            n,
-                            format!("OFFSET value `{}` is not a finite number", shorten(tok)),
-                        )
-                    })?;
+                // Only the spelling is checked: bvh_anim reads the values.
+                if let Some(tok) = ws[1..].iter().find(|t| !is_numeral(t)) {
+                    return Err(bad_offset(file, n, tok));
                 }
-                let offset = DVec3::from_array(v);
                 match stack.last() {
                     Some(Block::Joint(j)) => {
-                        if joints[*j].offset.replace(offset).is_some() {
+                        if joints[*j].offset_line.replace(n).is_some() {
                             return Err(syntax(
                                 n,
                                 format!("a second OFFSET for {}", joints[*j].name),
@@ -746,7 +509,7 @@ fn prescan(text: &str, file: &str) -> Result<Scan, BvhError> {
                         }
                     }
                     Some(Block::EndSite(j)) => {
-                        if joints[*j].end_site.replace(offset).is_some() {
+                        if joints[*j].end_site_line.replace(n).is_some() {
                             return Err(syntax(n, "a second OFFSET in an End Site".into()));
                         }
                     }
@@ -878,12 +641,9 @@ fn prescan(text: &str, file: &str) -> Result<Scan, BvhError> {
         }
     };
 
-    // Rows.
+    // Rows: their shape only, one numeral per channel. The values are bvh_anim's to read.
     let mut rows = 0usize;
-    let mut first_row = None;
-    let mut last_row: Option<(usize, Vec<f64>)> = None;
     let mut short_row: Option<(usize, usize)> = None;
-    let mut values = Vec::with_capacity(channel_count);
     for (n, l) in lines {
         if let Some((line, got)) = short_row {
             return Err(BvhError::RowLength {
@@ -893,7 +653,7 @@ fn prescan(text: &str, file: &str) -> Result<Scan, BvhError> {
                 expected: channel_count,
             });
         }
-        values.clear();
+        let mut got = 0;
         for (i, tok) in words(l).enumerate() {
             if i >= channel_count {
                 return Err(BvhError::RowLength {
@@ -903,29 +663,24 @@ fn prescan(text: &str, file: &str) -> Result<Scan, BvhError> {
                     expected: channel_count,
                 });
             }
-            let v = finite_number(tok).ok_or_else(|| BvhError::BadValue {
-                file: file.to_owned(),
-                line: n,
-                index: i + 1,
-                token: shorten(tok),
-            })?;
-            values.push(v);
+            if !is_numeral(tok) {
+                return Err(bad_value(file, n, i, tok));
+            }
+            got += 1;
         }
-        if values.len() < channel_count {
-            short_row = Some((n, values.len()));
+        if got < channel_count {
+            // A final row cut short never reaches bvh_anim (it is blanked out), so its values
+            // are read here, once, to refuse the same non-numbers as in any other row.
+            if let Some((i, tok)) = words(l)
+                .enumerate()
+                .find(|(_, t)| finite_number(t).is_none())
+            {
+                return Err(bad_value(file, n, i, tok));
+            }
+            short_row = Some((n, got));
             continue;
         }
         rows += 1;
-        if first_row.is_none() {
-            first_row = Some((n, values.clone()));
-        }
-        match &mut last_row {
-            Some((line, v)) => {
-                *line = n;
-                v.clone_from(&values);
-            }
-            None => last_row = Some((n, values.clone())),
-        }
     }
 
     let mut edits = Vec::new();
@@ -976,8 +731,6 @@ fn prescan(text: &str, file: &str) -> Result<Scan, BvhError> {
         frame_time_secs,
         frame_time_line,
         rows,
-        first_row,
-        last_row,
         edits,
         warnings,
     })
@@ -1029,7 +782,7 @@ fn scan_channels(
             .filter(|c| c.kind == kind)
             .map(|c| c.axis)
             .collect();
-        let distinct = axes.len() != 3 || euler::is_tait_bryan([axes[0], axes[1], axes[2]]);
+        let distinct = axes.len() != 3 || rotation::is_tait_bryan([axes[0], axes[1], axes[2]]);
         if !(axes.is_empty() || axes.len() == 3 && distinct) {
             let what = match kind {
                 ChannelKind::Rotation => "rotation",
@@ -1045,7 +798,7 @@ fn scan_channels(
     Ok(channels)
 }
 
-/// The text handed to bvh_anim: the original with the pre-scan's line edits applied.
+/// The text handed to bvh_anim: the original with the validator's line edits applied.
 fn sanitise<'a>(text: &'a str, scan: &Scan) -> Cow<'a, str> {
     if scan.edits.is_empty() {
         return Cow::Borrowed(text);
@@ -1067,19 +820,102 @@ fn sanitise<'a>(text: &'a str, scan: &Scan) -> Cow<'a, str> {
     Cow::Owned(out)
 }
 
+/// The error for an `OFFSET` value that is not a finite number.
+fn bad_offset(file: &str, line: usize, token: &str) -> BvhError {
+    BvhError::Syntax {
+        file: file.to_owned(),
+        line,
+        message: format!("OFFSET value `{}` is not a finite number", shorten(token)),
+    }
+}
+
+/// The error for the motion value at 0-based position `index` of `line`.
+fn bad_value(file: &str, line: usize, index: usize, token: &str) -> BvhError {
+    BvhError::BadValue {
+        file: file.to_owned(),
+        line,
+        index: index + 1,
+        token: shorten(token),
+    }
+}
+
+/// The text of the 1-based line `n` (for messages about a value bvh_anim read).
+fn line_text(text: &str, n: usize) -> &str {
+    numbered_lines(text)
+        .nth(n.saturating_sub(1))
+        .map_or("", |(_, l)| l)
+}
+
+/// The 1-based line of frame `frame` (0-based): the rows are the non-blank lines after
+/// `Frame Time:`. Only called on the way to an error, so the walk costs nothing on good files.
+fn row_line(text: &str, scan: &Scan, frame: usize) -> usize {
+    numbered_lines(text)
+        .skip(scan.frame_time_line)
+        .filter(|(_, l)| !l.trim_ascii().is_empty())
+        .nth(frame)
+        .map_or(scan.frame_time_line + 1, |(n, _)| n)
+}
+
 // ------------------------------------------------------------------------------------------------
-// bvh_anim and the cross-check
+// bvh_anim, and the motion built from its numbers and our hierarchy
 // ------------------------------------------------------------------------------------------------
 
-/// Runs bvh_anim on pre-scanned bytes, turning its errors and panics into [`BvhError`]s.
-fn run_bvh_anim(bytes: &[u8], file: &str) -> Result<bvh_anim::Bvh, BvhError> {
+/// Runs bvh_anim on the validated text (original line numbers), turning its errors and panics into
+/// [`BvhError`]s.
+fn run_bvh_anim(text: &str, file: &str) -> Result<bvh_anim::Bvh, BvhError> {
+    use bvh_anim::errors::{LoadErrorKind, LoadJointsError, LoadMotionError};
+    /// A bvh_anim error in our terms: a number it could not read, or its own message.
+    enum Refusal {
+        Offset {
+            line: usize,
+            axis: usize,
+        },
+        Value {
+            line: usize,
+            index: usize,
+        },
+        Other {
+            line: Option<usize>,
+            message: String,
+        },
+    }
     // Formatting bvh_anim's error is inside the guard too: its `Display` unwraps.
     let outcome = std::panic::catch_unwind(|| {
-        bvh_anim::from_bytes(bytes).map_err(|e| (e.line().map(|l| l + 1), e.to_string()))
+        bvh_anim::from_bytes(text.as_bytes()).map_err(|e| match e.kind() {
+            // bvh_anim numbers lines from 0.
+            LoadErrorKind::Joints(LoadJointsError::ParseOffsetError { line, axis, .. }) => {
+                Refusal::Offset {
+                    line: line + 1,
+                    axis: to_axis(*axis).index(),
+                }
+            }
+            LoadErrorKind::Motion(LoadMotionError::ParseMotionSection {
+                line,
+                channel_index,
+                ..
+            }) => Refusal::Value {
+                line: line + 1,
+                index: *channel_index,
+            },
+            _ => Refusal::Other {
+                line: e.line().map(|l| l + 1),
+                message: e.to_string(),
+            },
+        })
     });
     match outcome {
         Ok(Ok(bvh)) => Ok(bvh),
-        Ok(Err((line, message))) => Err(BvhError::Library {
+        // Numerals are all it is given, so these two mean lexical-core refused one that Rust's
+        // grammar accepts; the message is the same as for any other bad number.
+        Ok(Err(Refusal::Offset { line, axis })) => {
+            let token = words(line_text(text, line)).nth(axis + 1).unwrap_or("");
+            Err(bad_offset(file, line, token))
+        }
+        Ok(Err(Refusal::Value { line, index })) => {
+            let token = words(line_text(text, line)).nth(index).unwrap_or("");
+            Err(bad_value(file, line, index, token))
+        }
+        Ok(Err(Refusal::Other { line, message })) => Err(BvhError::Library {
             file: file.to_owned(),
             line,
             message,
@@ -1099,18 +935,13 @@ fn run_bvh_anim(bytes: &[u8], file: &str) -> Result<bvh_anim::Bvh, BvhError> {
 }
 
 /// Widens an `f32` through its shortest decimal form, recovering the file's decimal whenever it
-/// had at most seven significant digits.
+/// had at most seven significant digits (`f64::from` would turn `0.1` into `0.10000000149…`).
+/// `docs/bvh-reader.md` measures the difference.
 fn widen(x: f32, buf: &mut String) -> f64 {
     buf.clear();
     // Writing to a String cannot fail.
     let _ = write!(buf, "{x}");
     buf.parse().unwrap_or(f64::from(x))
-}
-
-/// Whether an `f32` read by bvh_anim is the same number as our `f64` reading of the same text.
-fn same_number(ours: f64, theirs: f32) -> bool {
-    (ours - f64::from(theirs)).abs() <= 1e-6 * ours.abs().max(1e-30) + 1e-30
-        || f64::from(ours as f32) == f64::from(theirs)
 }
 
 /// Our axis for bvh_anim's.
@@ -1134,8 +965,34 @@ fn to_channel(ty: bvh_anim::ChannelType) -> Channel {
     }
 }
 
-/// Cross-checks bvh_anim's reading against the pre-scan and builds the runtime motion from it.
-fn convert(bvh: &bvh_anim::Bvh, scan: &Scan, file: &str) -> Result<Motion, BvhError> {
+/// Widens a bvh_anim `OFFSET`, refusing NaN and infinity (an `f32` overflow) on its line.
+fn offset(
+    v: [f32; 3],
+    line: Option<usize>,
+    text: &str,
+    file: &str,
+    buf: &mut String,
+) -> Result<DVec3, BvhError> {
+    let widened = v.map(|x| widen(x, buf));
+    match (widened.iter().position(|x| !x.is_finite()), line) {
+        (None, _) => Ok(DVec3::from_array(widened)),
+        (Some(axis), Some(line)) => {
+            let token = words(line_text(text, line)).nth(axis + 1).unwrap_or("");
+            Err(bad_offset(file, line, token))
+        }
+        // Every OFFSET the validator let through has a line; this is only for completeness.
+        (Some(_), None) => Err(BvhError::Mismatch {
+            file: file.to_owned(),
+            line: None,
+            message: "bvh_anim read an OFFSET the hierarchy walk did not see".into(),
+        }),
+    }
+}
+
+/// Builds the runtime motion from our hierarchy walk and bvh_anim's numbers, after checking the
+/// structural invariant: the same joints with the same parents and channels, numbered in file
+/// order, and one row of `channel_count` values per complete row the validator counted.
+fn convert(bvh: &bvh_anim::Bvh, scan: &Scan, text: &str, file: &str) -> Result<Motion, BvhError> {
     let mismatch = |line: Option<usize>, message: String| BvhError::Mismatch {
         file: file.to_owned(),
         line,
@@ -1147,7 +1004,7 @@ fn convert(bvh: &bvh_anim::Bvh, scan: &Scan, file: &str) -> Result<Motion, BvhEr
         return Err(mismatch(
             None,
             format!(
-                "bvh_anim read {} joints, the pre-scan {}",
+                "bvh_anim read {} joints, the validator {}",
                 theirs.len(),
                 scan.joints.len()
             ),
@@ -1165,7 +1022,7 @@ fn convert(bvh: &bvh_anim::Bvh, scan: &Scan, file: &str) -> Result<Motion, BvhEr
             return Err(mismatch(
                 at,
                 format!(
-                    "joint {i} is `{}` to bvh_anim, `{}` to the pre-scan",
+                    "joint {i} is `{}` to bvh_anim, `{}` to the validator",
                     data.name(),
                     ours.name
                 ),
@@ -1175,7 +1032,7 @@ fn convert(bvh: &bvh_anim::Bvh, scan: &Scan, file: &str) -> Result<Motion, BvhEr
             return Err(mismatch(
                 at,
                 format!(
-                    "joint {} has parent {:?} to bvh_anim, {:?} to the pre-scan",
+                    "joint {} has parent {:?} to bvh_anim, {:?} to the validator",
                     ours.name,
                     data.parent_index(),
                     ours.parent
@@ -1209,41 +1066,26 @@ fn convert(bvh: &bvh_anim::Bvh, scan: &Scan, file: &str) -> Result<Motion, BvhEr
             next_index += 1;
         }
         indices.push(idx);
-        let off = data.offset();
-        let our_offset = ours.offset.unwrap_or(DVec3::ZERO);
-        if !(same_number(our_offset.x, off.x)
-            && same_number(our_offset.y, off.y)
-            && same_number(our_offset.z, off.z))
-        {
-            return Err(mismatch(at, format!("the OFFSET of {} differs", ours.name)));
-        }
-        let end_site = match (data.end_site(), ours.end_site) {
+        let end_site = match (data.end_site(), ours.end_site_line) {
             (None, None) => None,
-            (Some(e), Some(o))
-                if same_number(o.x, e.x) && same_number(o.y, e.y) && same_number(o.z, e.z) =>
-            {
-                Some(DVec3::new(
-                    widen(e.x, &mut buf),
-                    widen(e.y, &mut buf),
-                    widen(e.z, &mut buf),
-                ))
+            (Some(e), Some(line)) => {
+                Some(offset([e.x, e.y, e.z], Some(line), text, file, &mut buf)?)
             }
             _ => {
                 return Err(mismatch(
                     at,
-                    format!("the End Site of {} differs", ours.name),
+                    format!("{} has an End Site to only one reader", ours.name),
                 ));
             }
         };
         joints.push(Joint {
             name: ours.name.clone(),
             parent: ours.parent,
-            offset: DVec3::new(
-                widen(off.x, &mut buf),
-                widen(off.y, &mut buf),
-                widen(off.z, &mut buf),
-            ),
-            channels: their_channels,
+            offset: {
+                let o = data.offset();
+                offset([o.x, o.y, o.z], ours.offset_line, text, file, &mut buf)?
+            },
+            channels: our_channels,
             end_site,
         });
     }
@@ -1251,7 +1093,7 @@ fn convert(bvh: &bvh_anim::Bvh, scan: &Scan, file: &str) -> Result<Motion, BvhEr
         return Err(mismatch(
             None,
             format!(
-                "bvh_anim counts {next_index} channels, the pre-scan {}",
+                "bvh_anim counts {next_index} channels, the validator {}",
                 scan.channel_count
             ),
         ));
@@ -1261,22 +1103,9 @@ fn convert(bvh: &bvh_anim::Bvh, scan: &Scan, file: &str) -> Result<Motion, BvhEr
         return Err(mismatch(
             None,
             format!(
-                "bvh_anim read {} frames, the pre-scan {}",
+                "bvh_anim read {} frames, the validator {}",
                 frames.len(),
                 scan.rows
-            ),
-        ));
-    }
-    let their_time = bvh.frame_time().as_secs_f64();
-    // bvh_anim truncates to whole nanoseconds (and saturates past u64 nanoseconds).
-    if scan.frame_time_secs < 1e9
-        && (their_time - scan.frame_time_secs).abs() > 2e-9 + 1e-12 * scan.frame_time_secs
-    {
-        return Err(mismatch(
-            Some(scan.frame_time_line),
-            format!(
-                "the frame time is {their_time} s to bvh_anim, {} s to the pre-scan",
-                scan.frame_time_secs
             ),
         ));
     }
@@ -1296,18 +1125,11 @@ fn convert(bvh: &bvh_anim::Bvh, scan: &Scan, file: &str) -> Result<Motion, BvhEr
                 format!("frame {f} has {} values in bvh_anim", values.len()),
             ));
         }
-        let probe = match (f == 0, f + 1 == scan.rows) {
-            (true, _) => scan.first_row.as_ref(),
-            (false, true) => scan.last_row.as_ref(),
-            (false, false) => None,
-        };
-        if let Some((line, row)) = probe
-            && !row.iter().zip(values).all(|(&o, &t)| same_number(o, t))
-        {
-            return Err(mismatch(
-                Some(*line),
-                "the values of this row differ".into(),
-            ));
+        // The numerals were checked, so only an f32 overflow (1e39 reads as infinity) is left.
+        if let Some(k) = values.iter().position(|v| !v.is_finite()) {
+            let line = row_line(text, scan, f);
+            let token = words(line_text(text, line)).nth(k).unwrap_or("");
+            return Err(bad_value(file, line, k, token));
         }
         let mut translations = Vec::with_capacity(skeleton.len());
         let mut rotations = Vec::with_capacity(skeleton.len());
@@ -1326,7 +1148,7 @@ fn convert(bvh: &bvh_anim::Bvh, scan: &Scan, file: &str) -> Result<Motion, BvhEr
                 }
             }
             translations.push(translation);
-            rotations.push(euler::quat_from_channels(&axes, &angles));
+            rotations.push(rotation::quat_from_channels(&axes, &angles));
         }
         poses.push(Pose {
             translations,
@@ -1341,225 +1163,12 @@ fn convert(bvh: &bvh_anim::Bvh, scan: &Scan, file: &str) -> Result<Motion, BvhEr
     })
 }
 
-// ------------------------------------------------------------------------------------------------
-// Writing
-// ------------------------------------------------------------------------------------------------
-
-/// An `InvalidInput` error for a motion the writer cannot express.
-fn invalid(message: String) -> io::Error {
-    io::Error::new(io::ErrorKind::InvalidInput, message)
-}
-
-/// Writes `motion` as BVH: the hierarchy (same joint names, offsets, channel order and End Sites)
-/// and the MOTION block with the exact frame time and six-decimal channel values (rotations as
-/// Euler angles in degrees, in each joint's own channel order).
-///
-/// Joints are written in depth-first order of the parent links, which is the motion's own order
-/// whenever it came from [`parse`]. Fails with [`io::ErrorKind::InvalidInput`] when a joint's name
-/// is not one BVH word or its rotation channels are not none or three different axes.
-pub fn write(motion: &Motion, out: &mut impl Write) -> io::Result<()> {
-    let skeleton = motion.skeleton();
-    let joints = skeleton.joints();
-    let mut children: Vec<Vec<usize>> = vec![Vec::new(); joints.len()];
-    let mut depth = vec![0usize; joints.len()];
-    for (i, joint) in joints.iter().enumerate() {
-        if let Some(p) = joint.parent {
-            children[p].push(i);
-            depth[i] = depth[p] + 1;
-        }
-        if bvh_tokens(&joint.name).next().is_none() || joint.name.chars().any(char::is_whitespace) {
-            return Err(invalid(format!(
-                "joint {i}: the name `{}` is not a single BVH word",
-                joint.name
-            )));
-        }
-        let axes = joint.rotation_axes();
-        if !(axes.is_empty()
-            || axes.len() == 3 && euler::is_tait_bryan([axes[0], axes[1], axes[2]]))
-        {
-            return Err(invalid(format!(
-                "joint {} has rotation channels {axes:?}; only none or three different axes can \
-                 be written",
-                joint.name
-            )));
-        }
-    }
-
-    enum Step {
-        Open(usize),
-        Close(usize),
-    }
-    let mut order = Vec::with_capacity(joints.len());
-    let mut text = String::from("HIERARCHY\n");
-    let mut stack = vec![Step::Open(0)];
-    let indent = |text: &mut String, d: usize| text.extend(std::iter::repeat_n('\t', d));
-    while let Some(step) = stack.pop() {
-        match step {
-            Step::Open(i) => {
-                let joint = &joints[i];
-                let d = depth[i];
-                order.push(i);
-                indent(&mut text, d);
-                let keyword = if joint.parent.is_none() {
-                    "ROOT"
-                } else {
-                    "JOINT"
-                };
-                let _ = writeln!(text, "{keyword} {}", joint.name);
-                indent(&mut text, d);
-                text.push_str("{\n");
-                indent(&mut text, d + 1);
-                let o = joint.offset;
-                let _ = writeln!(text, "OFFSET {:.6} {:.6} {:.6}", o.x, o.y, o.z);
-                if !joint.channels.is_empty() {
-                    indent(&mut text, d + 1);
-                    let _ = write!(text, "CHANNELS {}", joint.channels.len());
-                    for c in &joint.channels {
-                        let _ = write!(text, " {}", c.bvh_name());
-                    }
-                    text.push('\n');
-                }
-                stack.push(Step::Close(i));
-                stack.extend(children[i].iter().rev().map(|&c| Step::Open(c)));
-            }
-            Step::Close(i) => {
-                let d = depth[i];
-                if let Some(e) = joints[i].end_site {
-                    indent(&mut text, d + 1);
-                    text.push_str("End Site\n");
-                    indent(&mut text, d + 1);
-                    text.push_str("{\n");
-                    indent(&mut text, d + 2);
-                    let _ = writeln!(text, "OFFSET {:.6} {:.6} {:.6}", e.x, e.y, e.z);
-                    indent(&mut text, d + 1);
-                    text.push_str("}\n");
-                }
-                indent(&mut text, d);
-                text.push_str("}\n");
-            }
-        }
-    }
-    // Rust's `Display` for f64 is the shortest form that parses back to the same number.
-    let _ = write!(
-        text,
-        "MOTION\nFrames: {}\nFrame Time: {}\n",
-        motion.len_frames(),
-        motion.frame_time_secs()
-    );
-    out.write_all(text.as_bytes())?;
-
-    for pose in motion.poses() {
-        text.clear();
-        let mut first = true;
-        for &i in &order {
-            let joint = &joints[i];
-            let axes = joint.rotation_axes();
-            let euler_deg = if axes.len() == 3 {
-                euler::euler_from_quat([axes[0], axes[1], axes[2]], pose.rotations[i])
-                    .map(f64::to_degrees)
-            } else {
-                [0.0; 3]
-            };
-            let mut next_rotation = 0;
-            for c in &joint.channels {
-                let v = match c.kind {
-                    ChannelKind::Position => pose.translations[i][c.axis.index()],
-                    ChannelKind::Rotation => {
-                        let v = euler_deg[next_rotation];
-                        next_rotation += 1;
-                        v
-                    }
-                };
-                if !first {
-                    text.push(' ');
-                }
-                first = false;
-                let start = text.len();
-                let _ = write!(text, "{v:.6}");
-                // A tiny negative value would print as `-0.000000`; write it as plain zero.
-                if &text[start..] == "-0.000000" {
-                    text.replace_range(start..start + 1, "");
-                }
-            }
-        }
-        text.push('\n');
-        out.write_all(text.as_bytes())?;
-    }
-    out.flush()
-}
-
-/// Saves `motion` to `path` atomically: it is written to a temporary file in the same directory,
-/// synced, and renamed over the target, so a failure never leaves a half-written file nor
-/// clobbers an existing one. The temporary file is removed on error.
-pub fn save(motion: &Motion, path: &Path) -> Result<(), BvhError> {
-    static COUNTER: AtomicU64 = AtomicU64::new(0);
-    let file = file_label(path);
-    let io_err = |source| BvhError::Io {
-        file: file.clone(),
-        source,
-    };
-    let Some(name) = path.file_name() else {
-        return Err(io_err(invalid("the path has no file name".into())));
-    };
-    let dir = match path.parent() {
-        Some(d) if !d.as_os_str().is_empty() => d,
-        _ => Path::new("."),
-    };
-    let tmp = dir.join(format!(
-        ".{}.{}.{}.tmp",
-        name.to_string_lossy(),
-        std::process::id(),
-        COUNTER.fetch_add(1, Ordering::Relaxed)
-    ));
-    let handle = std::fs::OpenOptions::new()
-        .write(true)
-        .create_new(true)
-        .open(&tmp)
-        .map_err(io_err)?;
-    let result = (|| {
-        let mut writer = io::BufWriter::new(handle);
-        write(motion, &mut writer)?;
-        let handle = writer
-            .into_inner()
-            .map_err(io::IntoInnerError::into_error)?;
-        handle.sync_all()?;
-        drop(handle);
-        std::fs::rename(&tmp, path)
-    })();
-    result.map_err(|e| {
-        // Best effort: the original error is the one worth reporting.
-        let _ = std::fs::remove_file(&tmp);
-        io_err(e)
-    })
-}
-
 #[cfg(test)]
 mod tests {
-    use super::*;
     use glam::DQuat;
 
-    /// A two-joint file; the comments give the line numbers the tests assert.
-    const SMALL: &str = "HIERARCHY
-ROOT Hips
-{
-\tOFFSET 0 0 0
-\tCHANNELS 6 Xposition Yposition Zposition Zrotation Yrotation Xrotation
-\tJOINT Chest
-\t{
-\t\tOFFSET 0 10 0
-\t\tCHANNELS 3 Zrotation Xrotation Yrotation
-\t\tEnd Site
-\t\t{
-\t\t\tOFFSET 0 5 0
-\t\t}
-\t}
-}
-MOTION
-Frames: 2
-Frame Time: 0.0333333
-1 2 3 10 20 30 40 50 60
-4 5 6 0 0 0 0 0 90
-";
+    use super::super::SMALL;
+    use super::*;
 
     /// `SMALL` with its 1-based line `n` replaced.
     fn with_line(n: usize, text: &str) -> String {
@@ -1587,11 +1196,11 @@ Frame Time: 0.0333333
 
     fn deg(axes: &[Axis], angles: &[f64]) -> DQuat {
         let rad: Vec<f64> = angles.iter().map(|a| a.to_radians()).collect();
-        euler::quat_from_channels(axes, &rad)
+        rotation::quat_from_channels(axes, &rad)
     }
 
     fn close(a: DQuat, b: DQuat) -> bool {
-        euler::rotation_angle_between(a, b) < 1e-9
+        rotation::rotation_angle_between(a, b) < 1e-9
     }
 
     #[test]
@@ -1628,38 +1237,6 @@ Frame Time: 0.0333333
         ));
         let p = &m.poses()[1];
         assert!(close(p.rotations[1], deg(&[Axis::Y], &[90.0])));
-    }
-
-    #[test]
-    fn every_rotation_order_composes_in_listed_order_and_round_trips() {
-        let orders = [
-            [Axis::X, Axis::Y, Axis::Z],
-            [Axis::X, Axis::Z, Axis::Y],
-            [Axis::Y, Axis::X, Axis::Z],
-            [Axis::Y, Axis::Z, Axis::X],
-            [Axis::Z, Axis::X, Axis::Y],
-            [Axis::Z, Axis::Y, Axis::X],
-        ];
-        for order in orders {
-            let names: Vec<String> = order
-                .iter()
-                .map(|a| format!("{}rotation", a.letter()))
-                .collect();
-            let text = with_line(9, &format!("\t\tCHANNELS 3 {}", names.join(" ")));
-            let m = ok(&text).motion;
-            let q = m.poses()[0].rotations[1];
-            assert!(close(q, deg(&order, &[40.0, 50.0, 60.0])), "{order:?}");
-            let mut out = Vec::new();
-            write(&m, &mut out).unwrap();
-            let again = parse(&out, "again.bvh").unwrap().motion;
-            assert_eq!(again.skeleton().joints()[1].rotation_axes(), order);
-            for (a, b) in m.poses().iter().zip(again.poses()) {
-                for j in 0..2 {
-                    assert!(euler::rotation_angle_between(a.rotations[j], b.rotations[j]) < 1e-7);
-                    assert!((a.translations[j] - b.translations[j]).length() < 1e-6);
-                }
-            }
-        }
     }
 
     #[test]
@@ -1714,6 +1291,49 @@ Frame Time: 0.0333333
             q,
             deg(&[Axis::Z, Axis::X, Axis::Y], &[1.2e-05, -35.0, 90.0])
         ));
+    }
+
+    #[test]
+    fn every_spelling_of_a_numeral_reaches_bvh_anim_and_loads() {
+        // Rust's grammar takes these, so the validator passes them on: bvh_anim must read them
+        // too, or the file would be refused where the old loader took it.
+        let text = with_line(20, "4. +5 -.5E+1 0 0 0 0e0 1E-0 90");
+        let motion = ok(&text).motion;
+        let p = &motion.poses()[1];
+        assert_eq!(p.translations[0], DVec3::new(4.0, 5.0, -5.0));
+        assert!(close(
+            p.rotations[1],
+            deg(&[Axis::Z, Axis::X, Axis::Y], &[0.0, 1.0, 90.0])
+        ));
+        for bad in [
+            "4 5 6 0 0 0 0 . 90",
+            "4 5 6 0 0 0 0 1e 90",
+            "4 5 6 0 0 0 0 +-1 90",
+        ] {
+            let e = err(with_line(20, bad));
+            assert!(
+                matches!(
+                    e,
+                    BvhError::BadValue {
+                        line: 20,
+                        index: 8,
+                        ..
+                    }
+                ),
+                "{bad}: {e}"
+            );
+        }
+        // An f32 overflow is caught after bvh_anim has read it, and named as before.
+        let e = err(with_line(20, "4 5 6 0 0 0 0 3.5e38 90"));
+        assert_eq!(
+            e.to_string(),
+            "t.bvh:20: value 8 `3.5e38` is not a finite number"
+        );
+        let e = err(with_line(12, "\t\t\tOFFSET 0 -1e39 0"));
+        assert_eq!(
+            e.to_string(),
+            "t.bvh:12: OFFSET value `-1e39` is not a finite number"
+        );
     }
 
     #[test]
@@ -2001,44 +1621,5 @@ Frame Time: 0.0333333
             e.to_string(),
             "t.bvh:18: Frame Time -1 is not a positive finite number of seconds"
         );
-    }
-
-    #[test]
-    fn writing_keeps_the_file_form() {
-        let m = ok(SMALL).motion;
-        let mut out = Vec::new();
-        write(&m, &mut out).unwrap();
-        let text = String::from_utf8(out).unwrap();
-        assert!(text.contains("Frame Time: 0.0333333\n"), "{text}");
-        assert!(text.contains("Frames: 2\n"));
-        assert!(text.contains("\tJOINT Chest\n"));
-        assert!(text.contains("\t\tCHANNELS 3 Zrotation Xrotation Yrotation\n"));
-        assert!(text.contains("\t\tEnd Site\n\t\t{\n\t\t\tOFFSET 0.000000 5.000000 0.000000\n"));
-        assert!(
-            text.ends_with(
-                "1.000000 2.000000 3.000000 10.000000 20.000000 30.000000 40.000000 50.000000 60.000000\n\
-                 4.000000 5.000000 6.000000 0.000000 0.000000 0.000000 0.000000 0.000000 90.000000\n"
-            ),
-            "{text}"
-        );
-        // A frame time of a second or more is written as it is (bvh_anim gets these wrong).
-        let slow = Motion::new(m.skeleton().clone(), 1.5, m.poses().to_vec()).unwrap();
-        let mut out = Vec::new();
-        write(&slow, &mut out).unwrap();
-        assert_eq!(
-            parse(&out, "slow.bvh").unwrap().motion.frame_time_secs(),
-            1.5
-        );
-    }
-
-    #[test]
-    fn writing_rejects_channel_sets_it_cannot_express() {
-        let m = ok(SMALL).motion;
-        let mut joints = m.skeleton().joints().to_vec();
-        joints[1].channels.truncate(2);
-        let skeleton = Arc::new(Skeleton::new(joints).unwrap());
-        let bad = Motion::new(skeleton, 0.1, m.poses().to_vec()).unwrap();
-        let e = write(&bad, &mut Vec::new()).unwrap_err();
-        assert_eq!(e.kind(), io::ErrorKind::InvalidInput);
     }
 }

@@ -1,11 +1,14 @@
-//! Euler angles in any BVH channel order, to and from quaternions.
+//! Rotations at the edges of the runtime form: Euler angles in any BVH channel order to and from
+//! quaternions, the angle between two rotations, and the split of a rotation into heading and tilt.
 //!
 //! BVH composes a joint's rotation channels in the order they are listed: channels
 //! `Zrotation Xrotation Yrotation` with angles `(a, b, c)` mean `R = Rz(a) * Rx(b) * Ry(c)`, applied
-//! to a vector on the right. The decomposition is Shoemake's (Graphics Gems IV) for Tait-Bryan
-//! orders, with the gimbal-lock case handled so that the angles always reproduce the rotation.
+//! to a vector on the right. That is glam's intrinsic [`EulerRot`] of the same name
+//! (`EulerRot::ZXY`), and [`euler_rot`] maps a channel order to it. The loader accepts the six
+//! Tait-Bryan orders only (three different axes, [`is_tait_bryan`]): no capture we know uses a
+//! repeated axis, and the writer could not express one.
 
-use glam::{DMat3, DQuat};
+use glam::{DMat3, DQuat, DVec3, EulerRot};
 
 use super::Axis;
 
@@ -16,6 +19,11 @@ pub fn axis_rotation(axis: Axis, angle_rad: f64) -> DQuat {
 
 /// The rotation that a list of rotation channels with these angles (radians, file order) means.
 /// Works for any number of axes, repeated or not.
+///
+/// This stays a product of one quaternion per channel rather than glam's
+/// [`DQuat::from_euler`] with [`euler_rot`]: glam's closed form rounds differently. On the shared
+/// captures 599,356 of 907,376 joint rotations differ in their last bits (at most 6.2e-16 rad),
+/// which would change every loaded motion (`docs/bvh-reader.md`).
 pub fn quat_from_channels(axes: &[Axis], angles_rad: &[f64]) -> DQuat {
     axes.iter()
         .zip(angles_rad)
@@ -26,12 +34,33 @@ pub fn quat_from_channels(axes: &[Axis], angles_rad: &[f64]) -> DQuat {
 
 /// Whether three axes are all different (a Tait-Bryan order, as every BVH file uses).
 pub fn is_tait_bryan(order: [Axis; 3]) -> bool {
-    order[0] != order[1] && order[1] != order[2] && order[0] != order[2]
+    euler_rot(order).is_some()
+}
+
+/// glam's intrinsic Euler order for three BVH rotation channels listed in `order`, or `None` for
+/// an order with a repeated axis (which the loader refuses).
+pub fn euler_rot(order: [Axis; 3]) -> Option<EulerRot> {
+    use Axis::{X, Y, Z};
+    Some(match order {
+        [X, Y, Z] => EulerRot::XYZ,
+        [X, Z, Y] => EulerRot::XZY,
+        [Y, X, Z] => EulerRot::YXZ,
+        [Y, Z, X] => EulerRot::YZX,
+        [Z, X, Y] => EulerRot::ZXY,
+        [Z, Y, X] => EulerRot::ZYX,
+        _ => return None,
+    })
 }
 
 /// The angles `(a, b, c)` in radians with `Ri(a) * Rj(b) * Rk(c) == q` for the order `[i, j, k]`,
 /// which must be a Tait-Bryan order (three different axes). The middle angle lies in
 /// `[-pi/2, pi/2]`; at gimbal lock the last angle is zero.
+///
+/// The decomposition is Shoemake's (Graphics Gems IV), with the gimbal-lock case handled so that
+/// the angles always reproduce the rotation. glam's [`DQuat::to_euler`] is the same method but
+/// takes the middle angle from `atan2` rather than `asin` and handles gimbal lock differently: on
+/// the shared captures its angles differ by up to 6.9e-12 degrees, enough to change 58 written
+/// six-decimal values in 11 files, so the exporter keeps this one (`docs/bvh-reader.md`).
 pub fn euler_from_quat(order: [Axis; 3], q: DQuat) -> [f64; 3] {
     debug_assert!(is_tait_bryan(order));
     let m = DMat3::from_quat(q.normalize());
@@ -56,10 +85,22 @@ pub fn euler_from_quat(order: [Axis; 3], q: DQuat) -> [f64; 3] {
 
 /// The angle in radians of the rotation taking `a` to `b` (the geodesic distance on SO(3)).
 /// Computed from the relative rotation's vector part with `atan2`, which stays accurate for tiny
-/// angles where `acos` of the dot product loses half its digits.
+/// angles where `acos` of the dot product (glam's `DQuat::angle_between`) loses half its digits.
 pub fn rotation_angle_between(a: DQuat, b: DQuat) -> f64 {
     let r = a.conjugate() * b;
-    2.0 * glam::DVec3::new(r.x, r.y, r.z).length().atan2(r.w.abs())
+    2.0 * DVec3::new(r.x, r.y, r.z).length().atan2(r.w.abs())
+}
+
+/// Splits a world rotation into heading (about the world up axis, y) and tilt: `q = heading * tilt`.
+pub fn split_heading(q: DQuat) -> (DQuat, DQuat) {
+    let twist = DQuat::from_xyzw(0.0, q.y, 0.0, q.w);
+    let length = twist.length();
+    let heading = if length > 1e-9 {
+        twist / length
+    } else {
+        DQuat::IDENTITY
+    };
+    (heading, heading.conjugate() * q)
 }
 
 #[cfg(test)]
@@ -127,5 +168,32 @@ mod tests {
         for (a, b) in angles.iter().zip(back) {
             assert!((a - b).abs() < 1e-12);
         }
+    }
+
+    #[test]
+    fn glam_orders_mean_the_same_rotations() {
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(11);
+        for order in ORDERS {
+            let rot = euler_rot(order).unwrap();
+            for _ in 0..200 {
+                let [a, b, c]: [f64; 3] = std::array::from_fn(|_| {
+                    rng.random_range(-std::f64::consts::PI..std::f64::consts::PI)
+                });
+                let ours = quat_from_channels(&order, &[a, b, c]);
+                let glams = DQuat::from_euler(rot, a, b, c);
+                assert!(rotation_angle_between(ours, glams) < 1e-12, "{order:?}");
+            }
+        }
+        assert_eq!(euler_rot([Axis::Z, Axis::X, Axis::Z]), None);
+        assert!(!is_tait_bryan([Axis::Y, Axis::Y, Axis::X]));
+    }
+
+    #[test]
+    fn heading_split_removes_only_yaw() {
+        let yaw = DQuat::from_rotation_y(1.2);
+        let tilt = DQuat::from_rotation_x(0.3);
+        let (h, t) = split_heading(yaw * tilt);
+        assert!(rotation_angle_between(h, yaw) < 1e-9);
+        assert!(rotation_angle_between(t, tilt) < 1e-9);
     }
 }

@@ -1,0 +1,116 @@
+//! BVH read and write: the file form at the edge of the runtime [`Motion`](super::Motion).
+//!
+//! # Reading
+//! One parser reads the numbers: the `bvh_anim` 0.4 crate. That crate is "alpha quality" (see
+//! `shared/STACK.md`): it panics on a second `HIERARCHY`, a nameless `ROOT`/`JOINT` or an `End`
+//! without `Site`, aborts the whole process when a `Frames:` or `CHANNELS` count makes it reserve
+//! too much memory, silently accepts a `CHANNELS` count that disagrees with the names listed, and
+//! misreads an `End Site` beside a child joint and a leaf joint without an `End Site`. So every byte
+//! it sees has first passed our own validator ([`parse`] does both, see `read.rs`):
+//!
+//! 1. The validator checks UTF-8, the limits ([`MAX_FILE_BYTES`], [`MAX_DEPTH`], [`MAX_JOINTS`]),
+//!    the whole hierarchy (one `HIERARCHY`, one `ROOT`, named joints, `End Site`, balanced braces,
+//!    an `OFFSET` of three numerals per block, `CHANNELS` counts that match their names and form a
+//!    valid set), the `MOTION` header (a `Frames:` count, a positive finite `Frame Time:`) and the
+//!    shape of every row: exactly one numeral per channel. It reads no motion value: a numeral is
+//!    only checked to be spelled as one.
+//! 2. It hands `bvh_anim` a copy in which the `Frames:` count is the number of complete rows
+//!    actually present (so its up-front reservation is bounded by the file's real size) and a
+//!    truncated final row is blanked out. Line numbers are unchanged.
+//! 3. The call runs inside [`std::panic::catch_unwind`] as a last defence.
+//! 4. The skeleton is built from our own hierarchy walk (names, parents, channels), with the
+//!    offsets and every motion value as `bvh_anim` read them. A cheap structural invariant (the same
+//!    joints, parents and channels, the same row and channel counts) makes any disagreement an
+//!    error, never a misread; a value that `bvh_anim` read as NaN or infinite (an `f32` overflow) is
+//!    an error naming its line.
+//!
+//! `bvh_anim` stores numbers as `f32`. They are widened to `f64` through their shortest decimal
+//! form, which gives back exactly the file's decimal for values with up to seven significant digits
+//! (every capture we have), and is never further than half an `f32` step from it otherwise. The
+//! frame time is our own reading of the header: `bvh_anim` keeps it as whole nanoseconds.
+//! `docs/bvh-reader.md` gives the measured reasons for what stays ours.
+//!
+//! # Policy: warnings and errors
+//! - A `Frames:` count that disagrees with the rows present loads the rows present, with a warning.
+//! - A final row with too few values (a file cut short) is dropped with a warning; a short row
+//!   anywhere else is an error.
+//! - Non-numeric, NaN or infinite values, rows with too many values, a zero, negative or non-finite
+//!   frame time, and every structural problem are errors naming the line.
+//!
+//! # Runtime form
+//! Joints are stored depth-first, parents first, in file order. A joint's rotation is the product
+//! of its rotation channels in listed order ([`rotation::quat_from_channels`](super::rotation::quat_from_channels),
+//! radians). Position channels replace the joint's `OFFSET` as its local translation (Bandai files
+//! have six channels on every joint); without them the translation is the `OFFSET`.
+//!
+//! # Writing
+//! [`write()`] is our own exporter (`bvh_anim`'s writes two decimals and wrong frame times): the same
+//! joint names, offsets, channel order and `End Site`s; the frame time in its shortest exact form;
+//! channel values with six decimals, rotations as Euler angles in each joint's own channel order,
+//! in degrees. [`save`] writes the bytes through [`crate::files::write_atomic`].
+
+mod error;
+mod read;
+mod write;
+
+use std::path::Path;
+
+pub use error::BvhError;
+pub use read::{load, load_reporting, parse, parse_reporting};
+pub use write::{save, write};
+
+use super::Motion;
+
+/// The largest file [`load`] and [`parse`] accept, in bytes (512 MiB).
+pub const MAX_FILE_BYTES: u64 = 512 * 1024 * 1024;
+/// The deepest nesting of `{` blocks the loader accepts.
+pub const MAX_DEPTH: usize = 256;
+/// The most joints (`ROOT` and `JOINT`, not `End Site`) the loader accepts.
+pub const MAX_JOINTS: usize = 10_000;
+
+/// A loaded motion and the problems that were tolerated while loading it.
+#[derive(Clone, Debug)]
+pub struct Loaded {
+    /// The motion in runtime form.
+    pub motion: Motion,
+    /// User-facing sentences naming the file and line of each tolerated problem.
+    pub warnings: Vec<String>,
+}
+
+/// The name used for `path` in messages: its file name, or the whole path when it has none.
+fn file_label(path: &Path) -> String {
+    path.file_name()
+        .map(|n| n.to_string_lossy().into_owned())
+        .unwrap_or_else(|| path.display().to_string())
+}
+
+/// Tokens as `bvh_anim` splits hierarchy and `Frames:` lines: on ASCII whitespace and `:`.
+fn bvh_tokens(line: &str) -> impl Iterator<Item = &str> {
+    line.split(|c: char| c.is_ascii_whitespace() || c == ':')
+        .filter(|t| !t.is_empty())
+}
+
+/// A two-joint file shared by the reader's and the writer's tests; the reader's tests give the
+/// line numbers they assert.
+#[cfg(test)]
+const SMALL: &str = "HIERARCHY
+ROOT Hips
+{
+\tOFFSET 0 0 0
+\tCHANNELS 6 Xposition Yposition Zposition Zrotation Yrotation Xrotation
+\tJOINT Chest
+\t{
+\t\tOFFSET 0 10 0
+\t\tCHANNELS 3 Zrotation Xrotation Yrotation
+\t\tEnd Site
+\t\t{
+\t\t\tOFFSET 0 5 0
+\t\t}
+\t}
+}
+MOTION
+Frames: 2
+Frame Time: 0.0333333
+1 2 3 10 20 30 40 50 60
+4 5 6 0 0 0 0 0 90
+";

@@ -1,0 +1,274 @@
+//! The BVH exporter: our own, because `bvh_anim`'s writes two decimals and wrong frame times.
+
+use std::fmt::Write as _;
+use std::io::{self, Write};
+use std::path::Path;
+
+use super::{BvhError, bvh_tokens, file_label};
+use crate::motion::rotation;
+use crate::motion::{ChannelKind, Motion};
+
+/// An `InvalidInput` error for a motion the writer cannot express.
+fn invalid(message: String) -> io::Error {
+    io::Error::new(io::ErrorKind::InvalidInput, message)
+}
+
+/// Writes `motion` as BVH: the hierarchy (same joint names, offsets, channel order and End Sites)
+/// and the MOTION block with the exact frame time and six-decimal channel values (rotations as
+/// Euler angles in degrees, in each joint's own channel order).
+///
+/// Joints are written in depth-first order of the parent links, which is the motion's own order
+/// whenever it came from [`parse`]. Fails with [`io::ErrorKind::InvalidInput`] when a joint's name
+/// is not one BVH word or its rotation channels are not none or three different axes.
+pub fn write(motion: &Motion, out: &mut impl Write) -> io::Result<()> {
+    let skeleton = motion.skeleton();
+    let joints = skeleton.joints();
+    let mut children: Vec<Vec<usize>> = vec![Vec::new(); joints.len()];
+    let mut depth = vec![0usize; joints.len()];
+    for (i, joint) in joints.iter().enumerate() {
+        if let Some(p) = joint.parent {
+            children[p].push(i);
+            depth[i] = depth[p] + 1;
+        }
+        if bvh_tokens(&joint.name).next().is_none() || joint.name.chars().any(char::is_whitespace) {
+            return Err(invalid(format!(
+                "joint {i}: the name `{}` is not a single BVH word",
+                joint.name
+            )));
+        }
+        let axes = joint.rotation_axes();
+        if !(axes.is_empty()
+            || axes.len() == 3 && rotation::is_tait_bryan([axes[0], axes[1], axes[2]]))
+        {
+            return Err(invalid(format!(
+                "joint {} has rotation channels {axes:?}; only none or three different axes can \
+                 be written",
+                joint.name
+            )));
+        }
+    }
+
+    enum Step {
+        Open(usize),
+        Close(usize),
+    }
+    let mut order = Vec::with_capacity(joints.len());
+    let mut text = String::from("HIERARCHY\n");
+    let mut stack = vec![Step::Open(0)];
+    let indent = |text: &mut String, d: usize| text.extend(std::iter::repeat_n('\t', d));
+    while let Some(step) = stack.pop() {
+        match step {
+            Step::Open(i) => {
+                let joint = &joints[i];
+                let d = depth[i];
+                order.push(i);
+                indent(&mut text, d);
+                let keyword = if joint.parent.is_none() {
+                    "ROOT"
+                } else {
+                    "JOINT"
+                };
+                let _ = writeln!(text, "{keyword} {}", joint.name);
+                indent(&mut text, d);
+                text.push_str("{\n");
+                indent(&mut text, d + 1);
+                let o = joint.offset;
+                let _ = writeln!(text, "OFFSET {:.6} {:.6} {:.6}", o.x, o.y, o.z);
+                if !joint.channels.is_empty() {
+                    indent(&mut text, d + 1);
+                    let _ = write!(text, "CHANNELS {}", joint.channels.len());
+                    for c in &joint.channels {
+                        let _ = write!(text, " {}", c.bvh_name());
+                    }
+                    text.push('\n');
+                }
+                stack.push(Step::Close(i));
+                stack.extend(children[i].iter().rev().map(|&c| Step::Open(c)));
+            }
+            Step::Close(i) => {
+                let d = depth[i];
+                if let Some(e) = joints[i].end_site {
+                    indent(&mut text, d + 1);
+                    text.push_str("End Site\n");
+                    indent(&mut text, d + 1);
+                    text.push_str("{\n");
+                    indent(&mut text, d + 2);
+                    let _ = writeln!(text, "OFFSET {:.6} {:.6} {:.6}", e.x, e.y, e.z);
+                    indent(&mut text, d + 1);
+                    text.push_str("}\n");
+                }
+                indent(&mut text, d);
+                text.push_str("}\n");
+            }
+        }
+    }
+    // Rust's `Display` for f64 is the shortest form that parses back to the same number.
+    let _ = write!(
+        text,
+        "MOTION\nFrames: {}\nFrame Time: {}\n",
+        motion.len_frames(),
+        motion.frame_time_secs()
+    );
+    out.write_all(text.as_bytes())?;
+
+    for pose in motion.poses() {
+        text.clear();
+        let mut first = true;
+        for &i in &order {
+            let joint = &joints[i];
+            let axes = joint.rotation_axes();
+            let euler_deg = if axes.len() == 3 {
+                rotation::euler_from_quat([axes[0], axes[1], axes[2]], pose.rotations[i])
+                    .map(f64::to_degrees)
+            } else {
+                [0.0; 3]
+            };
+            let mut next_rotation = 0;
+            for c in &joint.channels {
+                let v = match c.kind {
+                    ChannelKind::Position => pose.translations[i][c.axis.index()],
+                    ChannelKind::Rotation => {
+                        let v = euler_deg[next_rotation];
+                        next_rotation += 1;
+                        v
+                    }
+                };
+                if !first {
+                    text.push(' ');
+                }
+                first = false;
+                let start = text.len();
+                let _ = write!(text, "{v:.6}");
+                // A tiny negative value would print as `-0.000000`; write it as plain zero.
+                if &text[start..] == "-0.000000" {
+                    text.replace_range(start..start + 1, "");
+                }
+            }
+        }
+        text.push('\n');
+        out.write_all(text.as_bytes())?;
+    }
+    out.flush()
+}
+
+/// Saves `motion` to `path` atomically: it is written to a temporary file in the same directory,
+/// synced, and renamed over the target, so a failure never leaves a half-written file nor
+/// Saves `motion` to `path` atomically through [`crate::files::write_atomic`]: the whole file is
+/// made in memory first, so a motion the writer cannot express never touches the disk, and a
+/// failed write never leaves a half-written file nor clobbers an existing one.
+pub fn save(motion: &Motion, path: &Path) -> Result<(), BvhError> {
+    let io_err = |source| BvhError::Io {
+        file: file_label(path),
+        source,
+    };
+    let mut bytes = Vec::new();
+    write(motion, &mut bytes).map_err(io_err)?;
+    crate::files::write_atomic(path, &bytes).map_err(io_err)
+}
+
+#[cfg(test)]
+mod tests {
+    use std::sync::Arc;
+
+    use glam::DQuat;
+
+    use super::super::{Loaded, SMALL, parse};
+    use super::*;
+    use crate::motion::{Axis, Skeleton};
+
+    /// `SMALL` with its 1-based line `n` replaced.
+    fn with_line(n: usize, text: &str) -> String {
+        let mut lines: Vec<&str> = SMALL.lines().collect();
+        lines[n - 1] = text;
+        lines.join("\n") + "\n"
+    }
+
+    fn ok(text: &str) -> Loaded {
+        match parse(text.as_bytes(), "t.bvh") {
+            Ok(l) => l,
+            Err(e) => panic!("{e}"),
+        }
+    }
+
+    fn deg(axes: &[Axis], angles: &[f64]) -> DQuat {
+        let rad: Vec<f64> = angles.iter().map(|a| a.to_radians()).collect();
+        rotation::quat_from_channels(axes, &rad)
+    }
+
+    fn close(a: DQuat, b: DQuat) -> bool {
+        rotation::rotation_angle_between(a, b) < 1e-9
+    }
+
+    #[test]
+    fn every_rotation_order_composes_in_listed_order_and_round_trips() {
+        let orders = [
+            [Axis::X, Axis::Y, Axis::Z],
+            [Axis::X, Axis::Z, Axis::Y],
+            [Axis::Y, Axis::X, Axis::Z],
+            [Axis::Y, Axis::Z, Axis::X],
+            [Axis::Z, Axis::X, Axis::Y],
+            [Axis::Z, Axis::Y, Axis::X],
+        ];
+        for order in orders {
+            let names: Vec<String> = order
+                .iter()
+                .map(|a| format!("{}rotation", a.letter()))
+                .collect();
+            let text = with_line(9, &format!("\t\tCHANNELS 3 {}", names.join(" ")));
+            let m = ok(&text).motion;
+            let q = m.poses()[0].rotations[1];
+            assert!(close(q, deg(&order, &[40.0, 50.0, 60.0])), "{order:?}");
+            let mut out = Vec::new();
+            write(&m, &mut out).unwrap();
+            let again = parse(&out, "again.bvh").unwrap().motion;
+            assert_eq!(again.skeleton().joints()[1].rotation_axes(), order);
+            for (a, b) in m.poses().iter().zip(again.poses()) {
+                for j in 0..2 {
+                    assert!(
+                        rotation::rotation_angle_between(a.rotations[j], b.rotations[j]) < 1e-7
+                    );
+                    assert!((a.translations[j] - b.translations[j]).length() < 1e-6);
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn writing_keeps_the_file_form() {
+        let m = ok(SMALL).motion;
+        let mut out = Vec::new();
+        write(&m, &mut out).unwrap();
+        let text = String::from_utf8(out).unwrap();
+        assert!(text.contains("Frame Time: 0.0333333\n"), "{text}");
+        assert!(text.contains("Frames: 2\n"));
+        assert!(text.contains("\tJOINT Chest\n"));
+        assert!(text.contains("\t\tCHANNELS 3 Zrotation Xrotation Yrotation\n"));
+        assert!(text.contains("\t\tEnd Site\n\t\t{\n\t\t\tOFFSET 0.000000 5.000000 0.000000\n"));
+        assert!(
+            text.ends_with(
+                "1.000000 2.000000 3.000000 10.000000 20.000000 30.000000 40.000000 50.000000 60.000000\n\
+                 4.000000 5.000000 6.000000 0.000000 0.000000 0.000000 0.000000 0.000000 90.000000\n"
+            ),
+            "{text}"
+        );
+        // A frame time of a second or more is written as it is (bvh_anim gets these wrong).
+        let slow = Motion::new(m.skeleton().clone(), 1.5, m.poses().to_vec()).unwrap();
+        let mut out = Vec::new();
+        write(&slow, &mut out).unwrap();
+        assert_eq!(
+            parse(&out, "slow.bvh").unwrap().motion.frame_time_secs(),
+            1.5
+        );
+    }
+
+    #[test]
+    fn writing_rejects_channel_sets_it_cannot_express() {
+        let m = ok(SMALL).motion;
+        let mut joints = m.skeleton().joints().to_vec();
+        joints[1].channels.truncate(2);
+        let skeleton = Arc::new(Skeleton::new(joints).unwrap());
+        let bad = Motion::new(skeleton, 0.1, m.poses().to_vec()).unwrap();
+        let e = write(&bad, &mut Vec::new()).unwrap_err();
+        assert_eq!(e.kind(), io::ErrorKind::InvalidInput);
+    }
+}
