@@ -12,7 +12,7 @@ use std::sync::Arc;
 use repertoire::authoring::build::{self, max_angular_speed};
 use repertoire::authoring::timeline::{Clip, Edit, Timeline};
 use repertoire::authoring::{medoid_sequence, timeline};
-use repertoire::motion::euler::rotation_angle_between;
+use repertoire::motion::rotation::rotation_angle_between;
 use repertoire::motion::{Motion, bvh};
 use repertoire::report::Classification;
 use repertoire::run::{self, Capture, Control, RunSettings};
