@@ -5,6 +5,8 @@
 #![cfg(feature = "gui")]
 #![allow(clippy::unwrap_used)] // Integration tests: a failed unwrap is a failed test.
 
+mod common;
+
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
 use std::time::{Duration, Instant};
@@ -13,27 +15,11 @@ use eframe::egui;
 use egui_kittest::Harness;
 use egui_kittest::kittest::Queryable;
 use repertoire::motion::bvh;
-use repertoire::motion::synth::{self, SynthParams};
 use repertoire::ui::app::{Action, ReApp, RunStatus, Startup};
-
-fn temp_dir(name: &str) -> PathBuf {
-    let dir = std::env::temp_dir().join(format!("repertoire-app-{name}-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&dir);
-    std::fs::create_dir_all(&dir).unwrap();
-    dir
-}
 
 /// A 30 s synthetic capture written as BVH.
 fn capture(dir: &Path) -> PathBuf {
-    let c = synth::generate(&SynthParams {
-        seed: 5,
-        fps: 30.0,
-        duration_secs: 30.0,
-    })
-    .unwrap();
-    let path = dir.join("short.bvh");
-    bvh::save(&c.motion, &path).unwrap();
-    path
+    common::synthetic_capture(dir.join("short.bvh"), 5)
 }
 
 fn startup(dir: &Path, capture: PathBuf) -> Startup {
@@ -79,7 +65,8 @@ impl egui::DroppedFile for Dropped {
 
 #[test]
 fn run_fills_gallery_and_plots_and_stop_stops_it() {
-    let dir = temp_dir("run");
+    let tmp = common::scratch("app-run");
+    let dir = tmp.path().to_path_buf();
     let path = capture(&dir);
     let mut harness = headless(startup(&dir, path.clone()));
     step_until(&mut harness, "the capture", |a| a.capture.is_some());
@@ -126,12 +113,13 @@ fn run_fills_gallery_and_plots_and_stop_stops_it() {
     harness.run_steps(2);
     harness.get_by_label("Stopped: showing the best so far");
     drop(harness);
-    std::fs::remove_dir_all(&dir).unwrap();
+    tmp.close().unwrap();
 }
 
 #[test]
 fn a_bad_file_dropped_on_the_window_shows_its_error_and_keeps_the_capture() {
-    let dir = temp_dir("bad");
+    let tmp = common::scratch("app-bad");
+    let dir = tmp.path().to_path_buf();
     let path = capture(&dir);
     let mut harness = headless(startup(&dir, path.clone()));
     step_until(&mut harness, "the capture", |a| a.capture.is_some());
@@ -169,12 +157,13 @@ fn a_bad_file_dropped_on_the_window_shows_its_error_and_keeps_the_capture() {
     harness.run_steps(2);
     assert!(harness.state().message.is_none());
     drop(harness);
-    std::fs::remove_dir_all(&dir).unwrap();
+    tmp.close().unwrap();
 }
 
 #[test]
 fn recent_files_survive_a_restart() {
-    let dir = temp_dir("recent");
+    let tmp = common::scratch("app-recent");
+    let dir = tmp.path().to_path_buf();
     let path = capture(&dir);
     let other = dir.join("other.bvh");
     std::fs::copy(&path, &other).unwrap();
@@ -200,12 +189,13 @@ fn recent_files_survive_a_restart() {
         .collect();
     assert_eq!(recent, ["other.bvh", "short.bvh"]);
     drop(harness);
-    std::fs::remove_dir_all(&dir).unwrap();
+    tmp.close().unwrap();
 }
 
 #[test]
 fn with_wgpu_the_gallery_shows_rendered_strips() {
-    let dir = temp_dir("wgpu");
+    let tmp = common::scratch("app-wgpu");
+    let dir = tmp.path().to_path_buf();
     let path = capture(&dir);
     let mut s = startup(&dir, path);
     s.autorun = true;
@@ -248,7 +238,7 @@ fn with_wgpu_the_gallery_shows_rendered_strips() {
         assert!(found > 200, "class {class}: {found} pixels of its colour");
     }
     drop(harness);
-    std::fs::remove_dir_all(&dir).unwrap();
+    tmp.close().unwrap();
 }
 
 /// Drags from one point to another the way a person does: press, move past the drag threshold,
@@ -280,7 +270,8 @@ fn timeline_classes(app: &ReApp) -> Vec<usize> {
 
 #[test]
 fn classes_drag_onto_the_timeline_reorder_undo_export_and_save_as_a_project() {
-    let dir = temp_dir("author");
+    let tmp = common::scratch("app-author");
+    let dir = tmp.path().to_path_buf();
     let path = capture(&dir);
     let mut s = startup(&dir, path.clone());
     s.autorun = true;
@@ -399,5 +390,5 @@ fn classes_drag_onto_the_timeline_reorder_undo_export_and_save_as_a_project() {
     );
     assert!(missing.state().capture.is_none());
     drop(missing);
-    std::fs::remove_dir_all(&dir).unwrap();
+    tmp.close().unwrap();
 }

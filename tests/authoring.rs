@@ -5,6 +5,8 @@
 
 #![allow(clippy::unwrap_used)] // Integration tests: a failed unwrap is a failed test.
 
+mod common;
+
 use std::path::{Path, PathBuf};
 use std::process::Command;
 
@@ -17,20 +19,6 @@ use repertoire::authoring::{medoid_sequence, timeline};
 use repertoire::motion::euler::rotation_angle_between;
 use repertoire::motion::{Motion, bvh};
 use repertoire::report::{CaptureInfo, Classification};
-
-fn data(rel: &str) -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR")).join(rel)
-}
-
-fn scratch(name: &str) -> PathBuf {
-    let dir = std::env::temp_dir().join(format!(
-        "repertoire-authoring-{name}-{}",
-        std::process::id()
-    ));
-    let _ = std::fs::remove_dir_all(&dir);
-    std::fs::create_dir_all(&dir).unwrap();
-    dir
-}
 
 /// A quick classification of a capture at K = `k` (few generations: the test is about joining,
 /// not about the classes).
@@ -92,11 +80,12 @@ fn max_rotation_error_deg(a: &Motion, b: &Motion) -> f64 {
 
 #[test]
 fn a_capture_exported_as_one_untouched_clip_gives_back_its_channels() {
-    let path = data("../shared/data/cmu86/86_01.bvh");
+    let path = common::shared_data(common::CMU_86_01);
     let source = bvh::load(&path).unwrap().motion;
     let t = untouched_clip(&source);
     let built = build::build(&source, &t).unwrap();
-    let dir = scratch("untouched");
+    let tmp = common::scratch("authoring-untouched");
+    let dir = tmp.path().to_path_buf();
     let out = dir.join("86_01-authored.bvh");
     bvh::save(&built, &out).unwrap();
     let back = bvh::load(&out).unwrap().motion;
@@ -105,7 +94,7 @@ fn a_capture_exported_as_one_untouched_clip_gives_back_its_channels() {
     assert_eq!(back.frame_time_secs(), source.frame_time_secs());
     let error = max_rotation_error_deg(&source, &back);
     assert!(error < 1e-4, "{error} degrees");
-    std::fs::remove_dir_all(&dir).unwrap();
+    tmp.close().unwrap();
 }
 
 /// The largest angular speed across each junction (the blend window and a frame either side)
@@ -137,11 +126,10 @@ fn check_junctions(source: &Motion, c: &Classification, ids: &[usize], blend_sec
 
 #[test]
 fn medoid_sequences_join_without_a_pop() {
-    for (rel, k) in [
-        ("assets/sample.bvh", 6),
-        ("../shared/data/cmu86/86_01.bvh", 5),
+    for (path, k) in [
+        (common::sample(), 6),
+        (common::shared_data(common::CMU_86_01), 5),
     ] {
-        let path = data(rel);
         let source = bvh::load(&path).unwrap().motion;
         let c = classify(&source, &path, k);
         let all: Vec<usize> = (0..c.classes.len()).collect();
@@ -155,8 +143,9 @@ fn medoid_sequences_join_without_a_pop() {
 
 #[test]
 fn the_author_command_writes_the_sequence_and_refuses_bad_input() {
-    let dir = scratch("cli");
-    let capture = data("assets/sample.bvh");
+    let tmp = common::scratch("authoring-cli");
+    let dir = tmp.path().to_path_buf();
+    let capture = common::sample();
     let source = bvh::load(&capture).unwrap().motion;
     let c = classify(&source, &capture, 4);
     let result = dir.join("result.json");
@@ -206,7 +195,7 @@ fn the_author_command_writes_the_sequence_and_refuses_bad_input() {
         .filter(|e| e.file_name().to_string_lossy().ends_with(".tmp"))
         .collect();
     assert!(leftovers.is_empty());
-    std::fs::remove_dir_all(&dir).unwrap();
+    tmp.close().unwrap();
 }
 
 #[test]
@@ -215,10 +204,11 @@ fn authored_files_read_back_in_python_bvh() {
     let python = PathBuf::from(
         std::env::var_os("REPERTOIRE_PYTHON").expect("REPERTOIRE_PYTHON: run with bash .ci/test"),
     );
-    let dir = scratch("python");
-    let script = data("tests/support/compare_bvh.py");
+    let tmp = common::scratch("authoring-python");
+    let dir = tmp.path().to_path_buf();
+    let script = common::root().join("tests/support/compare_bvh.py");
     // The untouched clip against its source, channel by channel.
-    let path = data("../shared/data/cmu86/86_01.bvh");
+    let path = common::shared_data(common::CMU_86_01);
     let source = bvh::load(&path).unwrap().motion;
     let t = untouched_clip(&source);
     let untouched = dir.join("untouched.bvh");
@@ -260,5 +250,5 @@ fn authored_files_read_back_in_python_bvh() {
         authored.skeleton().len()
     );
     assert!((fields[2].parse::<f64>().unwrap() - authored.frame_time_secs()).abs() < 1e-9);
-    std::fs::remove_dir_all(&dir).unwrap();
+    tmp.close().unwrap();
 }

@@ -8,24 +8,18 @@
 // Test-only code: helpers outside `#[test]` functions may unwrap too.
 #![allow(clippy::unwrap_used)]
 
+mod common;
+
 use std::panic::{AssertUnwindSafe, catch_unwind};
 
 use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use repertoire::motion::bvh::{self, BvhError};
 
-const CMU: &str = concat!(
-    env!("CARGO_MANIFEST_DIR"),
-    "/../shared/data/cmu86/86_01.bvh"
-);
-const BANDAI: &str = concat!(
-    env!("CARGO_MANIFEST_DIR"),
-    "/../shared/data/bandai/dataset-1_kick_normal_001.bvh"
-);
-
-/// The header of a real capture and its first `frames` rows, with `Frames:` set to match.
-fn cut(path: &str, frames: usize) -> String {
-    let text = std::fs::read_to_string(path).unwrap();
+/// The header of a real capture (`rel` in the shared data) and its first `frames` rows, with
+/// `Frames:` set to match.
+fn cut(rel: &str, frames: usize) -> String {
+    let text = std::fs::read_to_string(common::shared_data(rel)).unwrap();
     let lines: Vec<&str> = text.lines().collect();
     let motion = lines.iter().position(|l| l.trim() == "MOTION").unwrap();
     let mut out: Vec<String> = lines[..=motion].iter().map(|l| (*l).to_owned()).collect();
@@ -323,8 +317,11 @@ fn fuzz(base: &str, name: &str, seed: u64, iterations: usize) -> Tally {
 
 #[test]
 fn random_damage_never_panics_and_every_error_names_the_file() {
-    for (path, name, seed) in [(CMU, "86_01_cut.bvh", 1u64), (BANDAI, "kick_cut.bvh", 2)] {
-        let base = cut(path, 40);
+    for (rel, name, seed) in [
+        (common::CMU_86_01, "86_01_cut.bvh", 1u64),
+        (common::BANDAI_KICK, "kick_cut.bvh", 2),
+    ] {
+        let base = cut(rel, 40);
         assert_eq!(
             bvh::parse(base.as_bytes(), name)
                 .unwrap()
@@ -340,7 +337,7 @@ fn random_damage_never_panics_and_every_error_names_the_file() {
 }
 
 fn small() -> String {
-    cut(BANDAI, 3)
+    cut(common::BANDAI_KICK, 3)
 }
 
 /// The 1-based number of the first line starting with `prefix`.
@@ -476,7 +473,7 @@ fn non_utf8_is_an_error_naming_its_line() {
 
 #[test]
 fn a_capture_without_frames_is_an_error_naming_its_line() {
-    let text = cut(BANDAI, 0);
+    let text = cut(common::BANDAI_KICK, 0);
     let n = line_starting(&text, "Frame Time");
     let e = expect_err(text.as_bytes());
     assert_eq!(e.line(), Some(n + 1), "{e}");

@@ -3,23 +3,16 @@
 // Test-only code: helpers outside `#[test]` functions may unwrap too.
 #![allow(clippy::unwrap_used)]
 
-use std::path::{Path, PathBuf};
+mod common;
+
+use std::path::Path;
 
 use glam::DQuat;
 use repertoire::motion::euler::{quat_from_channels, rotation_angle_between};
 use repertoire::motion::{ChannelKind, Motion, bvh};
 
-const CMU: &str = concat!(
-    env!("CARGO_MANIFEST_DIR"),
-    "/../shared/data/cmu86/86_01.bvh"
-);
-const BANDAI: &str = concat!(
-    env!("CARGO_MANIFEST_DIR"),
-    "/../shared/data/bandai/dataset-1_kick_normal_001.bvh"
-);
-
 /// The raw numbers of every MOTION row, read independently of the loader.
-fn raw_rows(path: &str) -> Vec<Vec<f64>> {
+fn raw_rows(path: &Path) -> Vec<Vec<f64>> {
     let text = std::fs::read_to_string(path).unwrap();
     let mut lines = text.lines();
     for line in lines.by_ref() {
@@ -80,8 +73,8 @@ fn compare_raw(m: &Motion, raw: &[Vec<f64>]) -> (f64, f64) {
     (rot, pos)
 }
 
-fn round_trip(path: &str, expect_joints: usize) {
-    let loaded = bvh::load(Path::new(path)).unwrap();
+fn round_trip(path: &Path, expect_joints: usize) {
+    let loaded = bvh::load(path).unwrap();
     assert!(loaded.warnings.is_empty(), "{:?}", loaded.warnings);
     let original = loaded.motion;
     assert_eq!(original.skeleton().len(), expect_joints);
@@ -112,9 +105,10 @@ fn round_trip(path: &str, expect_joints: usize) {
     let (raw_rot_orig, raw_pos_orig) = compare_raw(&original, &raw);
     let (raw_rot, raw_pos) = compare_raw(&again, &raw);
     eprintln!(
-        "{path}: loaded vs re-parsed: {rot:.3e} deg, {pos:.3e} units; \
+        "{}: loaded vs re-parsed: {rot:.3e} deg, {pos:.3e} units; \
          raw vs loaded: {raw_rot_orig:.3e} deg, {raw_pos_orig:.3e}; \
-         raw vs exported: {raw_rot:.3e} deg, {raw_pos:.3e} units"
+         raw vs exported: {raw_rot:.3e} deg, {raw_pos:.3e} units",
+        path.display()
     );
     assert!(rot < 1e-4, "rotation error {rot} degrees");
     assert!(pos < 1e-4, "position error {pos}");
@@ -130,25 +124,16 @@ fn round_trip(path: &str, expect_joints: usize) {
 
 #[test]
 fn cmu_86_01_round_trips() {
-    round_trip(CMU, 31);
+    round_trip(&common::shared_data(common::CMU_86_01), 31);
 }
 
 #[test]
 fn bandai_six_channel_file_round_trips() {
-    round_trip(BANDAI, 22);
-}
-
-/// A fresh scratch directory under the target directory.
-fn scratch(name: &str) -> PathBuf {
-    let dir =
-        Path::new(env!("CARGO_TARGET_TMPDIR")).join(format!("bvh-{name}-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&dir);
-    std::fs::create_dir_all(&dir).unwrap();
-    dir
+    round_trip(&common::shared_data(common::BANDAI_KICK), 22);
 }
 
 fn small_motion() -> Motion {
-    let text = std::fs::read_to_string(BANDAI).unwrap();
+    let text = std::fs::read_to_string(common::shared_data(common::BANDAI_KICK)).unwrap();
     let cut: Vec<&str> = text.lines().collect();
     let motion_at = cut.iter().position(|l| l.trim() == "MOTION").unwrap();
     let mut small = cut[..motion_at + 3].join("\n");
@@ -159,7 +144,8 @@ fn small_motion() -> Motion {
 
 #[test]
 fn save_into_a_missing_directory_fails_and_leaves_nothing() {
-    let dir = scratch("missing");
+    let tmp = common::scratch("bvh-missing");
+    let dir = tmp.path().to_path_buf();
     let target = dir.join("no-such-dir").join("out.bvh");
     let err = bvh::save(&small_motion(), &target).unwrap_err();
     assert!(err.to_string().contains("out.bvh"), "{err}");
@@ -169,7 +155,8 @@ fn save_into_a_missing_directory_fails_and_leaves_nothing() {
 
 #[test]
 fn save_replaces_an_existing_file_atomically() {
-    let dir = scratch("replace");
+    let tmp = common::scratch("bvh-replace");
+    let dir = tmp.path().to_path_buf();
     let target = dir.join("out.bvh");
     std::fs::write(&target, "old contents").unwrap();
     let motion = small_motion();
@@ -187,7 +174,8 @@ fn save_replaces_an_existing_file_atomically() {
 
 #[test]
 fn save_to_a_directory_path_fails_without_clobbering() {
-    let dir = scratch("dirtarget");
+    let tmp = common::scratch("bvh-dirtarget");
+    let dir = tmp.path().to_path_buf();
     let target = dir.join("taken");
     std::fs::create_dir(&target).unwrap();
     std::fs::write(target.join("keep.txt"), "keep").unwrap();
@@ -206,7 +194,7 @@ fn save_to_a_directory_path_fails_without_clobbering() {
 
 #[test]
 fn every_shared_capture_loads_without_warnings() {
-    let root = Path::new(concat!(env!("CARGO_MANIFEST_DIR"), "/../shared/data"));
+    let root = common::shared_data_dir();
     let mut count = 0;
     for folder in ["cmu86", "cmu_exercise", "bandai", "unlabelled"] {
         let Ok(entries) = std::fs::read_dir(root.join(folder)) else {

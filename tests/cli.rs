@@ -2,23 +2,15 @@
 
 #![allow(clippy::unwrap_used)] // Integration tests: a failed unwrap is a failed test.
 
-use std::path::{Path, PathBuf};
+mod common;
+
+use std::path::Path;
 use std::process::{Command, Output};
 
 use repertoire::report::Classification;
 
 fn bin() -> Command {
     Command::new(env!("CARGO_BIN_EXE_repertoire"))
-}
-
-fn root() -> &'static Path {
-    Path::new(env!("CARGO_MANIFEST_DIR"))
-}
-
-fn scratch(name: &str) -> PathBuf {
-    let dir = std::env::temp_dir().join(format!("repertoire-cli-{}-{name}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
-    dir
 }
 
 fn run(cmd: &mut Command) -> Output {
@@ -44,9 +36,10 @@ fn classify(capture: &Path, extra: &[&str], json: &Path) -> Classification {
 
 #[test]
 fn classify_writes_the_documented_json() {
-    let dir = scratch("json");
+    let tmp = common::scratch("cli-json");
+    let dir = tmp.path().to_path_buf();
     let json = dir.join("r.json");
-    let capture = root().join("assets/sample.bvh");
+    let capture = common::sample();
     let c = classify(&capture, &["--k", "6", "--generations", "60"], &json);
     let raw: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(&json).unwrap()).unwrap();
@@ -104,20 +97,20 @@ fn classify_writes_the_documented_json() {
             .all(|w| w[1].best_fitness >= w[0].best_fitness)
     );
     assert_eq!(c.history.last().unwrap().best_fitness, c.fitness);
-    std::fs::remove_dir_all(dir).ok();
 }
 
 #[test]
 fn same_seed_same_json_and_eval_scores_it() {
-    let dir = scratch("seed");
-    let capture = root().join("../shared/data/cmu86/86_01.bvh");
+    let tmp = common::scratch("cli-seed");
+    let dir = tmp.path().to_path_buf();
+    let capture = common::shared_data(common::CMU_86_01);
     let args = ["--k", "4", "--generations", "80", "--seed", "7"];
     classify(&capture, &args, &dir.join("a.json"));
     classify(&capture, &args, &dir.join("b.json"));
     let a = std::fs::read(dir.join("a.json")).unwrap();
     assert_eq!(a, std::fs::read(dir.join("b.json")).unwrap());
 
-    let labels = root().join("../shared/data/cmu86/86_01.labels.csv");
+    let labels = common::shared_data("cmu86/86_01.labels.csv");
     let out = run(bin()
         .arg("eval")
         .arg(dir.join("a.json"))
@@ -136,13 +129,13 @@ fn same_seed_same_json_and_eval_scores_it() {
     let table = run(bin().arg("eval").arg(dir.join("a.json")).arg(&labels));
     let text = String::from_utf8_lossy(&table.stdout);
     assert!(text.contains("strict") && text.contains("tolerant") && text.contains("hungarian"));
-    std::fs::remove_dir_all(dir).ok();
 }
 
 #[test]
 fn uniform_baseline_takes_every_cut() {
-    let dir = scratch("baseline");
-    let capture = root().join("../shared/data/cmu_exercise/13_30.bvh");
+    let tmp = common::scratch("cli-baseline");
+    let dir = tmp.path().to_path_buf();
+    let capture = common::shared_data(common::CMU_13_30);
     let args = ["--faithful", "--baseline", "uniform", "--k-range", "5..7"];
     let c = classify(&capture, &args, &dir.join("u.json"));
     // 2465 frames at 120 fps: 20.5 s, cuts every second, so 21 segments.
@@ -170,13 +163,13 @@ fn uniform_baseline_takes_every_cut() {
             .all(|s| s.end_frame - s.start_frame == 60)
     );
     assert_eq!(c.segments[40].end_frame - c.segments[40].start_frame, 65);
-    std::fs::remove_dir_all(dir).ok();
 }
 
 #[test]
 fn modes_echo_their_settings() {
-    let dir = scratch("modes");
-    let capture = root().join("../shared/data/cmu_exercise/13_30.bvh");
+    let tmp = common::scratch("cli-modes");
+    let dir = tmp.path().to_path_buf();
+    let capture = common::shared_data(common::CMU_13_30);
     let short = ["--generations", "20", "--k-range", "5..6"];
     let default = classify(&capture, &short, &dir.join("d.json"));
     let p = &default.params;
@@ -211,13 +204,13 @@ fn modes_echo_their_settings() {
     let r = Classification::load(&dir.join("r.json")).unwrap();
     assert_eq!(r.params["k_range"], serde_json::json!([5, 20]));
     assert_eq!(r.sweep.first().unwrap().k, 5);
-    std::fs::remove_dir_all(dir).ok();
 }
 
 #[test]
 fn reference_engine_gives_the_same_json() {
-    let dir = scratch("engines");
-    let capture = root().join("../shared/data/cmu_exercise/13_30.bvh");
+    let tmp = common::scratch("cli-engines");
+    let dir = tmp.path().to_path_buf();
+    let capture = common::shared_data(common::CMU_13_30);
     let args = ["--k", "5", "--generations", "40", "--analysis-fps", "15"];
     let fast = classify(&capture, &args, &dir.join("fast.json"));
     let mut with_ref: Vec<&str> = args.to_vec();
@@ -228,12 +221,12 @@ fn reference_engine_gives_the_same_json() {
     assert_eq!(fast.fitness.to_bits(), reference.fitness.to_bits());
     assert_eq!(fast.history, reference.history);
     assert_eq!(reference.params["engine"], "reference");
-    std::fs::remove_dir_all(dir).ok();
 }
 
 #[test]
 fn bad_input_gets_a_clear_error() {
-    let dir = scratch("bad");
+    let tmp = common::scratch("cli-bad");
+    let dir = tmp.path().to_path_buf();
     // A file whose CHANNELS line lies about its count.
     let bad = dir.join("broken.bvh");
     std::fs::write(
@@ -254,7 +247,7 @@ fn bad_input_gets_a_clear_error() {
     assert!(String::from_utf8_lossy(&missing.stderr).contains("nope.bvh"));
 
     // K larger than a 20 s capture can hold (one segment per half second in the default mode).
-    let capture = root().join("../shared/data/cmu_exercise/13_30.bvh");
+    let capture = common::shared_data(common::CMU_13_30);
     let out = run(bin()
         .arg("classify")
         .arg(&capture)
@@ -275,12 +268,12 @@ fn bad_input_gets_a_clear_error() {
         .arg(&target));
     assert!(!out.status.success());
     assert!(!target.exists());
-    std::fs::remove_dir_all(dir).ok();
 }
 
 #[test]
 fn synth_writes_a_capture_that_loads_with_its_labels() {
-    let dir = scratch("synth");
+    let tmp = common::scratch("cli-synth");
+    let dir = tmp.path().to_path_buf();
     let out = run(bin()
         .arg("synth")
         .arg(dir.join("s.bvh"))
@@ -292,16 +285,16 @@ fn synth_writes_a_capture_that_loads_with_its_labels() {
     assert_eq!(labels.frames(), loaded.motion.len_frames());
     assert!(labels.num_labels() >= 5);
     assert!(std::fs::metadata(dir.join("s.bvh")).unwrap().len() < 3_000_000);
-    std::fs::remove_dir_all(dir).ok();
 }
 
 #[test]
 fn bundled_sample_is_what_synth_makes() {
-    let dir = scratch("sample");
+    let tmp = common::scratch("cli-sample");
+    let dir = tmp.path().to_path_buf();
     let out = run(bin().arg("synth").arg(dir.join("sample.bvh")));
     assert!(out.status.success());
     let made = std::fs::read(dir.join("sample.bvh")).unwrap();
-    let shipped = std::fs::read(root().join("assets/sample.bvh")).unwrap();
+    let shipped = std::fs::read(common::sample()).unwrap();
     assert!(
         made == shipped,
         "assets/sample.bvh is stale: rerun `repertoire synth assets/sample.bvh`"
@@ -309,7 +302,6 @@ fn bundled_sample_is_what_synth_makes() {
     let made = std::fs::read(dir.join("sample.labels.csv")).unwrap();
     assert_eq!(
         made,
-        std::fs::read(root().join("assets/sample.labels.csv")).unwrap()
+        std::fs::read(common::root().join("assets/sample.labels.csv")).unwrap()
     );
-    std::fs::remove_dir_all(dir).ok();
 }

@@ -4,6 +4,8 @@
 
 #![allow(clippy::unwrap_used)] // Integration tests: a failed unwrap is a failed test.
 
+mod common;
+
 use std::sync::Arc;
 
 use glam::{DQuat, DVec3};
@@ -16,14 +18,8 @@ use repertoire::analysis::sweep;
 use repertoire::analysis::{AnalysisParams, prepare};
 use repertoire::motion::{Motion, Pose, bvh};
 
-fn data(rel: &str) -> std::path::PathBuf {
-    std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
-        .join("../shared/data")
-        .join(rel)
-}
-
 fn load(rel: &str) -> Motion {
-    bvh::load(&data(rel)).expect("load").motion
+    bvh::load(&common::shared_data(rel)).expect("load").motion
 }
 
 fn fitness(k: usize) -> FitnessParams {
@@ -45,7 +41,7 @@ fn short_ga(generations: usize) -> GaParams {
 
 #[test]
 fn fast_engine_equals_reference_engine() {
-    let motion = load("cmu86/86_01.bvh");
+    let motion = load(common::CMU_86_01);
     let mut results = Vec::new();
     for engine in [Engine::Reference, Engine::Fast] {
         let params = AnalysisParams {
@@ -76,7 +72,7 @@ fn fast_engine_equals_reference_engine() {
 
 #[test]
 fn parallel_table_equals_reference_table() {
-    let motion = load("cmu_exercise/13_30.bvh");
+    let motion = load(common::CMU_13_30);
     let features = PoseFeatures::extract(&motion, 4, &FeatureParams::default()).unwrap();
     let a = DistanceTable::build_reference(&features);
     let b = DistanceTable::build_parallel(&features);
@@ -86,7 +82,7 @@ fn parallel_table_equals_reference_table() {
 
 #[test]
 fn single_precision_kernel_matches_the_definition() {
-    let motion = load("cmu86/86_01.bvh");
+    let motion = load(common::CMU_86_01);
     let features = PoseFeatures::extract(&motion, 4, &FeatureParams::default()).unwrap();
     let table = DistanceTable::build_parallel(&features);
     let n = features.frames;
@@ -124,7 +120,7 @@ fn moved(motion: &Motion, yaw: f64, shift: DVec3) -> Motion {
 
 #[test]
 fn distance_ignores_position_and_heading_but_not_height() {
-    let motion = load("cmu_exercise/13_30.bvh");
+    let motion = load(common::CMU_13_30);
     let params = FeatureParams::default();
     let base = DistanceTable::build_parallel(&PoseFeatures::extract(&motion, 8, &params).unwrap());
     let turned = moved(&motion, 2.1, DVec3::new(40.0, 0.0, -25.0));
@@ -163,7 +159,7 @@ fn distance_ignores_position_and_heading_but_not_height() {
 
 #[test]
 fn k_equal_to_the_segment_count_gives_r_1_e_0_f_4() {
-    let motion = load("cmu_exercise/13_30.bvh");
+    let motion = load(common::CMU_13_30);
     let prepared = prepare(&motion, &AnalysisParams::default()).unwrap();
     let n = prepared.problem.cuts.max_segments();
     let mut ga = Ga::new(&prepared.problem, fitness(n), short_ga(3), 1).unwrap();
@@ -177,7 +173,7 @@ fn k_equal_to_the_segment_count_gives_r_1_e_0_f_4() {
 
 #[test]
 fn too_many_classes_is_a_clear_error() {
-    let motion = load("cmu_exercise/13_30.bvh");
+    let motion = load(common::CMU_13_30);
     let prepared = prepare(&motion, &AnalysisParams::default()).unwrap();
     let n = prepared.problem.cuts.max_segments();
     let err = sweep::sweep(
@@ -199,7 +195,7 @@ fn too_many_classes_is_a_clear_error() {
 
 #[test]
 fn same_seed_same_classes_other_seed_other_search() {
-    let motion = load("cmu86/86_01.bvh");
+    let motion = load(common::CMU_86_01);
     let prepared = prepare(&motion, &AnalysisParams::default()).unwrap();
     let run = |seed| {
         let mut ga = Ga::new(&prepared.problem, fitness(6), short_ga(40), seed).unwrap();
@@ -219,7 +215,7 @@ fn same_seed_same_classes_other_seed_other_search() {
 
 #[test]
 fn elitism_never_loses_the_best() {
-    let motion = load("cmu_exercise/13_30.bvh");
+    let motion = load(common::CMU_13_30);
     let prepared = prepare(&motion, &AnalysisParams::default()).unwrap();
     let mut ga = Ga::new(&prepared.problem, fitness(6), short_ga(80), 3).unwrap();
     ga.run(|_| {});
@@ -252,7 +248,7 @@ fn default_mode(engine: Engine) -> AnalysisParams {
 
 #[test]
 fn default_mode_fast_engine_equals_reference_engine() {
-    let motion = load("cmu_exercise/13_30.bvh");
+    let motion = load(common::CMU_13_30);
     let fitness = FitnessParams {
         kmedoids: KMedoidsMethod::FasterPam,
         objective: Objective::FlooredCompression,

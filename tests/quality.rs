@@ -3,10 +3,14 @@
 //! quality issue's targets,
 //! so a change that makes the default mode find worse classes fails here, not only in
 //! `benches/quality.sh`.
+//!
+//! Each test runs whole searches on real captures, which takes minutes: they are ignored by a
+//! plain `cargo test` and run by `.ci/test` (`--include-ignored`).
 
 #![allow(clippy::unwrap_used)] // Integration tests: a failed unwrap is a failed test.
 
-use std::path::{Path, PathBuf};
+mod common;
+
 use std::sync::Arc;
 use std::time::Duration;
 
@@ -17,16 +21,10 @@ use repertoire::motion::bvh;
 use repertoire::report::Classification;
 use repertoire::worker::{Event, Job, run_to_end};
 
-fn data(rel: &str) -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR"))
-        .join("../shared/data")
-        .join(rel)
-}
-
-/// Classifies `../shared/data/{rel}.bvh` with `settings`, as the app's worker does, and scores
+/// Classifies `{rel}.bvh` of the shared data with `settings`, as the app's worker does, and scores
 /// the result against its labels.
 fn classify_and_score(rel: &str, settings: &RunSettings) -> (Arc<Classification>, Scores) {
-    let path = data(&format!("{rel}.bvh"));
+    let path = common::shared_data(&format!("{rel}.bvh"));
     let motion = Arc::new(bvh::load(&path).unwrap().motion);
     let job = Job {
         motion: motion.clone(),
@@ -42,12 +40,13 @@ fn classify_and_score(rel: &str, settings: &RunSettings) -> (Arc<Classification>
     else {
         panic!("the run did not finish: {:?}", events.last());
     };
-    let labels = Labels::load(data(&format!("{rel}.labels.csv"))).unwrap();
+    let labels = Labels::load(common::shared_data(&format!("{rel}.labels.csv"))).unwrap();
     let scores = scoring::score(&c.frame_classes(), &labels, motion.frame_time_secs()).unwrap();
     (c.clone(), scores)
 }
 
 #[test]
+#[ignore = "slow"]
 fn the_default_sweep_finds_the_exercises_of_14_14() {
     // The capture the linear knee of E' got wrong: it chose K = 5, which puts the 3.8 s of
     // jumping jacks in the arm circles' class (strict purity 0.877, tolerant 0.908).
@@ -65,6 +64,7 @@ fn the_default_sweep_finds_the_exercises_of_14_14() {
 }
 
 #[test]
+#[ignore = "slow"]
 fn at_k_labels_the_default_mode_beats_the_paper_on_86_01() {
     // Subject 86's walk, jump, punch and kick, with transitions between them.
     let default = RunSettings {

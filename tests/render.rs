@@ -5,6 +5,8 @@
 #![cfg(feature = "gui")]
 #![allow(clippy::unwrap_used)] // Integration tests: a failed unwrap is a failed test.
 
+mod common;
+
 use std::sync::Arc;
 
 use glam::{DQuat, DVec3, Vec3};
@@ -210,7 +212,8 @@ fn the_class_sheet_has_a_row_per_class_with_its_swatch() {
         }
     }
     // The PNG round trip keeps the picture.
-    let out = std::env::temp_dir().join(format!("repertoire-sheet-{}.png", std::process::id()));
+    let tmp = common::scratch("render-sheet");
+    let out = tmp.path().join("sheet.png");
     gpu::save_png(&picture, &out).unwrap();
     let decoder = png::Decoder::new(std::io::BufReader::new(std::fs::File::open(&out).unwrap()));
     let mut reader = decoder.read_info().unwrap();
@@ -218,16 +221,15 @@ fn the_class_sheet_has_a_row_per_class_with_its_swatch() {
     let info = reader.next_frame(&mut buf).unwrap();
     assert_eq!((info.width, info.height), (picture.width, picture.height));
     assert_eq!(&buf[..info.buffer_size()], &picture.rgba[..]);
-    std::fs::remove_file(&out).unwrap();
+    tmp.close().unwrap();
     let _ = Target::new(&device, 1, 1).unwrap();
     assert!(Target::new(&device, 0, 10).is_err());
 }
 
 #[test]
 fn the_sheet_command_renders_a_saved_classification() {
-    let dir = std::env::temp_dir().join(format!("repertoire-sheet-cli-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&dir);
-    std::fs::create_dir_all(&dir).unwrap();
+    let tmp = common::scratch("render-sheet-cli");
+    let dir = tmp.path().to_path_buf();
     let capture = synth::generate(&synth::SynthParams {
         seed: 6,
         fps: 30.0,
@@ -294,5 +296,5 @@ fn the_sheet_command_renders_a_saved_classification() {
         "{stderr}"
     );
     assert!(!dir.join("no.png").exists());
-    std::fs::remove_dir_all(&dir).unwrap();
+    tmp.close().unwrap();
 }

@@ -4,6 +4,8 @@
 
 #![allow(clippy::unwrap_used)] // Integration tests: a failed unwrap is a failed test.
 
+mod common;
+
 use std::path::{Path, PathBuf};
 use std::process::Command;
 
@@ -16,23 +18,23 @@ fn python() -> PathBuf {
     }
 }
 
-fn round_trip_through_python(rel: &str) {
-    let original = Path::new(env!("CARGO_MANIFEST_DIR")).join(rel);
-    let loaded = bvh::load(&original).unwrap();
-    let dir = std::env::temp_dir().join(format!("repertoire-second-parser-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
-    let exported = dir.join(original.file_name().unwrap());
+/// Exports `original` to a scratch directory of this test's own and compares the two files in
+/// the second parser.
+fn round_trip_through_python(original: &Path) {
+    let rel = original.display();
+    let loaded = bvh::load(original).unwrap();
+    let dir = common::scratch("second-parser");
+    let exported = dir.path().join(original.file_name().unwrap());
     bvh::save(&loaded.motion, &exported).unwrap();
-    let script = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/support/compare_bvh.py");
+    let script = common::root().join("tests/support/compare_bvh.py");
     let out = Command::new(python())
         .arg(&script)
-        .arg(&original)
+        .arg(original)
         .arg(&exported)
         .output()
         .unwrap();
     let stdout = String::from_utf8_lossy(&out.stdout);
     eprintln!("{rel}: {stdout}{}", String::from_utf8_lossy(&out.stderr));
-    std::fs::remove_dir_all(&dir).ok();
     assert!(
         out.status.success(),
         "{rel}: the second parser disagrees:\n{stdout}"
@@ -43,17 +45,17 @@ fn round_trip_through_python(rel: &str) {
 #[test]
 #[ignore = "needs the PyPI `bvh` package: run with `bash .ci/test`"]
 fn cmu_export_reads_back_in_python_bvh() {
-    round_trip_through_python("../shared/data/cmu86/86_01.bvh");
+    round_trip_through_python(&common::shared_data(common::CMU_86_01));
 }
 
 #[test]
 #[ignore = "needs the PyPI `bvh` package: run with `bash .ci/test`"]
 fn bandai_export_reads_back_in_python_bvh() {
-    round_trip_through_python("../shared/data/bandai/dataset-1_kick_normal_001.bvh");
+    round_trip_through_python(&common::shared_data(common::BANDAI_KICK));
 }
 
 #[test]
 #[ignore = "needs the PyPI `bvh` package: run with `bash .ci/test`"]
 fn bundled_sample_reads_back_in_python_bvh() {
-    round_trip_through_python("assets/sample.bvh");
+    round_trip_through_python(&common::sample());
 }

@@ -8,11 +8,11 @@
 #![cfg(feature = "gui")]
 #![allow(clippy::unwrap_used)] // Integration tests: a failed unwrap is a failed test.
 
+mod common;
+
 use std::path::PathBuf;
 use std::process::Command;
 
-use repertoire::motion::bvh;
-use repertoire::motion::synth::{self, SynthParams};
 use repertoire::render::geometry::class_color_srgb;
 
 #[test]
@@ -22,17 +22,9 @@ fn screenshot_shows_the_classes_in_the_real_window() {
         std::env::var_os("DISPLAY").is_some() || std::env::var_os("WAYLAND_DISPLAY").is_some(),
         "no DISPLAY: start Xvfb (see .ci/test)"
     );
-    let dir = std::env::temp_dir().join(format!("repertoire-window-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&dir);
-    std::fs::create_dir_all(&dir).unwrap();
-    let capture = synth::generate(&SynthParams {
-        seed: 4,
-        fps: 30.0,
-        duration_secs: 30.0,
-    })
-    .unwrap();
-    let path = dir.join("window.bvh");
-    bvh::save(&capture.motion, &path).unwrap();
+    let tmp = common::scratch("window");
+    let dir = tmp.path().to_path_buf();
+    let path = common::synthetic_capture(dir.join("window.bvh"), 4);
     let out: PathBuf = dir.join("shot.png");
     let output = Command::new(env!("CARGO_BIN_EXE_repertoire"))
         .arg("--screenshot")
@@ -91,5 +83,5 @@ fn screenshot_shows_the_classes_in_the_real_window() {
         .filter(|&(x, y)| near(pixel(x, y), [240, 237, 231]))
         .count();
     assert!(paper > 20_000, "only {paper} pixels of strip paper");
-    std::fs::remove_dir_all(&dir).unwrap();
+    tmp.close().unwrap();
 }
