@@ -6,16 +6,19 @@
 //!
 //! Data flows left to right through the modules:
 //! - [`motion`]: skeletons, poses, BVH read and write, the synthetic sample capture;
-//! - [`analysis`]: pose features and distances, segment distance, K-medoids, fitness, the GA, the K
-//!   sweep and scoring against labels;
+//! - [`analysis`]: pose features and distances, segment distance, K-medoids, fitness, the GA and the
+//!   K sweep;
 //! - [`authoring`]: the timeline of classes, joining clips into a new motion, projects;
 //! - [`report`]: the versioned JSON form of a classification, shared by the command line and tests;
-//! - [`worker`]: the `ga-worker` thread that streams a run's progress to the app.
+//! - [`worker`]: the `ga-worker` thread that streams a run's progress to the app;
+//! - [`eval`]: scoring a classification against ground-truth labels, apart from the search, which
+//!   never sees them.
 //!
 //! None of these modules touch a window or a GPU: they are pure, seeded and benchmarkable.
 
 pub mod analysis;
 pub mod authoring;
+pub mod eval;
 pub mod files;
 pub mod motion;
 #[cfg(feature = "gui")]

@@ -12,9 +12,9 @@ use repertoire::analysis::fitness::{Engine, FitnessParams, Objective, SegmentMet
 use repertoire::analysis::ga::GaParams;
 use repertoire::analysis::kmedoids::KMedoidsMethod;
 use repertoire::analysis::mode::{Mode, RunSettings, clip_ks};
-use repertoire::analysis::scoring::{self, Labels, Scores};
 use repertoire::analysis::sweep::{self, KSelection, SweepPlan, SweepProgress};
 use repertoire::analysis::{self, AnalysisParams};
+use repertoire::eval::{self, Labels, Scores};
 use repertoire::motion::{bvh, synth};
 use repertoire::report::{CaptureInfo, Classification};
 
@@ -624,7 +624,7 @@ fn eval(args: &EvalArgs) -> Result<()> {
             result.capture.frames
         );
     }
-    let scores = scoring::score(
+    let scores = eval::score(
         &result.frame_classes(),
         &labels,
         result.capture.frame_time_secs,

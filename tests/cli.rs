@@ -281,7 +281,7 @@ fn synth_writes_a_capture_that_loads_with_its_labels() {
     assert!(out.status.success());
     let loaded = repertoire::motion::bvh::load(&dir.join("s.bvh")).unwrap();
     assert!(loaded.warnings.is_empty());
-    let labels = repertoire::analysis::scoring::Labels::load(dir.join("s.labels.csv")).unwrap();
+    let labels = repertoire::eval::Labels::load(dir.join("s.labels.csv")).unwrap();
     assert_eq!(labels.frames(), loaded.motion.len_frames());
     assert!(labels.num_labels() >= 5);
     assert!(std::fs::metadata(dir.join("s.bvh")).unwrap().len() < 3_000_000);

@@ -15,8 +15,8 @@ use std::sync::Arc;
 use std::time::Duration;
 
 use repertoire::analysis::mode::{Mode, RunSettings};
-use repertoire::analysis::scoring::{self, Labels, Scores};
 use repertoire::analysis::sweep::KSelection;
+use repertoire::eval::{self, Labels, Scores};
 use repertoire::motion::bvh;
 use repertoire::report::Classification;
 use repertoire::worker::{Event, Job, run_to_end};
@@ -41,7 +41,7 @@ fn classify_and_score(rel: &str, settings: &RunSettings) -> (Arc<Classification>
         panic!("the run did not finish: {:?}", events.last());
     };
     let labels = Labels::load(common::shared_data(&format!("{rel}.labels.csv"))).unwrap();
-    let scores = scoring::score(&c.frame_classes(), &labels, motion.frame_time_secs()).unwrap();
+    let scores = eval::score(&c.frame_classes(), &labels, motion.frame_time_secs()).unwrap();
     (c.clone(), scores)
 }
 

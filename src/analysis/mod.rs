@@ -3,8 +3,8 @@
 //! The pipeline of sections 3 to 6 of the paper, left to right:
 //! [`features`] (per-frame pose features) → [`distance`] (the pose-distance table) →
 //! [`segments`] (candidate cuts, genomes, Eq. 1) → [`kmedoids`] (Eq. 2) → [`fitness`] (Eqs. 3-5) →
-//! [`ga`] (section 5) → [`sweep`] (the choice of K, section 6), plus [`scoring`] against
-//! ground-truth labels. [`prepare`] runs the first steps for a motion.
+//! [`ga`] (section 5) → [`sweep`] (the choice of K, section 6). [`prepare`] runs the first steps
+//! for a motion. Scoring against ground-truth labels is apart, in [`crate::eval`].
 
 pub mod distance;
 pub mod fasterpam;
@@ -13,7 +13,6 @@ pub mod fitness;
 pub mod ga;
 pub mod kmedoids;
 pub mod mode;
-pub mod scoring;
 pub mod segments;
 pub mod sweep;
 
