@@ -1,7 +1,6 @@
 //! What the app remembers between runs: recent files and the last run settings, as JSON in the
-//! user's config folder (`$REPERTOIRE_CONFIG_DIR`, else `$XDG_CONFIG_HOME/repertoire`, else
-//! `~/.config/repertoire`). Kept apart from runtime state; unknown or missing fields take their
-//! defaults, and an unreadable file is set aside rather than lost.
+//! user's config folder ([`config_dir`]). Kept apart from runtime state; unknown or missing fields
+//! take their defaults, and an unreadable file is set aside rather than lost.
 
 use std::path::{Path, PathBuf};
 
@@ -32,15 +31,17 @@ impl Persisted {
     }
 }
 
-/// The config folder.
+/// The config folder: `$REPERTOIRE_CONFIG_DIR` when set, else the platform's own per-user folder,
+/// `$XDG_CONFIG_HOME/repertoire` or `~/.config/repertoire` on Linux,
+/// `~/Library/Application Support/Repertoire` on macOS and `%APPDATA%\Repertoire\config` on
+/// Windows. `None` when the platform names no home folder.
 pub fn config_dir() -> Option<PathBuf> {
     if let Some(dir) = std::env::var_os("REPERTOIRE_CONFIG_DIR") {
         return Some(PathBuf::from(dir));
     }
-    if let Some(dir) = std::env::var_os("XDG_CONFIG_HOME").filter(|d| !d.is_empty()) {
-        return Some(PathBuf::from(dir).join("repertoire"));
-    }
-    std::env::var_os("HOME").map(|h| PathBuf::from(h).join(".config").join("repertoire"))
+    // No qualifier or organisation: on Linux the folder is the lowercased application name alone,
+    // the folder earlier versions used, so existing settings are found again.
+    directories::ProjectDirs::from("", "", "Repertoire").map(|d| d.config_dir().to_path_buf())
 }
 
 /// The settings file in `dir`.
@@ -89,6 +90,23 @@ pub fn save(dir: &Path, p: &Persisted) -> std::io::Result<()> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[cfg(target_os = "linux")]
+    #[test]
+    fn on_linux_the_config_folder_is_the_xdg_one() {
+        // Only reads the environment: setting variables would race the other tests.
+        let expected = if let Some(dir) = std::env::var_os("REPERTOIRE_CONFIG_DIR") {
+            PathBuf::from(dir)
+        } else {
+            std::env::var_os("XDG_CONFIG_HOME")
+                .map(PathBuf::from)
+                .filter(|d| d.is_absolute())
+                .or_else(|| std::env::var_os("HOME").map(|h| PathBuf::from(h).join(".config")))
+                .unwrap()
+                .join("repertoire")
+        };
+        assert_eq!(config_dir(), Some(expected));
+    }
 
     #[test]
     fn recent_files_survive_a_restart_most_recent_first() {
