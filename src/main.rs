@@ -8,8 +8,8 @@ use anyhow::{Context, Result, bail};
 use clap::{Args, Parser, Subcommand};
 use indicatif::{ProgressBar, ProgressStyle};
 
-use repertoire::analysis::scoring::{self, Labels, Scores};
 use repertoire::analysis::sweep::KSelection;
+use repertoire::eval::{self, Labels, Scores};
 use repertoire::motion::{bvh, synth};
 use repertoire::report::Classification;
 use repertoire::run::{self, Capture, Control, Report, RunSettings};
@@ -323,7 +323,7 @@ fn eval(args: &EvalArgs) -> Result<()> {
             result.capture.frames
         );
     }
-    let scores = scoring::score(
+    let scores = eval::score(
         &result.frame_classes(),
         &labels,
         result.capture.frame_time_secs,

@@ -1,30 +1,27 @@
 //! The default mode's quality on real captures, against their ground-truth labels, with the
-//! settings a user gets when giving no options (seed 1), run by the app's worker. These are the
-//! quality issue's targets,
-//! so a change that makes the default mode find worse classes fails here, not only in
+//! settings a user gets when giving no options (seed 1), run through `run::classify` as the app
+//! and the command line run it. These are the quality issue's targets, so a change that makes the default mode find worse classes fails here, not only in
 //! `benches/quality.sh`.
+//!
+//! Each test runs whole searches on real captures, which takes minutes: they are ignored by a
+//! plain `cargo test` and run by `.ci/test` (`--include-ignored`).
 
 #![allow(clippy::unwrap_used)] // Integration tests: a failed unwrap is a failed test.
 
-use std::path::{Path, PathBuf};
+mod common;
+
 use std::sync::Arc;
 
-use repertoire::analysis::scoring::{self, Labels, Scores};
 use repertoire::analysis::sweep::KSelection;
+use repertoire::eval::{self, Labels, Scores};
 use repertoire::motion::bvh;
 use repertoire::report::Classification;
 use repertoire::run::{self, Capture, Control, Mode, RunSettings};
 
-fn data(rel: &str) -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR"))
-        .join("../shared/data")
-        .join(rel)
-}
-
-/// Classifies `../shared/data/{rel}.bvh` with `settings` through the one entry point the app's
-/// worker and the command line use, and scores the result against its labels.
+/// Classifies `{rel}.bvh` of the shared data with `settings` through the one entry point the
+/// app's worker and the command line use, and scores the result against its labels.
 fn classify_and_score(rel: &str, settings: &RunSettings) -> (Classification, Scores) {
-    let path = data(&format!("{rel}.bvh"));
+    let path = common::shared_data(&format!("{rel}.bvh"));
     let motion = Arc::new(bvh::load(&path).unwrap().motion);
     let captures = [Capture {
         path,
@@ -33,12 +30,13 @@ fn classify_and_score(rel: &str, settings: &RunSettings) -> (Classification, Sco
     let outcome = run::classify(&captures, settings, &mut |_| Control::Continue).unwrap();
     assert!(!outcome.stopped);
     let c = outcome.classification.unwrap();
-    let labels = Labels::load(data(&format!("{rel}.labels.csv"))).unwrap();
-    let scores = scoring::score(&c.frame_classes(), &labels, motion.frame_time_secs()).unwrap();
+    let labels = Labels::load(common::shared_data(&format!("{rel}.labels.csv"))).unwrap();
+    let scores = eval::score(&c.frame_classes(), &labels, motion.frame_time_secs()).unwrap();
     (c, scores)
 }
 
 #[test]
+#[ignore = "slow"]
 fn the_default_sweep_finds_the_exercises_of_14_14() {
     // The capture the linear knee of E' got wrong: it chose K = 5, which puts the 3.8 s of
     // jumping jacks in the arm circles' class (strict purity 0.877, tolerant 0.908).
@@ -56,6 +54,7 @@ fn the_default_sweep_finds_the_exercises_of_14_14() {
 }
 
 #[test]
+#[ignore = "slow"]
 fn at_k_labels_the_default_mode_beats_the_paper_on_86_01() {
     // Subject 86's walk, jump, punch and kick, with transitions between them.
     let default = RunSettings {
