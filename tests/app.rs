@@ -82,31 +82,34 @@ fn run_fills_gallery_and_plots_and_stop_stops_it() {
     let dir = temp_dir("run");
     let path = capture(&dir);
     let mut harness = headless(startup(&dir, path.clone()));
-    step_until(&mut harness, "the capture", |a| a.capture.is_some());
-    harness.state_mut().persisted.run.k = Some(3);
-    harness.state_mut().persisted.run.generations = 100_000;
-    harness.state_mut().persisted.run.patience = 0;
-    harness.state_mut().persisted.run.population = 30;
-    harness.state_mut().persisted.run.elites = 3;
+    step_until(&mut harness, "the capture", |a| a.capture().is_some());
+    harness.state_mut().settings_mut().k = Some(3);
+    harness.state_mut().settings_mut().generations = 100_000;
+    harness.state_mut().settings_mut().patience = 0;
+    harness.state_mut().settings_mut().population = 30;
+    harness.state_mut().settings_mut().elites = 3;
     harness.run_steps(2);
 
     harness.get_by_label("Run").click();
     harness.step();
-    assert!(harness.state().run.is_some(), "Run did not start a worker");
+    assert!(
+        harness.state().run().is_some(),
+        "Run did not start a worker"
+    );
     step_until(&mut harness, "generations and a best", |a| {
-        let r = a.run.as_ref().unwrap();
-        r.history.len() >= 20 && r.live.is_some()
+        let r = a.run().unwrap();
+        r.history().len() >= 20 && r.live().is_some()
     });
     harness.run_steps(2);
     // The gallery lists every class of the live best, and the band's caption counts them.
-    let live = harness.state().run.as_ref().unwrap().live.clone().unwrap();
+    let live = harness.state().run().unwrap().live().cloned().unwrap();
     assert_eq!(live.k, 3);
     for class in 0..3 {
         harness.get_by_label(&format!("Class {class}"));
     }
     harness.get_by_label_contains("segments in 3 classes");
     harness.get_by_label("Fitness per generation (K = 3)");
-    let history = harness.state().run.as_ref().unwrap().history.clone();
+    let history = harness.state().run().unwrap().history().to_vec();
     assert!(
         history
             .windows(2)
@@ -115,12 +118,12 @@ fn run_fills_gallery_and_plots_and_stop_stops_it() {
 
     harness.get_by_label("Stop").click();
     step_until(&mut harness, "the stop", |a| {
-        a.run.as_ref().unwrap().status == RunStatus::Stopped
+        *a.run().unwrap().status() == RunStatus::Stopped
     });
-    let run = harness.state().run.as_ref().unwrap();
-    let result = run.result.clone().unwrap();
+    let run = harness.state().run().unwrap();
+    let result = run.result().cloned().unwrap();
     assert_eq!(result.k, 3);
-    assert!(run.worker.is_none());
+    assert!(!harness.state().has_worker());
     // The result is at least as good as every best shown while running.
     assert!(result.fitness >= live.fitness);
     harness.run_steps(2);
@@ -134,14 +137,8 @@ fn a_bad_file_dropped_on_the_window_shows_its_error_and_keeps_the_capture() {
     let dir = temp_dir("bad");
     let path = capture(&dir);
     let mut harness = headless(startup(&dir, path.clone()));
-    step_until(&mut harness, "the capture", |a| a.capture.is_some());
-    let frames = harness
-        .state()
-        .capture
-        .as_ref()
-        .unwrap()
-        .motion
-        .len_frames();
+    step_until(&mut harness, "the capture", |a| a.capture().is_some());
+    let frames = harness.state().capture().unwrap().motion.len_frames();
 
     let text = std::fs::read_to_string(&path).unwrap();
     let broken = text.replacen("CHANNELS 3 Zrotation", "CHANNELS 3 Wrotation", 1);
@@ -153,21 +150,21 @@ fn a_bad_file_dropped_on_the_window_shows_its_error_and_keeps_the_capture() {
         .dropped_files
         .push(Arc::new(Dropped(bad.clone())));
     step_until(&mut harness, "the error", |a| {
-        a.loading.is_none() && a.message.is_some()
+        !a.is_loading() && a.message().is_some()
     });
-    let message = harness.state().message.clone().unwrap();
+    let message = harness.state().message().cloned().unwrap();
     assert!(message.error);
     assert!(message.text.contains("broken.bvh"), "{}", message.text);
     // The file and the line where it went wrong (the first joint's CHANNELS, line 9).
     assert!(message.text.contains("broken.bvh:9:"), "{}", message.text);
-    let kept = harness.state().capture.as_ref().unwrap();
+    let kept = harness.state().capture().unwrap();
     assert_eq!(kept.path, path);
     assert_eq!(kept.motion.len_frames(), frames);
     harness.run_steps(2);
     harness.get_by_label_contains("broken.bvh");
     harness.get_by_label("Dismiss").click();
     harness.run_steps(2);
-    assert!(harness.state().message.is_none());
+    assert!(harness.state().message().is_none());
     drop(harness);
     std::fs::remove_dir_all(&dir).unwrap();
 }
@@ -180,20 +177,17 @@ fn recent_files_survive_a_restart() {
     std::fs::copy(&path, &other).unwrap();
     {
         let mut harness = headless(startup(&dir, path.clone()));
-        step_until(&mut harness, "the capture", |a| a.capture.is_some());
-        harness
-            .state_mut()
-            .pending
-            .push(Action::Open(other.clone()));
+        step_until(&mut harness, "the capture", |a| a.capture().is_some());
+        harness.state_mut().queue(Action::Open(other.clone()));
         step_until(&mut harness, "the second capture", |a| {
-            a.capture.as_ref().is_some_and(|c| c.path == other)
+            a.capture().is_some_and(|c| c.path == other)
         });
     }
     // A new app with the same config folder remembers both, the last opened first.
     let harness = headless(startup(&dir, path.clone()));
     let recent: Vec<String> = harness
         .state()
-        .persisted
+        .persisted()
         .recent
         .iter()
         .map(|p| p.file_name().unwrap().to_string_lossy().into_owned())
@@ -214,23 +208,21 @@ fn with_wgpu_the_gallery_shows_rendered_strips() {
         .wgpu()
         .build_eframe(move |cc| {
             let mut app = ReApp::new(cc, s);
-            app.persisted.run.k = Some(4);
-            app.persisted.run.generations = 30;
-            app.persisted.run.population = 20;
-            app.persisted.run.elites = 2;
+            app.settings_mut().k = Some(4);
+            app.settings_mut().generations = 30;
+            app.settings_mut().population = 20;
+            app.settings_mut().elites = 2;
             app
         });
     assert!(
-        harness.state().pictures.is_some(),
+        harness.state().pictures().is_some(),
         "no wgpu device in the harness"
     );
     step_until(&mut harness, "the run's end", |a| {
-        a.run
-            .as_ref()
-            .is_some_and(|r| r.status == RunStatus::Finished)
+        a.run().is_some_and(|r| *r.status() == RunStatus::Finished)
     });
     step_until(&mut harness, "the strips", |a| {
-        a.pictures.as_ref().is_some_and(|p| p.idle())
+        a.pictures().is_some_and(|p| p.idle())
     });
     harness.run_steps(2);
     let image = harness.render().unwrap();
@@ -269,9 +261,8 @@ fn drag(harness: &mut Harness<'_, ReApp>, from: egui::Pos2, to: egui::Pos2) {
 }
 
 fn timeline_classes(app: &ReApp) -> Vec<usize> {
-    app.authoring
-        .history
-        .current
+    app.authoring()
+        .timeline()
         .clips
         .iter()
         .map(|c| c.class)
@@ -288,16 +279,14 @@ fn classes_drag_onto_the_timeline_reorder_undo_export_and_save_as_a_project() {
         .with_size(egui::vec2(1280.0, 900.0))
         .build_ui_state(|ui, app: &mut ReApp| app.frame(ui), {
             let mut app = ReApp::headless(s);
-            app.persisted.run.k = Some(3);
-            app.persisted.run.generations = 30;
-            app.persisted.run.population = 20;
-            app.persisted.run.elites = 2;
+            app.settings_mut().k = Some(3);
+            app.settings_mut().generations = 30;
+            app.settings_mut().population = 20;
+            app.settings_mut().elites = 2;
             app
         });
     step_until(&mut harness, "the run's end", |a| {
-        a.run
-            .as_ref()
-            .is_some_and(|r| r.status == RunStatus::Finished)
+        a.run().is_some_and(|r| *r.status() == RunStatus::Finished)
     });
     harness.run_steps(3);
     let result = harness.state().shown().cloned().unwrap();
@@ -312,7 +301,7 @@ fn classes_drag_onto_the_timeline_reorder_undo_export_and_save_as_a_project() {
     drag(&mut harness, strip0, track.center());
     assert_eq!(timeline_classes(harness.state()), [0]);
     assert_eq!(
-        harness.state().authoring.history.current.clips[0].segment,
+        harness.state().authoring().timeline().clips[0].segment,
         medoid(0)
     );
 
@@ -353,51 +342,47 @@ fn classes_drag_onto_the_timeline_reorder_undo_export_and_save_as_a_project() {
     harness.get_by_label("Play timeline").click();
     harness.step();
     assert_eq!(
-        harness.state().playback.as_ref().unwrap().source,
+        harness.state().playback().unwrap().source(),
         repertoire::ui::app::PlaySource::Timeline
     );
     let out = dir.join("authored.bvh");
-    harness
-        .state_mut()
-        .pending
-        .push(Action::ExportBvh(out.clone()));
+    harness.state_mut().queue(Action::ExportBvh(out.clone()));
     harness.step();
     let exported = bvh::load(&out).unwrap().motion;
-    let built = harness.state().authoring.motion().unwrap().clone();
+    let built = harness.state().authoring().motion().unwrap().clone();
     assert_eq!(exported.len_frames(), built.len_frames());
     let project = dir.join("session.repertoire.json");
     harness
         .state_mut()
-        .pending
-        .push(Action::SaveProject(project.clone()));
+        .queue(Action::SaveProject(project.clone()));
     harness.step();
-    let timeline = harness.state().authoring.history.current.clone();
+    let timeline = harness.state().authoring().timeline().clone();
     drop(harness);
 
     // Opening the project restores the classes and the timeline without running the GA.
     let mut again = headless(startup(&dir, project.clone()));
     step_until(&mut again, "the project", |a| {
-        a.capture.is_some() && a.run.is_some()
+        a.capture().is_some() && a.run().is_some()
     });
     again.run_steps(2);
     let app = again.state();
-    assert_eq!(app.authoring.history.current, timeline);
-    let run = app.run.as_ref().unwrap();
-    assert!(run.worker.is_none());
-    assert_eq!(run.result.as_ref().unwrap().segments, result.segments);
+    assert_eq!(*app.authoring().timeline(), timeline);
+    let run = app.run().unwrap();
+    assert!(!app.has_worker());
+    assert_eq!(run.result().unwrap().segments, result.segments);
     again.get_by_label("Class 2");
     drop(again);
 
     // A project whose capture is gone says so and keeps the app as it was.
     std::fs::remove_file(&path).unwrap();
     let mut missing = headless(startup(&dir, project));
-    step_until(&mut missing, "the message", |a| a.message.is_some());
-    let text = missing.state().message.clone().unwrap().text;
+    step_until(&mut missing, "the message", |a| a.message().is_some());
+    let text = missing.state().message().cloned().unwrap().text;
     assert!(
         text.contains("short.bvh") && text.contains("cannot be found"),
         "{text}"
     );
-    assert!(missing.state().capture.is_none());
+    assert!(missing.state().capture().is_none());
     drop(missing);
     std::fs::remove_dir_all(&dir).unwrap();
 }

@@ -1,12 +1,21 @@
 //! The desktop app: eframe with the wgpu renderer.
 //!
-//! [`app`] holds the state and the frame loop, [`panels`] draws it, [`pictures`] renders class
-//! strips and the viewport on eframe's wgpu device, [`settings`] persists recent files and
-//! parameters. The GA runs on the `ga-worker` thread of [`crate::worker`]; the UI only polls it.
+//! [`app`] owns the state and runs the frame loop. Its rooms: [`run`] is the view a run's worker
+//! events build, [`playback`] what the viewport plays, [`commands`] the actions panels ask for and
+//! the file operations behind them, [`dialogs`] the file dialogs, [`screenshot`] the
+//! `--screenshot` mode. [`panels`] and [`timeline`] draw a read-only view and return actions,
+//! [`pictures`] renders class strips and the viewport on eframe's wgpu device, [`settings`]
+//! persists recent files and parameters. The GA runs on the `ga-worker` thread of
+//! [`crate::worker`]; the UI only polls it.
 
 pub mod app;
+pub mod commands;
+pub mod dialogs;
 pub mod panels;
 pub mod pictures;
+pub mod playback;
+pub mod run;
+pub mod screenshot;
 pub mod settings;
 pub mod timeline;
 

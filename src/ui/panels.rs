@@ -1,17 +1,63 @@
-//! The panels. Each reads the app's state and pushes [`Action`]s; the app applies them after the
-//! pass. Only the parameters panel edits state directly (its own settings).
+//! The panels. Each reads a [`View`] of the app and pushes [`Action`]s; the app applies them after
+//! the pass. Only the parameters panel edits state directly (the settings of the next run); the
+//! gallery and the viewport also get the pictures, which render and cache their textures.
+
+use std::path::PathBuf;
+use std::sync::Arc;
 
 use eframe::egui::{self, Color32, RichText, Sense, Vec2};
 use egui_plot::{Legend, Line, LineStyle, Plot, PlotPoints, Points, VLine};
 
-use super::app::{Action, Playback, ReApp, RunStatus};
-use super::pictures::StripKey;
+use super::app::{Authoring, FrameTimes};
+use super::commands::{Action, Capture, Loading, Message};
+use super::pictures::{Pictures, StripKey};
+use super::playback::{PlaySource, Playback};
+use super::run::{Run, RunStatus};
 use crate::analysis::mode::{Mode, RunSettings};
 use crate::analysis::sweep::KSelection;
-use crate::render::geometry::{self, Scene, class_color_srgb};
+use crate::motion::Motion;
+use crate::render::geometry::{self, Orbit, Scene, class_color_srgb};
 use crate::render::gpu::Look;
 use crate::render::sheet::other_members;
-use crate::report::Classification;
+use crate::report::{ClassOut, Classification};
+
+/// What the panels read: the app's state for this pass.
+pub struct View<'a> {
+    /// The open capture.
+    pub capture: Option<&'a Capture>,
+    /// A capture loading in the background.
+    pub loading: Option<&'a Loading>,
+    /// The run.
+    pub run: Option<&'a Run>,
+    /// The classification the gallery and band show.
+    pub shown: Option<&'a Arc<Classification>>,
+    /// The K picked on the sweep plot, if one was.
+    pub show_k: Option<usize>,
+    /// The viewport's playback.
+    pub playback: Option<&'a Playback>,
+    /// The timeline and its authored motion.
+    pub authoring: &'a Authoring,
+    /// The viewport's camera.
+    pub orbit: Orbit,
+    /// Recent files, most recent first.
+    pub recent: &'a [PathBuf],
+    /// The banner.
+    pub message: Option<&'a Message>,
+    /// UI frame times during runs.
+    pub frame_times: &'a FrameTimes,
+}
+
+impl View<'_> {
+    fn active(&self) -> bool {
+        self.run.is_some_and(Run::is_active)
+    }
+}
+
+/// Queues an edit a panel made to its own view state (camera, transport, timeline view) before
+/// the other actions: it is applied first, as when panels changed that state during the pass.
+pub fn push_first(actions: &mut Vec<Action>, action: Action) {
+    actions.insert(0, action);
+}
 
 /// The colour of class `i` for egui.
 pub fn class_color32(i: usize) -> Color32 {
@@ -20,136 +66,153 @@ pub fn class_color32(i: usize) -> Color32 {
 }
 
 /// Draws every panel.
-pub fn show(app: &mut ReApp, ui: &mut egui::Ui, actions: &mut Vec<Action>) {
-    if let Some(p) = &mut app.pictures {
+pub fn show(
+    v: &View<'_>,
+    settings: &mut RunSettings,
+    mut pictures: Option<&mut Pictures>,
+    ui: &mut egui::Ui,
+    actions: &mut Vec<Action>,
+) {
+    if let Some(p) = pictures.as_deref_mut() {
         p.begin_frame();
     }
-    egui::Panel::top("menu").show(ui, |ui| menu_ui(app, ui, actions));
+    egui::Panel::top("menu").show(ui, |ui| menu_ui(v, ui, actions));
     egui::Panel::left("parameters")
         .resizable(false)
         .exact_size(250.0)
         .show(ui, |ui| {
-            egui::ScrollArea::vertical().show(ui, |ui| parameters_ui(app, ui, actions));
+            egui::ScrollArea::vertical().show(ui, |ui| parameters_ui(v, settings, ui, actions));
         });
     egui::Panel::right("plots")
         .resizable(true)
         .default_size(360.0)
-        .show(ui, |ui| plots_ui(app, ui, actions));
+        .show(ui, |ui| plots_ui(v, ui, actions));
     egui::Panel::bottom("band")
         .exact_size(64.0)
-        .show(ui, |ui| band_ui(app, ui, actions));
+        .show(ui, |ui| band_ui(v, ui, actions));
     egui::Panel::bottom("timeline")
         .exact_size(112.0)
-        .show(ui, |ui| super::timeline::timeline_ui(app, ui, actions));
+        .show(ui, |ui| super::timeline::timeline_ui(v, ui, actions));
     egui::CentralPanel::default_margins().show(ui, |ui| {
         let height = (ui.available_height() * 0.48).max(180.0);
         ui.allocate_ui(Vec2::new(ui.available_width(), height), |ui| {
-            viewport_ui(app, ui, actions)
+            viewport_ui(v, pictures.as_deref_mut(), ui, actions)
         });
         ui.separator();
-        gallery_ui(app, ui, actions);
+        gallery_ui(v, pictures.as_deref_mut(), ui, actions);
     });
     // Strips left for later frames: come back for them.
-    if app.pictures.as_ref().is_some_and(|p| !p.idle()) {
+    if pictures.is_some_and(|p| !p.idle()) {
         ui.ctx().request_repaint();
     }
 }
 
-fn menu_ui(app: &mut ReApp, ui: &mut egui::Ui, actions: &mut Vec<Action>) {
+fn menu_ui(v: &View<'_>, ui: &mut egui::Ui, actions: &mut Vec<Action>) {
     egui::MenuBar::new().ui(ui, |ui| {
-        ui.menu_button("File", |ui| {
-            if ui.button("Open…").clicked() {
-                actions.push(Action::OpenDialog);
-            }
-            ui.menu_button("Open recent", |ui| {
-                if app.persisted.recent.is_empty() {
-                    ui.label("(none yet)");
-                }
-                for path in &app.persisted.recent {
-                    if ui.button(path.display().to_string()).clicked() {
-                        actions.push(Action::Open(path.clone()));
-                    }
-                }
-            });
-            ui.separator();
-            let has_result = app.shown().is_some();
-            if ui
-                .add_enabled(has_result, egui::Button::new("Export class sheet (PNG)…"))
-                .clicked()
-            {
-                actions.push(Action::ExportSheetDialog);
-            }
-            if ui
-                .add_enabled(has_result, egui::Button::new("Save classification (JSON)…"))
-                .clicked()
-            {
-                actions.push(Action::SaveResultDialog);
-            }
-            ui.separator();
-            if ui.button("Open project…").clicked() {
-                actions.push(Action::OpenProjectDialog);
-            }
-            if ui
-                .add_enabled(app.capture.is_some(), egui::Button::new("Save project…"))
-                .clicked()
-            {
-                actions.push(Action::SaveProjectDialog);
-            }
-            if ui
-                .add_enabled(
-                    app.authoring.motion().is_some(),
-                    egui::Button::new("Export timeline (BVH)…"),
-                )
-                .clicked()
-            {
-                actions.push(Action::ExportBvhDialog);
-            }
-        });
+        ui.menu_button("File", |ui| file_menu_ui(v, ui, actions));
         ui.separator();
-        match &app.capture {
-            Some(c) => {
-                let m = &c.motion;
-                ui.label(RichText::new(file_name(&c.path)).strong());
-                ui.label(format!(
-                    "{} frames · {:.0} fps · {:.1} s · {} joints",
-                    m.len_frames(),
-                    m.fps(),
-                    m.duration_secs(),
-                    m.skeleton().len()
-                ));
-            }
-            None => {
-                ui.label("no capture open");
-            }
+        capture_line_ui(v, ui);
+    });
+    if let Some(m) = v.message {
+        banner_ui(m, ui, actions);
+    }
+}
+
+fn file_menu_ui(v: &View<'_>, ui: &mut egui::Ui, actions: &mut Vec<Action>) {
+    if ui.button("Open…").clicked() {
+        actions.push(Action::OpenDialog);
+    }
+    ui.menu_button("Open recent", |ui| {
+        if v.recent.is_empty() {
+            ui.label("(none yet)");
         }
-        if let Some(loading) = &app.loading {
-            ui.separator();
-            ui.label(format!("loading {}", file_name(&loading.path)));
-            ui.add(
-                egui::ProgressBar::new(loading.fraction())
-                    .desired_width(160.0)
-                    .show_percentage(),
-            );
+        for path in v.recent {
+            if ui.button(path.display().to_string()).clicked() {
+                actions.push(Action::Open(path.clone()));
+            }
         }
     });
-    if let Some(m) = &app.message {
-        let (fill, text) = if m.error {
-            (Color32::from_rgb(120, 30, 30), "Error: ")
-        } else {
-            (Color32::from_rgb(40, 70, 110), "")
-        };
-        egui::Frame::new()
-            .fill(fill)
-            .inner_margin(6.0)
-            .show(ui, |ui| {
-                ui.horizontal(|ui| {
-                    ui.label(RichText::new(format!("{text}{}", m.text)).color(Color32::WHITE));
-                    if ui.small_button("Dismiss").clicked() {
-                        actions.push(Action::DismissMessage);
-                    }
-                });
-            });
+    ui.separator();
+    let has_result = v.shown.is_some();
+    if ui
+        .add_enabled(has_result, egui::Button::new("Export class sheet (PNG)…"))
+        .clicked()
+    {
+        actions.push(Action::ExportSheetDialog);
     }
+    if ui
+        .add_enabled(has_result, egui::Button::new("Save classification (JSON)…"))
+        .clicked()
+    {
+        actions.push(Action::SaveResultDialog);
+    }
+    ui.separator();
+    if ui.button("Open project…").clicked() {
+        actions.push(Action::OpenProjectDialog);
+    }
+    if ui
+        .add_enabled(v.capture.is_some(), egui::Button::new("Save project…"))
+        .clicked()
+    {
+        actions.push(Action::SaveProjectDialog);
+    }
+    if ui
+        .add_enabled(
+            v.authoring.motion().is_some(),
+            egui::Button::new("Export timeline (BVH)…"),
+        )
+        .clicked()
+    {
+        actions.push(Action::ExportBvhDialog);
+    }
+}
+
+/// The capture's name and size, and the loading bar.
+fn capture_line_ui(v: &View<'_>, ui: &mut egui::Ui) {
+    match v.capture {
+        Some(c) => {
+            let m = &c.motion;
+            ui.label(RichText::new(file_name(&c.path)).strong());
+            ui.label(format!(
+                "{} frames · {:.0} fps · {:.1} s · {} joints",
+                m.len_frames(),
+                m.fps(),
+                m.duration_secs(),
+                m.skeleton().len()
+            ));
+        }
+        None => {
+            ui.label("no capture open");
+        }
+    }
+    if let Some(loading) = v.loading {
+        ui.separator();
+        ui.label(format!("loading {}", file_name(loading.path())));
+        ui.add(
+            egui::ProgressBar::new(loading.fraction())
+                .desired_width(160.0)
+                .show_percentage(),
+        );
+    }
+}
+
+fn banner_ui(m: &Message, ui: &mut egui::Ui, actions: &mut Vec<Action>) {
+    let (fill, text) = if m.error {
+        (Color32::from_rgb(120, 30, 30), "Error: ")
+    } else {
+        (Color32::from_rgb(40, 70, 110), "")
+    };
+    egui::Frame::new()
+        .fill(fill)
+        .inner_margin(6.0)
+        .show(ui, |ui| {
+            ui.horizontal(|ui| {
+                ui.label(RichText::new(format!("{text}{}", m.text)).color(Color32::WHITE));
+                if ui.small_button("Dismiss").clicked() {
+                    actions.push(Action::DismissMessage);
+                }
+            });
+        });
 }
 
 fn file_name(p: &std::path::Path) -> String {
@@ -158,132 +221,168 @@ fn file_name(p: &std::path::Path) -> String {
         .unwrap_or_else(|| p.display().to_string())
 }
 
-fn parameters_ui(app: &mut ReApp, ui: &mut egui::Ui, actions: &mut Vec<Action>) {
-    let active = app.run.as_ref().is_some_and(|r| r.is_active());
+fn parameters_ui(v: &View<'_>, s: &mut RunSettings, ui: &mut egui::Ui, actions: &mut Vec<Action>) {
+    let active = v.active();
     ui.heading("Parameters");
     ui.add_enabled_ui(!active, |ui| {
-        let s = &mut app.persisted.run;
-        ui.horizontal(|ui| {
-            let label = ui.label("Mode");
-            let before = s.mode;
-            egui::ComboBox::from_id_salt("mode")
-                .selected_text(match s.mode {
-                    Mode::Default => "Default (improved)",
-                    Mode::Faithful => "Faithful (the paper)",
-                })
-                .show_ui(ui, |ui| {
-                    ui.selectable_value(&mut s.mode, Mode::Default, "Default (improved)");
-                    ui.selectable_value(&mut s.mode, Mode::Faithful, "Faithful (the paper)");
-                })
-                .response
-                .labelled_by(label.id);
-            if s.mode != before {
-                // Each mode has its own defaults; keep the user's seed and K choice.
-                let (seed, k) = (s.seed, s.k);
-                *s = RunSettings {
-                    seed,
-                    k,
-                    ..RunSettings::for_mode(s.mode)
-                };
-            }
-        });
-        let mut auto = s.k.is_none();
-        let how = match s.k_select() {
-            KSelection::LogKnee => {
-                "Runs every K of the range and takes the knee of E' on a log scale: the K \
-                 farthest below the chord from the first K to the last (see the bottom plot)"
-            }
-            KSelection::Knee => "Runs every K of the range and takes the knee of E' (L-method)",
-            KSelection::Silhouette => "Runs every K of the range and takes the best silhouette",
-            KSelection::Fitness => {
-                "Runs every K of the range and takes the highest fitness F (the paper's section 6)"
-            }
-        };
-        ui.checkbox(&mut auto, "Choose K automatically")
-            .on_hover_text(how);
-        if auto {
-            s.k = None;
-            ui.horizontal(|ui| {
-                let from = ui.label("K from");
-                ui.add(egui::DragValue::new(&mut s.k_range.0).range(1..=60))
-                    .labelled_by(from.id);
-                let to = ui.label("to");
-                ui.add(egui::DragValue::new(&mut s.k_range.1).range(1..=60))
-                    .labelled_by(to.id);
-            });
-            if s.k_range.1 < s.k_range.0 {
-                s.k_range.1 = s.k_range.0;
-            }
-        } else {
-            let mut k = s.k.unwrap_or(6);
-            ui.horizontal(|ui| {
-                let label = ui.label("K");
-                ui.add(egui::DragValue::new(&mut k).range(1..=200))
-                    .labelled_by(label.id);
-            });
-            s.k = Some(k);
-        }
-        egui::Grid::new("numbers").num_columns(2).show(ui, |ui| {
-            let row =
-                |ui: &mut egui::Ui,
-                 text: &str,
-                 widget: &mut dyn FnMut(&mut egui::Ui) -> egui::Response| {
-                    let label = ui.label(text);
-                    widget(ui).labelled_by(label.id);
-                    ui.end_row();
-                };
-            row(ui, "w", &mut |ui| {
-                ui.add(egui::Slider::new(&mut s.omega, 0.01..=1.0).fixed_decimals(2))
-            });
-            row(ui, "Cut every (s)", &mut |ui| {
-                ui.add(
-                    egui::DragValue::new(&mut s.cut_every_secs)
-                        .range(0.1..=10.0)
-                        .speed(0.05)
-                        .fixed_decimals(2),
-                )
-            });
-            row(ui, "Population", &mut |ui| {
-                ui.add(egui::DragValue::new(&mut s.population).range(2..=5000))
-            });
-            row(ui, "Generations", &mut |ui| {
-                ui.add(egui::DragValue::new(&mut s.generations).range(1..=100_000))
-            });
-            row(ui, "Elites", &mut |ui| {
-                ui.add(egui::DragValue::new(&mut s.elites).range(0..=4999))
-            });
-            row(ui, "Patience", &mut |ui| {
-                ui.add(egui::DragValue::new(&mut s.patience).range(0..=100_000))
-                    .on_hover_text(
-                        "Stop a run after this many generations without improvement (0: never)",
-                    )
-            });
-            row(ui, "Seed", &mut |ui| {
-                ui.add(egui::DragValue::new(&mut s.seed))
-            });
-            row(ui, "Analysis fps", &mut |ui| {
-                ui.add(
-                    egui::DragValue::new(&mut s.analysis_fps)
-                        .range(1.0..=240.0)
-                        .speed(0.5),
-                )
-            });
-        });
-        if s.elites >= s.population {
-            s.elites = s.population - 1;
-        }
+        mode_and_k_ui(s, ui);
+        numbers_ui(s, ui);
     });
     ui.add_space(6.0);
-    let status = app.run.as_ref().map(|r| r.status.clone());
+    run_buttons_ui(v, ui, actions);
+    if let Some(run) = v.run {
+        progress_ui(run, ui);
+    }
+    if let Some(c) = v.shown {
+        ui.separator();
+        ui.label(format!(
+            "K = {}   F = {:.4}\nR = {:.4}   E' = {:.4}\n{} segments",
+            c.k,
+            c.fitness,
+            c.compression,
+            c.reconstruction_error,
+            c.segments.len()
+        ));
+    }
+    if let Some((median, p95, _)) = v.frame_times.summary() {
+        ui.separator();
+        ui.label(
+            RichText::new(format!(
+                "UI frame during runs: median {median:.1} ms, p95 {p95:.1} ms"
+            ))
+            .small(),
+        );
+    }
+}
+
+/// The mode and how K is chosen. With [`numbers_ui`], the only place the settings' fields are
+/// edited.
+fn mode_and_k_ui(s: &mut RunSettings, ui: &mut egui::Ui) {
     ui.horizontal(|ui| {
-        let has_capture = app.capture.is_some();
+        let label = ui.label("Mode");
+        let before = s.mode;
+        egui::ComboBox::from_id_salt("mode")
+            .selected_text(match s.mode {
+                Mode::Default => "Default (improved)",
+                Mode::Faithful => "Faithful (the paper)",
+            })
+            .show_ui(ui, |ui| {
+                ui.selectable_value(&mut s.mode, Mode::Default, "Default (improved)");
+                ui.selectable_value(&mut s.mode, Mode::Faithful, "Faithful (the paper)");
+            })
+            .response
+            .labelled_by(label.id);
+        if s.mode != before {
+            // Each mode has its own defaults; keep the user's seed and K choice.
+            let (seed, k) = (s.seed, s.k);
+            *s = RunSettings {
+                seed,
+                k,
+                ..RunSettings::for_mode(s.mode)
+            };
+        }
+    });
+    let mut auto = s.k.is_none();
+    let how = match s.k_select() {
+        KSelection::LogKnee => {
+            "Runs every K of the range and takes the knee of E' on a log scale: the K \
+             farthest below the chord from the first K to the last (see the bottom plot)"
+        }
+        KSelection::Knee => "Runs every K of the range and takes the knee of E' (L-method)",
+        KSelection::Silhouette => "Runs every K of the range and takes the best silhouette",
+        KSelection::Fitness => {
+            "Runs every K of the range and takes the highest fitness F (the paper's section 6)"
+        }
+    };
+    ui.checkbox(&mut auto, "Choose K automatically")
+        .on_hover_text(how);
+    if auto {
+        s.k = None;
+        ui.horizontal(|ui| {
+            let from = ui.label("K from");
+            ui.add(egui::DragValue::new(&mut s.k_range.0).range(1..=60))
+                .labelled_by(from.id);
+            let to = ui.label("to");
+            ui.add(egui::DragValue::new(&mut s.k_range.1).range(1..=60))
+                .labelled_by(to.id);
+        });
+        if s.k_range.1 < s.k_range.0 {
+            s.k_range.1 = s.k_range.0;
+        }
+    } else {
+        let mut k = s.k.unwrap_or(6);
+        ui.horizontal(|ui| {
+            let label = ui.label("K");
+            ui.add(egui::DragValue::new(&mut k).range(1..=200))
+                .labelled_by(label.id);
+        });
+        s.k = Some(k);
+    }
+}
+
+/// The numeric settings, one labelled row each.
+fn numbers_ui(s: &mut RunSettings, ui: &mut egui::Ui) {
+    egui::Grid::new("numbers").num_columns(2).show(ui, |ui| {
+        let row = |ui: &mut egui::Ui,
+                   text: &str,
+                   widget: &mut dyn FnMut(&mut egui::Ui) -> egui::Response| {
+            let label = ui.label(text);
+            widget(ui).labelled_by(label.id);
+            ui.end_row();
+        };
+        row(ui, "w", &mut |ui| {
+            ui.add(egui::Slider::new(&mut s.omega, 0.01..=1.0).fixed_decimals(2))
+        });
+        row(ui, "Cut every (s)", &mut |ui| {
+            ui.add(
+                egui::DragValue::new(&mut s.cut_every_secs)
+                    .range(0.1..=10.0)
+                    .speed(0.05)
+                    .fixed_decimals(2),
+            )
+        });
+        row(ui, "Population", &mut |ui| {
+            ui.add(egui::DragValue::new(&mut s.population).range(2..=5000))
+        });
+        row(ui, "Generations", &mut |ui| {
+            ui.add(egui::DragValue::new(&mut s.generations).range(1..=100_000))
+        });
+        row(ui, "Elites", &mut |ui| {
+            ui.add(egui::DragValue::new(&mut s.elites).range(0..=4999))
+        });
+        row(ui, "Patience", &mut |ui| {
+            ui.add(egui::DragValue::new(&mut s.patience).range(0..=100_000))
+                .on_hover_text(
+                    "Stop a run after this many generations without improvement (0: never)",
+                )
+        });
+        row(ui, "Seed", &mut |ui| {
+            ui.add(egui::DragValue::new(&mut s.seed))
+        });
+        row(ui, "Analysis fps", &mut |ui| {
+            ui.add(
+                egui::DragValue::new(&mut s.analysis_fps)
+                    .range(1.0..=240.0)
+                    .speed(0.5),
+            )
+        });
+    });
+    if s.elites >= s.population {
+        s.elites = s.population - 1;
+    }
+}
+
+/// Run, Pause or Resume, Stop.
+fn run_buttons_ui(v: &View<'_>, ui: &mut egui::Ui, actions: &mut Vec<Action>) {
+    let active = v.active();
+    ui.horizontal(|ui| {
         if ui
-            .add_enabled(has_capture && !active, egui::Button::new("Run"))
+            .add_enabled(v.capture.is_some() && !active, egui::Button::new("Run"))
             .clicked()
         {
             actions.push(Action::Run);
         }
-        match status {
+        match v.run.map(Run::status) {
             Some(RunStatus::Running) => {
                 if ui.button("Pause").clicked() {
                     actions.push(Action::Pause);
@@ -302,40 +401,16 @@ fn parameters_ui(app: &mut ReApp, ui: &mut egui::Ui, actions: &mut Vec<Action>) 
             actions.push(Action::Stop);
         }
     });
-    progress_ui(app, ui);
-    if let Some(c) = app.shown() {
-        ui.separator();
-        ui.label(format!(
-            "K = {}   F = {:.4}\nR = {:.4}   E' = {:.4}\n{} segments",
-            c.k,
-            c.fitness,
-            c.compression,
-            c.reconstruction_error,
-            c.segments.len()
-        ));
-    }
-    if let Some((median, p95, _)) = app.frame_times.summary() {
-        ui.separator();
-        ui.label(
-            RichText::new(format!(
-                "UI frame during runs: median {median:.1} ms, p95 {p95:.1} ms"
-            ))
-            .small(),
-        );
-    }
 }
 
-fn progress_ui(app: &ReApp, ui: &mut egui::Ui) {
-    let Some(run) = &app.run else {
-        return;
-    };
-    match &run.status {
+fn progress_ui(run: &Run, ui: &mut egui::Ui) {
+    match run.status() {
         RunStatus::Preparing(f) => {
             ui.label("Preparing the distance table…");
             ui.add(egui::ProgressBar::new(*f as f32).show_percentage());
         }
         RunStatus::Running | RunStatus::Paused => {
-            if let Some(p) = run.latest {
+            if let Some(p) = run.latest() {
                 let eta = run
                     .eta_secs()
                     .map(|s| format!(", at most {} left", fmt_secs(s)))
@@ -349,14 +424,14 @@ fn progress_ui(app: &ReApp, ui: &mut egui::Ui) {
                 ));
                 ui.add(egui::ProgressBar::new(p.fraction() as f32).show_percentage());
             }
-            if run.status == RunStatus::Paused {
+            if run.status() == &RunStatus::Paused {
                 ui.label("Paused");
             }
         }
         RunStatus::Finished => {
             ui.label(format!(
                 "Finished in {}",
-                fmt_secs(run.search_secs.unwrap_or(0.0))
+                fmt_secs(run.search_secs().unwrap_or(0.0))
             ));
         }
         RunStatus::Stopped => {
@@ -367,7 +442,7 @@ fn progress_ui(app: &ReApp, ui: &mut egui::Ui) {
         }
         RunStatus::Idle => {}
     }
-    if let Some(w) = &run.warning {
+    if let Some(w) = run.warning() {
         ui.label(RichText::new(w).small());
     }
 }
@@ -409,13 +484,13 @@ fn r_and_e_plot(
 /// E' per K on a log scale, with the chord from the first K to the last once the sweep is done:
 /// the default mode chooses the K farthest below that chord ([`KSelection::LogKnee`]), so the
 /// user sees why.
-fn log_knee_plot(run: &super::app::Run, chosen: Option<usize>, height: f32, ui: &mut egui::Ui) {
+fn log_knee_plot(run: &Run, chosen: Option<usize>, height: f32, ui: &mut egui::Ui) {
     ui.label(RichText::new("E' per K, log scale").strong())
         .on_hover_text(
             "K is the point farthest below the dashed chord from the first K to the last",
         );
     let points: Vec<[f64; 2]> = run
-        .sweep
+        .sweep()
         .iter()
         .filter(|p| p.reconstruction_error > 0.0)
         .map(|p| [p.k as f64, p.reconstruction_error.log10()])
@@ -432,7 +507,7 @@ fn log_knee_plot(run: &super::app::Run, chosen: Option<usize>, height: f32, ui: 
                 PlotPoints::from(points.clone()),
             ));
             plot.points(Points::new("", PlotPoints::from(points.clone())).radius(3.0));
-            if run.result.is_some() && points.len() >= 3 {
+            if run.result().is_some() && points.len() >= 3 {
                 let chord = vec![points[0], points[points.len() - 1]];
                 plot.line(
                     Line::new("chord", PlotPoints::from(chord))
@@ -446,16 +521,37 @@ fn log_knee_plot(run: &super::app::Run, chosen: Option<usize>, height: f32, ui: 
         });
 }
 
-fn plots_ui(app: &ReApp, ui: &mut egui::Ui, actions: &mut Vec<Action>) {
-    let Some(run) = &app.run else {
+fn plots_ui(v: &View<'_>, ui: &mut egui::Ui, actions: &mut Vec<Action>) {
+    let Some(run) = v.run else {
         ui.label("Plots appear when a run starts.");
         return;
     };
     // Room for the three titles, one of which wraps in the narrow panel, and their spacing.
     let height = ((ui.available_height() - 96.0) / 3.0).max(100.0);
-    // While the search runs: the run in progress. After it: the run of the K shown.
+    fitness_plot(v, run, height, ui);
+    if run.ks().len() > 1 {
+        sweep_plots(run, height, ui, actions);
+    } else {
+        let points = run.quality().iter().copied();
+        r_and_e_plot(
+            ui,
+            "R and E' of each new best",
+            "generation",
+            height,
+            points,
+            None,
+        );
+    }
+    if v.show_k.is_some() && ui.button("Show the chosen K again").clicked() {
+        actions.push(Action::ShowK(None));
+    }
+}
+
+/// Best and mean fitness per generation: while the search runs, of the run in progress; after
+/// it, of the run of the K shown.
+fn fitness_plot(v: &View<'_>, run: &Run, height: f32, ui: &mut egui::Ui) {
     let finished_run = (!run.is_active())
-        .then(|| app.shown())
+        .then_some(v.shown)
         .flatten()
         .filter(|c| !c.history.is_empty());
     let (k_now, history): (Option<usize>, Vec<[f64; 3]>) = match finished_run {
@@ -466,7 +562,7 @@ fn plots_ui(app: &ReApp, ui: &mut egui::Ui, actions: &mut Vec<Action>) {
                 .map(|h| [h.generation as f64, h.best_fitness, h.mean_fitness])
                 .collect(),
         ),
-        None => (run.latest.map(|p| p.k), run.history.clone()),
+        None => (run.latest().map(|p| p.k), run.history().to_vec()),
     };
     ui.label(
         RichText::new(match k_now {
@@ -486,70 +582,57 @@ fn plots_ui(app: &ReApp, ui: &mut egui::Ui, actions: &mut Vec<Action>) {
             plot.line(Line::new("best", best).color(Color32::from_rgb(31, 119, 180)));
             plot.line(Line::new("mean", mean).color(Color32::from_rgb(255, 127, 14)));
         });
+}
 
-    let sweeping = run.ks.len() > 1;
-    if sweeping {
-        ui.label(RichText::new("Best per K (click a point to show it)").strong());
-        let chosen = run.result.as_ref().map(|r| r.k);
-        let response = Plot::new("sweep")
-            .height(height)
-            .legend(Legend::default())
-            .x_axis_label("K")
-            .allow_scroll(false)
-            .show(ui, |plot| {
-                let f: Vec<[f64; 2]> = run
-                    .sweep
-                    .iter()
-                    .map(|p| [p.k as f64, p.best_fitness])
-                    .collect();
-                plot.line(Line::new("best F", PlotPoints::from(f.clone())));
-                plot.points(Points::new("", PlotPoints::from(f)).radius(3.0));
-                if let Some(k) = chosen {
-                    plot.vline(VLine::new(format!("chosen K = {k}"), k as f64).color(Color32::RED));
-                }
-                plot.pointer_coordinate()
-            });
-        if response.response.clicked()
-            && let Some(at) = response.inner
-        {
-            let k = at.x.round() as usize;
-            if run.per_k.contains_key(&k) {
-                actions.push(Action::ShowK(Some(k)));
-            }
-        }
-        if run.select == KSelection::LogKnee {
-            log_knee_plot(run, chosen, height, ui);
-        } else {
-            let points = run
-                .sweep
+/// The best fitness per K (click a point to show its K), then E' or R and E' per K.
+fn sweep_plots(run: &Run, height: f32, ui: &mut egui::Ui, actions: &mut Vec<Action>) {
+    ui.label(RichText::new("Best per K (click a point to show it)").strong());
+    let chosen = run.result().map(|r| r.k);
+    let response = Plot::new("sweep")
+        .height(height)
+        .legend(Legend::default())
+        .x_axis_label("K")
+        .allow_scroll(false)
+        .show(ui, |plot| {
+            let f: Vec<[f64; 2]> = run
+                .sweep()
                 .iter()
-                .map(|p| [p.k as f64, p.compression, p.reconstruction_error]);
-            let marked = chosen.map(|k| k as f64);
-            r_and_e_plot(ui, "R and E' per K", "K", height, points, marked);
+                .map(|p| [p.k as f64, p.best_fitness])
+                .collect();
+            plot.line(Line::new("best F", PlotPoints::from(f.clone())));
+            plot.points(Points::new("", PlotPoints::from(f)).radius(3.0));
+            if let Some(k) = chosen {
+                plot.vline(VLine::new(format!("chosen K = {k}"), k as f64).color(Color32::RED));
+            }
+            plot.pointer_coordinate()
+        });
+    if response.response.clicked()
+        && let Some(at) = response.inner
+    {
+        let k = at.x.round() as usize;
+        if run.has_k(k) {
+            actions.push(Action::ShowK(Some(k)));
         }
-    } else {
-        let points = run.quality.iter().copied();
-        r_and_e_plot(
-            ui,
-            "R and E' of each new best",
-            "generation",
-            height,
-            points,
-            None,
-        );
     }
-    if app.show_k.is_some() && ui.button("Show the chosen K again").clicked() {
-        actions.push(Action::ShowK(None));
+    if run.select() == KSelection::LogKnee {
+        log_knee_plot(run, chosen, height, ui);
+    } else {
+        let points = run
+            .sweep()
+            .iter()
+            .map(|p| [p.k as f64, p.compression, p.reconstruction_error]);
+        let marked = chosen.map(|k| k as f64);
+        r_and_e_plot(ui, "R and E' per K", "K", height, points, marked);
     }
 }
 
 /// The whole capture as a strip coloured by class; click a segment to play it.
-fn band_ui(app: &ReApp, ui: &mut egui::Ui, actions: &mut Vec<Action>) {
-    let Some(capture) = &app.capture else {
+fn band_ui(v: &View<'_>, ui: &mut egui::Ui, actions: &mut Vec<Action>) {
+    let Some(capture) = v.capture else {
         return;
     };
     let frames = capture.motion.len_frames().max(1);
-    let shown = app.shown();
+    let shown = v.shown;
     ui.horizontal(|ui| {
         ui.label(RichText::new("Capture").strong());
         match shown {
@@ -557,11 +640,7 @@ fn band_ui(app: &ReApp, ui: &mut egui::Ui, actions: &mut Vec<Action>) {
                 "{} segments in {} classes{}",
                 c.segments.len(),
                 c.classes.len(),
-                if c.is_running() {
-                    " (best so far)"
-                } else {
-                    ""
-                }
+                if c.is_running() { " (best so far)" } else { "" }
             )),
             None => ui.label("no classes yet"),
         };
@@ -584,11 +663,7 @@ fn band_ui(app: &ReApp, ui: &mut egui::Ui, actions: &mut Vec<Action>) {
             );
         }
     }
-    if let Some(p) = app
-        .playback
-        .as_ref()
-        .filter(|p| p.source == super::app::PlaySource::Capture)
-    {
+    if let Some(p) = v.playback.filter(|p| p.source() == PlaySource::Capture) {
         let x = x_of(p.frame());
         painter.line_segment(
             [egui::pos2(x, rect.top()), egui::pos2(x, rect.bottom())],
@@ -624,16 +699,19 @@ fn band_ui(app: &ReApp, ui: &mut egui::Ui, actions: &mut Vec<Action>) {
 }
 
 /// The class gallery: each class's medoid strip and a few other members.
-fn gallery_ui(app: &mut ReApp, ui: &mut egui::Ui, actions: &mut Vec<Action>) {
-    let Some(c) = app.shown().cloned() else {
+fn gallery_ui(
+    v: &View<'_>,
+    mut pictures: Option<&mut Pictures>,
+    ui: &mut egui::Ui,
+    actions: &mut Vec<Action>,
+) {
+    let Some(c) = v.shown else {
         ui.label("The classes appear here as the search finds them.");
         return;
     };
-    let Some(capture) = &app.capture else {
+    let Some(capture) = v.capture else {
         return;
     };
-    let motion = capture.motion.clone();
-    let fps = motion.fps();
     let title = if c.is_running() {
         format!("Classes (K = {}, best so far)", c.k)
     } else {
@@ -644,122 +722,179 @@ fn gallery_ui(app: &mut ReApp, ui: &mut egui::Ui, actions: &mut Vec<Action>) {
         .auto_shrink([false, false])
         .show(ui, |ui| {
             for class in &c.classes {
-                let secs = c.class_secs(class.id);
                 ui.horizontal(|ui| {
-                    let (swatch, _) = ui.allocate_exact_size(Vec2::new(10.0, 96.0), Sense::hover());
-                    ui.painter()
-                        .rect_filled(swatch, 2.0, class_color32(class.id));
-                    ui.vertical(|ui| {
-                        ui.set_width(96.0);
-                        ui.label(RichText::new(format!("Class {}", class.id)).strong());
-                        ui.label(format!("{} segments\n{secs:.1} s", class.members.len()));
-                        if ui
-                            .small_button("Play all")
-                            .on_hover_text("Play every member of the class in turn")
-                            .clicked()
-                        {
-                            let ranges = class
-                                .members
-                                .iter()
-                                .map(|&m| (c.segments[m].start_frame, c.segments[m].end_frame))
-                                .collect();
-                            actions.push(Action::Play(Playback::list(
-                                ranges,
-                                format!("class {} (all {} members)", class.id, class.members.len()),
-                            )));
-                        }
-                    });
-                    // Sizes in steps of 20 px, so resizing the window re-renders strips rarely.
-                    let room =
-                        (ui.available_width() - 3.0 * ui.spacing().item_spacing.x).max(200.0);
-                    let medoid_width = ((room * 0.4 / 20.0).floor() * 20.0) as u32;
-                    let member_width = ((room * 0.2 / 20.0).floor() * 20.0) as u32;
-                    let mut strips = vec![(class.medoid_segment, medoid_width, "medoid")];
-                    strips.extend(
-                        other_members(&c, class.id, 3)
-                            .into_iter()
-                            .map(|m| (m, member_width, "member")),
+                    class_heading_ui(c, class, ui, actions);
+                    class_strips_ui(
+                        c,
+                        class,
+                        &capture.motion,
+                        pictures.as_deref_mut(),
+                        ui,
+                        actions,
                     );
-                    for (segment, width, kind) in strips {
-                        let s = c.segments[segment];
-                        let key = StripKey {
-                            start: s.start_frame,
-                            end: s.end_frame,
-                            class: class.id,
-                            width,
-                            height: 96,
-                        };
-                        let size = Vec2::new(width as f32, 96.0);
-                        let (rect, response) =
-                            ui.allocate_exact_size(size, Sense::click_and_drag());
-                        // Only strips on screen are rendered (and kept in the cache).
-                        let texture = if ui.is_rect_visible(rect) {
-                            app.pictures.as_mut().and_then(|p| p.strip(&motion, key))
-                        } else {
-                            None
-                        };
-                        let response = match texture {
-                            Some(id) => {
-                                ui.painter().image(
-                                    id,
-                                    rect,
-                                    egui::Rect::from_min_max(
-                                        egui::pos2(0.0, 0.0),
-                                        egui::pos2(1.0, 1.0),
-                                    ),
-                                    Color32::WHITE,
-                                );
-                                response
-                            }
-                            None => {
-                                ui.painter().rect_filled(rect, 2.0, Color32::from_gray(60));
-                                ui.painter().text(
-                                    rect.center(),
-                                    egui::Align2::CENTER_CENTER,
-                                    format!("{kind} {}..{}", s.start_frame, s.end_frame),
-                                    egui::FontId::proportional(12.0),
-                                    class_color32(class.id),
-                                );
-                                response
-                            }
-                        };
-                        let strip_label = format!("class {} {kind} {}", class.id, s.start_frame);
-                        response.widget_info(|| {
-                            egui::WidgetInfo::labeled(egui::Role::Image, true, strip_label.clone())
-                        });
-                        if response.drag_started() {
-                            response.dnd_set_drag_payload(super::timeline::NewClip(
-                                crate::authoring::timeline::Clip::of_segment(
-                                    class.id,
-                                    segment,
-                                    s.start_frame,
-                                    s.end_frame,
-                                ),
-                            ));
-                        }
-                        let response = response.on_hover_text(format!(
-                            "class {} {kind}: frames {}..{} ({:.1} s); click to play, drag onto \
-                             the timeline to use it",
-                            class.id,
-                            s.start_frame,
-                            s.end_frame,
-                            (s.end_frame - s.start_frame) as f64 / fps
-                        ));
-                        if response.clicked() {
-                            actions.push(Action::Play(Playback::new(
-                                s.start_frame,
-                                s.end_frame,
-                                format!(
-                                    "class {} {kind}, frames {}..{}",
-                                    class.id, s.start_frame, s.end_frame
-                                ),
-                            )));
-                        }
-                    }
                 });
                 ui.add_space(4.0);
             }
         });
+}
+
+/// A class's swatch, name, size and Play all button.
+fn class_heading_ui(
+    c: &Classification,
+    class: &ClassOut,
+    ui: &mut egui::Ui,
+    actions: &mut Vec<Action>,
+) {
+    let secs = c.class_secs(class.id);
+    let (swatch, _) = ui.allocate_exact_size(Vec2::new(10.0, 96.0), Sense::hover());
+    ui.painter()
+        .rect_filled(swatch, 2.0, class_color32(class.id));
+    ui.vertical(|ui| {
+        ui.set_width(96.0);
+        ui.label(RichText::new(format!("Class {}", class.id)).strong());
+        ui.label(format!("{} segments\n{secs:.1} s", class.members.len()));
+        if ui
+            .small_button("Play all")
+            .on_hover_text("Play every member of the class in turn")
+            .clicked()
+        {
+            let ranges = class
+                .members
+                .iter()
+                .map(|&m| (c.segments[m].start_frame, c.segments[m].end_frame))
+                .collect();
+            actions.push(Action::Play(Playback::list(
+                ranges,
+                format!("class {} (all {} members)", class.id, class.members.len()),
+            )));
+        }
+    });
+}
+
+/// A class's medoid strip and up to three other members.
+fn class_strips_ui(
+    c: &Classification,
+    class: &ClassOut,
+    motion: &Motion,
+    mut pictures: Option<&mut Pictures>,
+    ui: &mut egui::Ui,
+    actions: &mut Vec<Action>,
+) {
+    // Sizes in steps of 20 px, so resizing the window re-renders strips rarely.
+    let room = (ui.available_width() - 3.0 * ui.spacing().item_spacing.x).max(200.0);
+    let medoid_width = ((room * 0.4 / 20.0).floor() * 20.0) as u32;
+    let member_width = ((room * 0.2 / 20.0).floor() * 20.0) as u32;
+    let mut strips = vec![(class.medoid_segment, medoid_width, "medoid")];
+    strips.extend(
+        other_members(c, class.id, 3)
+            .into_iter()
+            .map(|m| (m, member_width, "member")),
+    );
+    for (segment, width, kind) in strips {
+        let strip = Strip {
+            c,
+            class: class.id,
+            segment,
+            width,
+            kind,
+        };
+        strip_ui(&strip, motion, pictures.as_deref_mut(), ui, actions);
+    }
+}
+
+/// Which strip of the gallery: a segment of a class, at a width, medoid or member.
+struct Strip<'a> {
+    c: &'a Classification,
+    class: usize,
+    segment: usize,
+    width: u32,
+    kind: &'static str,
+}
+
+/// One strip: its picture (or a placeholder), click to play, drag onto the timeline.
+fn strip_ui(
+    strip: &Strip<'_>,
+    motion: &Motion,
+    pictures: Option<&mut Pictures>,
+    ui: &mut egui::Ui,
+    actions: &mut Vec<Action>,
+) {
+    let &Strip {
+        c,
+        class,
+        segment,
+        width,
+        kind,
+    } = strip;
+    let s = c.segments[segment];
+    let key = StripKey {
+        start: s.start_frame,
+        end: s.end_frame,
+        class,
+        width,
+        height: 96,
+    };
+    let size = Vec2::new(width as f32, 96.0);
+    let (rect, response) = ui.allocate_exact_size(size, Sense::click_and_drag());
+    // Only strips on screen are rendered (and kept in the cache).
+    let texture = if ui.is_rect_visible(rect) {
+        pictures.and_then(|p| p.strip(motion, key))
+    } else {
+        None
+    };
+    match texture {
+        Some(id) => paint_texture(ui, id, rect),
+        None => {
+            ui.painter().rect_filled(rect, 2.0, Color32::from_gray(60));
+            ui.painter().text(
+                rect.center(),
+                egui::Align2::CENTER_CENTER,
+                format!("{kind} {}..{}", s.start_frame, s.end_frame),
+                egui::FontId::proportional(12.0),
+                class_color32(class),
+            );
+        }
+    }
+    let strip_label = format!("class {class} {kind} {}", s.start_frame);
+    response
+        .widget_info(|| egui::WidgetInfo::labeled(egui::Role::Image, true, strip_label.clone()));
+    if response.drag_started() {
+        response.dnd_set_drag_payload(super::timeline::NewClip(
+            crate::authoring::timeline::Clip::of_segment(
+                class,
+                segment,
+                s.start_frame,
+                s.end_frame,
+            ),
+        ));
+    }
+    let response = response.on_hover_text(format!(
+        "class {class} {kind}: frames {}..{} ({:.1} s); click to play, drag onto the timeline to \
+         use it",
+        s.start_frame,
+        s.end_frame,
+        (s.end_frame - s.start_frame) as f64 / motion.fps()
+    ));
+    if response.clicked() {
+        actions.push(Action::Play(Playback::new(
+            s.start_frame,
+            s.end_frame,
+            format!(
+                "class {class} {kind}, frames {}..{}",
+                s.start_frame, s.end_frame
+            ),
+        )));
+    }
+}
+
+/// Paints a whole texture over `rect`.
+fn paint_texture(ui: &egui::Ui, id: egui::TextureId, rect: egui::Rect) {
+    ui.painter().image(
+        id,
+        rect,
+        egui::Rect::from_min_max(egui::pos2(0.0, 0.0), egui::pos2(1.0, 1.0)),
+        Color32::WHITE,
+    );
 }
 
 /// The segment holding a frame in a classification.
@@ -770,31 +905,30 @@ fn segment_at(c: &Classification, frame: usize) -> Option<&crate::report::Segmen
 }
 
 /// The 3D viewport: the playing pose on a ground grid, orbit with the mouse, transport below.
-fn viewport_ui(app: &mut ReApp, ui: &mut egui::Ui, actions: &mut Vec<Action>) {
-    let Some(capture) = &app.capture else {
+fn viewport_ui(
+    v: &View<'_>,
+    pictures: Option<&mut Pictures>,
+    ui: &mut egui::Ui,
+    actions: &mut Vec<Action>,
+) {
+    let Some(capture) = v.capture else {
         ui.centered_and_justified(|ui| {
             ui.label("Open a capture (File > Open, or drop a .bvh file here)")
         });
         return;
     };
-    let capture_frames = capture.motion.len_frames();
-    let on_timeline = app
+    let on_timeline = v
         .playback
-        .as_ref()
-        .is_some_and(|p| p.source == super::app::PlaySource::Timeline);
-    let motion = match app.authoring.motion() {
+        .is_some_and(|p| p.source() == PlaySource::Timeline);
+    let motion = match v.authoring.motion() {
         Some(m) if on_timeline => m.clone(),
         _ => capture.motion.clone(),
     };
-    let frame = app
+    let frame = v
         .playback
-        .as_ref()
         .map_or(0, |p| p.frame())
         .min(motion.len_frames().saturating_sub(1));
-    let label = app
-        .playback
-        .as_ref()
-        .map_or(String::new(), |p| p.label.clone());
+    let label = v.playback.map_or("", |p| p.label());
     ui.horizontal(|ui| {
         ui.label(RichText::new("Viewport").strong());
         ui.label(format!("{label} · frame {frame}"));
@@ -805,40 +939,88 @@ fn viewport_ui(app: &mut ReApp, ui: &mut egui::Ui, actions: &mut Vec<Action>) {
         (ui.available_height() - transport_height).max(80.0),
     );
     let (rect, response) = ui.allocate_exact_size(size, Sense::click_and_drag());
+    let mut orbit = v.orbit;
+    steer(&mut orbit, &response, capture.figure_height, ui);
+    let pose = &motion.poses()[frame.min(motion.len_frames().saturating_sub(1))];
+    let class = if on_timeline {
+        timeline_class_at(v.authoring, frame)
+    } else {
+        v.shown.and_then(|c| segment_at(c, frame)).map(|s| s.class)
+    };
+    let root = pose.translations[0].as_vec3();
+    orbit.target = glam::Vec3::new(root.x, capture.floor + 0.5 * capture.figure_height, root.z);
+    let scene = pose_scene(capture, motion.skeleton(), pose, class);
+    let ppp = ui.ctx().pixels_per_point();
+    let (w, h) = (
+        (rect.width() * ppp).round().max(1.0) as u32,
+        (rect.height() * ppp).round().max(1.0) as u32,
+    );
+    let camera = orbit.camera(w, h);
+    let look = Look {
+        background: geometry::srgb(92, 98, 110),
+        outline_width: 0.012 * capture.figure_height,
+        outline_color: [0.0, 0.0, 0.0, 1.0],
+    };
+    match pictures.and_then(|p| p.viewport(&scene, &camera, &look, w, h)) {
+        Some(id) => paint_texture(ui, id, rect),
+        None => {
+            ui.painter().rect_filled(rect, 0.0, Color32::from_gray(40));
+            ui.painter().text(
+                rect.center(),
+                egui::Align2::CENTER_CENTER,
+                "no graphics device",
+                egui::FontId::proportional(14.0),
+                Color32::GRAY,
+            );
+        }
+    }
+    if orbit != v.orbit {
+        push_first(actions, Action::Orbit(orbit));
+    }
+    transport_ui(v, capture, motion.fps(), ui, actions);
+}
+
+/// Drag to orbit, scroll to come closer or go back.
+fn steer(orbit: &mut Orbit, response: &egui::Response, figure_height: f32, ui: &egui::Ui) {
     if response.dragged() {
         let d = response.drag_delta();
-        app.orbit.yaw -= d.x * 0.01;
-        app.orbit.pitch = (app.orbit.pitch + d.y * 0.01).clamp(-0.2, 1.4);
+        orbit.yaw -= d.x * 0.01;
+        orbit.pitch = (orbit.pitch + d.y * 0.01).clamp(-0.2, 1.4);
     }
     if response.hovered() {
         let scroll = ui.input(|i| i.smooth_scroll_delta.y);
         if scroll != 0.0 {
-            app.orbit.distance = (app.orbit.distance * (1.0 - scroll * 0.002))
-                .clamp(0.5 * capture.figure_height, 40.0 * capture.figure_height);
+            orbit.distance = (orbit.distance * (1.0 - scroll * 0.002))
+                .clamp(0.5 * figure_height, 40.0 * figure_height);
         }
     }
-    let pose = &motion.poses()[frame.min(motion.len_frames().saturating_sub(1))];
-    let class = if on_timeline {
-        let t = &app.authoring.history.current;
-        t.layout_with(&app.authoring.blends)
-            .iter()
-            .zip(&t.clips)
-            .rev()
-            .find(|((start, _), _)| *start <= frame)
-            .map(|(_, clip)| clip.class)
-    } else {
-        app.shown()
-            .and_then(|c| segment_at(c, frame))
-            .map(|s| s.class)
-    };
+}
+
+/// The class of the timeline clip playing at `frame` of the authored motion.
+fn timeline_class_at(a: &Authoring, frame: usize) -> Option<usize> {
+    let t = a.timeline();
+    t.layout_with(a.blends())
+        .iter()
+        .zip(&t.clips)
+        .rev()
+        .find(|((start, _), _)| *start <= frame)
+        .map(|(_, clip)| clip.class)
+}
+
+/// The pose in its class's colour (grey if none) on a ground grid that follows the figure.
+fn pose_scene(
+    capture: &Capture,
+    skeleton: &crate::motion::Skeleton,
+    pose: &crate::motion::Pose,
+    class: Option<usize>,
+) -> Scene {
     let color = class.map_or(geometry::srgb(200, 200, 200), geometry::class_color);
     let root = pose.translations[0].as_vec3();
-    app.orbit.target = glam::Vec3::new(root.x, capture.floor + 0.5 * capture.figure_height, root.z);
     let mut scene = Scene::default();
     let radius = geometry::bone_radius(capture.figure_height as f64);
     geometry::add_pose(
         &mut scene,
-        motion.skeleton(),
+        skeleton,
         pose,
         (glam::DQuat::IDENTITY, glam::DVec3::ZERO),
         radius,
@@ -857,48 +1039,26 @@ fn viewport_ui(app: &mut ReApp, ui: &mut egui::Ui, actions: &mut Vec<Action>) {
         24,
         geometry::srgb(150, 156, 166),
     );
-    let ppp = ui.ctx().pixels_per_point();
-    let (w, h) = (
-        (rect.width() * ppp).round().max(1.0) as u32,
-        (rect.height() * ppp).round().max(1.0) as u32,
-    );
-    let camera = app.orbit.camera(w, h);
-    let look = Look {
-        background: geometry::srgb(92, 98, 110),
-        outline_width: 0.012 * capture.figure_height,
-        outline_color: [0.0, 0.0, 0.0, 1.0],
-    };
-    match app
-        .pictures
-        .as_mut()
-        .and_then(|p| p.viewport(&scene, &camera, &look, w, h))
-    {
-        Some(id) => {
-            ui.painter().image(
-                id,
-                rect,
-                egui::Rect::from_min_max(egui::pos2(0.0, 0.0), egui::pos2(1.0, 1.0)),
-                Color32::WHITE,
-            );
-        }
-        None => {
-            ui.painter().rect_filled(rect, 0.0, Color32::from_gray(40));
-            ui.painter().text(
-                rect.center(),
-                egui::Align2::CENTER_CENTER,
-                "no graphics device",
-                egui::FontId::proportional(14.0),
-                Color32::GRAY,
-            );
-        }
-    }
+    scene
+}
+
+/// Play or pause, the frame slider, the time, and Whole capture.
+fn transport_ui(
+    v: &View<'_>,
+    capture: &Capture,
+    fps: f64,
+    ui: &mut egui::Ui,
+    actions: &mut Vec<Action>,
+) {
     ui.horizontal(|ui| {
-        let Some(p) = &mut app.playback else {
+        let Some(playing) = v.playback else {
             return;
         };
-        let label = if p.playing { "Pause" } else { "Play" };
+        // The panel edits a copy, and the app takes it in place of the playing one.
+        let mut p = playing.clone();
+        let label = if p.playing() { "Pause" } else { "Play" };
         if ui.button(label).on_hover_text("Play or pause").clicked() {
-            p.playing = !p.playing;
+            p.set_playing(!p.playing());
         }
         let (start, end) = p.range();
         let mut f = p.frame();
@@ -908,14 +1068,16 @@ fn viewport_ui(app: &mut ReApp, ui: &mut egui::Ui, actions: &mut Vec<Action>) {
                 .clamping(egui::SliderClamping::Always),
         );
         if slider.changed() {
-            p.position = f as f64;
-            p.playing = false;
+            p.seek(f);
         }
-        ui.label(format!("{:.2} s", f as f64 / motion.fps()));
+        ui.label(format!("{:.2} s", f as f64 / fps));
+        if p != *playing {
+            push_first(actions, Action::Play(p));
+        }
         if ui.button("Whole capture").clicked() {
             actions.push(Action::Play(Playback::new(
                 0,
-                capture_frames,
+                capture.motion.len_frames(),
                 "whole capture",
             )));
         }

@@ -1,0 +1,333 @@
+//! The run view: the state a run's worker events build, with no egui and no worker in it, so
+//! [`Run::apply`] is tested with plain events.
+
+use std::collections::BTreeMap;
+use std::sync::Arc;
+use std::time::Instant;
+
+use crate::analysis::sweep::{KSelection, SweepPoint};
+use crate::report::Classification;
+use crate::worker::{Event, Progress};
+
+/// Where a run stands.
+#[derive(Clone, Debug, PartialEq)]
+pub enum RunStatus {
+    /// Nothing running.
+    Idle,
+    /// Features and the distance table, with the fraction done.
+    Preparing(f64),
+    /// The GA is running.
+    Running,
+    /// The GA is paused.
+    Paused,
+    /// Finished by itself.
+    Finished,
+    /// Stopped by the user.
+    Stopped,
+    /// Failed, with the message.
+    Failed(String),
+}
+
+/// A run and everything it has reported.
+pub struct Run {
+    status: RunStatus,
+    search_started: Option<Instant>,
+    ks: Vec<usize>,
+    latest: Option<Progress>,
+    /// `[generation, best, mean]` of the GA run in progress.
+    history: Vec<[f64; 3]>,
+    /// `[generation, R, E']` of each new best of the GA run in progress.
+    quality: Vec<[f64; 3]>,
+    generations_seen: usize,
+    sweep: Vec<SweepPoint>,
+    per_k: BTreeMap<usize, Arc<Classification>>,
+    live: Option<Arc<Classification>>,
+    result: Option<Arc<Classification>>,
+    warning: Option<String>,
+    search_secs: Option<f64>,
+    select: KSelection,
+}
+
+impl Run {
+    /// A run that is starting, whose sweep chooses K by `select`.
+    pub fn new(select: KSelection) -> Self {
+        Self {
+            status: RunStatus::Preparing(0.0),
+            search_started: None,
+            ks: Vec::new(),
+            latest: None,
+            history: Vec::new(),
+            quality: Vec::new(),
+            generations_seen: 0,
+            sweep: Vec::new(),
+            per_k: BTreeMap::new(),
+            live: None,
+            result: None,
+            warning: None,
+            search_secs: None,
+            select,
+        }
+    }
+
+    /// A finished run showing a saved classification (an opened project).
+    pub fn finished(c: Arc<Classification>) -> Self {
+        // A classification that does not say how K was chosen gets the plot that claims nothing.
+        let select = c.k_select().unwrap_or_default();
+        let mut run = Self::new(select);
+        run.status = RunStatus::Finished;
+        run.ks = c.sweep.iter().map(|p| p.k).collect();
+        run.sweep = c.sweep.clone();
+        run.per_k.insert(c.k, c.clone());
+        run.search_secs = Some(0.0);
+        run.result = Some(c);
+        run
+    }
+
+    /// Whether the worker is still going.
+    pub fn is_active(&self) -> bool {
+        matches!(
+            self.status,
+            RunStatus::Preparing(_) | RunStatus::Running | RunStatus::Paused
+        )
+    }
+
+    /// Seconds left, estimated from the time per generation so far; an upper bound, since runs
+    /// may stop early.
+    pub fn eta_secs(&self) -> Option<f64> {
+        let p = self.latest?;
+        let started = self.search_started?;
+        let f = p.fraction();
+        if f <= 0.0 {
+            return None;
+        }
+        let elapsed = started.elapsed().as_secs_f64();
+        Some(elapsed * (1.0 - f) / f)
+    }
+
+    /// Applies one worker event; returns the message of a failure, to show.
+    pub fn apply(&mut self, event: Event) -> Option<String> {
+        match event {
+            Event::Preparing(f) => self.status = RunStatus::Preparing(f),
+            Event::Prepared { ks, warning, .. } => {
+                self.ks = ks;
+                self.warning = warning;
+                self.status = RunStatus::Running;
+                self.search_started = Some(Instant::now());
+            }
+            Event::Generations(batch) => self.generations(batch),
+            Event::Best(c) => {
+                let g = self.latest.map_or(0.0, |p| p.report.generation as f64);
+                self.quality
+                    .push([g, c.compression, c.reconstruction_error]);
+                self.live = Some(c);
+            }
+            Event::KFinished(point, c) => {
+                self.sweep.push(point);
+                self.per_k.insert(point.k, c);
+            }
+            Event::Finished {
+                result,
+                stopped,
+                secs,
+            } => {
+                if let Some(r) = &result
+                    && r.sweep.len() > 1
+                {
+                    self.sweep = r.sweep.clone();
+                }
+                self.result = result;
+                self.search_secs = Some(secs);
+                self.status = if stopped {
+                    RunStatus::Stopped
+                } else {
+                    RunStatus::Finished
+                };
+            }
+            Event::Failed(message) => {
+                self.status = RunStatus::Failed(message.clone());
+                return Some(message);
+            }
+        }
+        None
+    }
+
+    fn generations(&mut self, batch: Vec<Progress>) {
+        for p in batch {
+            let new_run = self.latest.is_none_or(|l| (l.k, l.run) != (p.k, p.run));
+            if new_run {
+                self.history.clear();
+                self.quality.clear();
+            }
+            let g = p.report.generation as f64;
+            self.history
+                .push([g, p.report.best_fitness, p.report.mean_fitness]);
+            self.latest = Some(p);
+            self.generations_seen += 1;
+        }
+    }
+
+    /// Marks a running search paused (the worker has been told).
+    pub fn pause(&mut self) {
+        if self.status == RunStatus::Running {
+            self.status = RunStatus::Paused;
+        }
+    }
+
+    /// Marks a paused search running again (the worker has been told).
+    pub fn resume(&mut self) {
+        if self.status == RunStatus::Paused {
+            self.status = RunStatus::Running;
+        }
+    }
+
+    /// The classification to show: the one of K `k` if given and finished, else the final
+    /// result, else the latest best.
+    pub fn shown(&self, k: Option<usize>) -> Option<&Arc<Classification>> {
+        if let Some(k) = k
+            && let Some(c) = self.per_k.get(&k)
+        {
+            if self.result.as_ref().is_some_and(|r| r.k == k) {
+                return self.result.as_ref();
+            }
+            return Some(c);
+        }
+        self.result.as_ref().or(self.live.as_ref())
+    }
+
+    /// Where the run stands.
+    pub fn status(&self) -> &RunStatus {
+        &self.status
+    }
+
+    /// The K the sweep runs.
+    pub fn ks(&self) -> &[usize] {
+        &self.ks
+    }
+
+    /// The latest generation report.
+    pub fn latest(&self) -> Option<Progress> {
+        self.latest
+    }
+
+    /// Best and mean fitness per generation of the GA run in progress: `[generation, best, mean]`.
+    pub fn history(&self) -> &[[f64; 3]] {
+        &self.history
+    }
+
+    /// `[generation, R, E']` of each new best of the GA run in progress.
+    pub fn quality(&self) -> &[[f64; 3]] {
+        &self.quality
+    }
+
+    /// Generation reports received in all.
+    pub fn generations_seen(&self) -> usize {
+        self.generations_seen
+    }
+
+    /// Finished K, in order: their curve points.
+    pub fn sweep(&self) -> &[SweepPoint] {
+        &self.sweep
+    }
+
+    /// Whether K `k` has finished (so its classification can be shown).
+    pub fn has_k(&self, k: usize) -> bool {
+        self.per_k.contains_key(&k)
+    }
+
+    /// The latest best of the K running now.
+    pub fn live(&self) -> Option<&Arc<Classification>> {
+        self.live.as_ref()
+    }
+
+    /// The final result, once finished or stopped.
+    pub fn result(&self) -> Option<&Arc<Classification>> {
+        self.result.as_ref()
+    }
+
+    /// A warning the worker sent (the K range was clipped).
+    pub fn warning(&self) -> Option<&str> {
+        self.warning.as_deref()
+    }
+
+    /// Seconds the search took, once finished.
+    pub fn search_secs(&self) -> Option<f64> {
+        self.search_secs
+    }
+
+    /// How the sweep chooses K, which decides what the third plot shows.
+    pub fn select(&self) -> KSelection {
+        self.select
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::analysis::ga::GenerationReport;
+
+    fn progress(k: usize, run: usize, generation: usize, best: f64) -> Progress {
+        Progress {
+            k,
+            run,
+            report: GenerationReport {
+                generation,
+                best_fitness: best,
+                mean_fitness: best / 2.0,
+                improved: true,
+            },
+            runs_done: 0,
+            runs_total: 2,
+            generations: 10,
+        }
+    }
+
+    #[test]
+    fn events_build_the_run() {
+        let mut run = Run::new(KSelection::Fitness);
+        assert_eq!(run.status(), &RunStatus::Preparing(0.0));
+        assert_eq!(run.apply(Event::Preparing(0.5)), None);
+        assert_eq!(run.status(), &RunStatus::Preparing(0.5));
+        run.apply(Event::Prepared {
+            ks: vec![2, 3],
+            cuts: 10,
+            analysis_frames: 100,
+            secs: 0.1,
+            warning: Some("clipped".into()),
+        });
+        assert_eq!(run.status(), &RunStatus::Running);
+        assert_eq!(run.ks(), [2, 3]);
+        assert_eq!(run.warning(), Some("clipped"));
+        run.apply(Event::Generations(vec![
+            progress(2, 0, 0, 1.0),
+            progress(2, 0, 1, 2.0),
+        ]));
+        assert_eq!(run.history(), [[0.0, 1.0, 0.5], [1.0, 2.0, 1.0]]);
+        // A new GA run starts its history afresh; the count goes on.
+        run.apply(Event::Generations(vec![progress(3, 0, 0, 4.0)]));
+        assert_eq!(run.history(), [[0.0, 4.0, 2.0]]);
+        assert_eq!(run.generations_seen(), 3);
+        run.pause();
+        assert_eq!(run.status(), &RunStatus::Paused);
+        run.resume();
+        assert_eq!(run.status(), &RunStatus::Running);
+        run.apply(Event::Finished {
+            result: None,
+            stopped: true,
+            secs: 2.0,
+        });
+        assert_eq!(run.status(), &RunStatus::Stopped);
+        assert!(!run.is_active());
+        assert_eq!(run.search_secs(), Some(2.0));
+        assert!(run.shown(None).is_none());
+    }
+
+    #[test]
+    fn a_failure_is_returned_to_show() {
+        let mut run = Run::new(KSelection::LogKnee);
+        assert_eq!(run.apply(Event::Failed("no".into())), Some("no".into()));
+        assert_eq!(run.status(), &RunStatus::Failed("no".into()));
+        // Pausing a run that is not running changes nothing.
+        run.pause();
+        assert_eq!(run.status(), &RunStatus::Failed("no".into()));
+    }
+}
