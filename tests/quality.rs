@@ -1,7 +1,7 @@
 //! The default mode's quality on real captures, against their ground-truth labels, with the
 //! settings a user gets when giving no options (seed 1), run through `run::classify` as the app
-//! and the command line run it. These are the quality issue's targets, so a change that makes the default mode find worse classes fails here, not only in
-//! `benches/quality.sh`.
+//! and the command line run it. These are the quality issue's targets, so a change that makes the
+//! default mode find worse classes fails here, not only in `benches/quality.sh`.
 //!
 //! Each test runs whole searches on real captures, which takes minutes: they are ignored by a
 //! plain `cargo test` and run by `.ci/test` (`--include-ignored`).
