@@ -18,7 +18,7 @@ pub enum BvhError {
         /// The underlying error.
         source: io::Error,
     },
-    /// The file is larger than [`MAX_FILE_BYTES`].
+    /// The file is larger than [`MAX_FILE_BYTES`](super::MAX_FILE_BYTES).
     #[error("{file}: the file has {bytes} bytes, more than the limit of {limit}")]
     TooLarge {
         /// The file name.
@@ -72,7 +72,7 @@ pub enum BvhError {
         /// What is wrong with the set.
         message: String,
     },
-    /// The hierarchy nests deeper than [`MAX_DEPTH`].
+    /// The hierarchy nests deeper than [`MAX_DEPTH`](super::MAX_DEPTH).
     #[error("{file}:{line}: the hierarchy nests deeper than {limit} levels")]
     TooDeep {
         /// The file name.
@@ -82,7 +82,7 @@ pub enum BvhError {
         /// The limit.
         limit: usize,
     },
-    /// The hierarchy has more than [`MAX_JOINTS`] joints.
+    /// The hierarchy has more than [`MAX_JOINTS`](super::MAX_JOINTS) joints.
     #[error("{file}:{line}: the hierarchy has more than {limit} joints")]
     TooManyJoints {
         /// The file name.

@@ -1,4 +1,4 @@
-//! BVH read and write: the file form at the edge of the runtime [`Motion`](super::Motion).
+//! BVH read and write: the file form at the edge of the runtime [`Motion`].
 //!
 //! # Reading
 //! One parser reads the numbers: the `bvh_anim` 0.4 crate. That crate is "alpha quality" (see

@@ -18,7 +18,7 @@ fn invalid(message: String) -> io::Error {
 /// Euler angles in degrees, in each joint's own channel order).
 ///
 /// Joints are written in depth-first order of the parent links, which is the motion's own order
-/// whenever it came from [`parse`]. Fails with [`io::ErrorKind::InvalidInput`] when a joint's name
+/// whenever it came from [`parse`](super::parse). Fails with [`io::ErrorKind::InvalidInput`] when a joint's name
 /// is not one BVH word or its rotation channels are not none or three different axes.
 pub fn write(motion: &Motion, out: &mut impl Write) -> io::Result<()> {
     let skeleton = motion.skeleton();
