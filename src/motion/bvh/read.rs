@@ -572,7 +572,101 @@ fn validate(text: &str, file: &str) -> Result<Scan, BvhError> {
         .map(|j| j.channels.as_ref().map_or(0, Vec::len))
         .sum();
 
-    // MOTION header.
+    let header = motion_header(
+        &mut lines,
+        last_line,
+        hierarchy_line,
+        &joints,
+        channel_count,
+        file,
+    )?;
+    let Header {
+        frames_line,
+        declared_frames,
+        frame_time_line,
+        frame_time_secs,
+    } = header;
+    let (rows, short_row) = count_rows(lines, channel_count, file)?;
+
+    let mut edits = Vec::new();
+    let mut warnings = Vec::new();
+    let mut seen = std::collections::HashMap::with_capacity(joints.len());
+    for joint in &joints {
+        if let Some(first) = seen.insert(joint.name.as_str(), joint.line) {
+            warnings.push(format!(
+                "{file}:{}: the joint name {} is also used on line {first}; lookups by name find \
+                 the first",
+                joint.line, joint.name
+            ));
+            seen.insert(joint.name.as_str(), first);
+        }
+    }
+    if let Some((line, got)) = short_row {
+        warnings.push(format!(
+            "{file}:{line}: the last row has only {got} of {channel_count} values (the file was \
+             probably cut short); it was dropped"
+        ));
+        edits.push(LineEdit {
+            index: line - 1,
+            text: String::new(),
+        });
+    }
+    if declared_frames != rows as u64 {
+        warnings.push(format!(
+            "{file}:{frames_line}: Frames says {declared_frames} but {rows} complete rows follow; \
+             the {rows} rows were loaded"
+        ));
+    }
+    // Always hand bvh_anim canonical header lines: it reserves memory from the frame count, and it
+    // reads `Frame Time:` with a stricter tokenizer than ours.
+    edits.push(LineEdit {
+        index: frames_line - 1,
+        text: format!("Frames: {rows}"),
+    });
+    edits.push(LineEdit {
+        index: frame_time_line - 1,
+        // Exponent form keeps the line short whatever the magnitude.
+        text: format!("Frame Time: {frame_time_secs:e}"),
+    });
+    edits.sort_by_key(|e| e.index);
+
+    Ok(Scan {
+        joints,
+        channel_count,
+        frame_time_secs,
+        frame_time_line,
+        rows,
+        edits,
+        warnings,
+    })
+}
+
+/// The `MOTION` header as the validator read it.
+struct Header {
+    /// The `Frames:` line, 1-based.
+    frames_line: usize,
+    /// The count it gives, which the rows present may contradict.
+    declared_frames: u64,
+    /// The `Frame Time:` line, 1-based.
+    frame_time_line: usize,
+    /// Our reading of the frame time.
+    frame_time_secs: f64,
+}
+
+/// Checks the `MOTION`, `Frames:` and `Frame Time:` lines that follow the hierarchy.
+fn motion_header<'a>(
+    lines: &mut impl Iterator<Item = (usize, &'a str)>,
+    last_line: usize,
+    hierarchy_line: usize,
+    joints: &[ScanJoint],
+    channel_count: usize,
+    file: &str,
+) -> Result<Header, BvhError> {
+    let syntax = |line: usize, message: String| BvhError::Syntax {
+        file: file.to_owned(),
+        line,
+        message,
+    };
     let mut header = |what: &str| {
         lines
             .next()
@@ -640,8 +734,22 @@ fn validate(text: &str, file: &str) -> Result<Scan, BvhError> {
             ));
         }
     };
+    Ok(Header {
+        frames_line,
+        declared_frames,
+        frame_time_line,
+        frame_time_secs,
+    })
+}
 
-    // Rows: their shape only, one numeral per channel. The values are bvh_anim's to read.
+/// Checks the shape of the rows, one numeral per channel, without reading their values (they
+/// are bvh_anim's to read). Returns the number of complete rows and, for a final row cut short,
+/// its line and number of values.
+fn count_rows<'a>(
+    lines: impl Iterator<Item = (usize, &'a str)>,
+    channel_count: usize,
+    file: &str,
+) -> Result<(usize, Option<(usize, usize)>), BvhError> {
     let mut rows = 0usize;
     let mut short_row: Option<(usize, usize)> = None;
     for (n, l) in lines {
@@ -682,58 +790,7 @@ fn validate(text: &str, file: &str) -> Result<Scan, BvhError> {
         }
         rows += 1;
     }
-
-    let mut edits = Vec::new();
-    let mut warnings = Vec::new();
-    let mut seen = std::collections::HashMap::with_capacity(joints.len());
-    for joint in &joints {
-        if let Some(first) = seen.insert(joint.name.as_str(), joint.line) {
-            warnings.push(format!(
-                "{file}:{}: the joint name {} is also used on line {first}; lookups by name find \
-                 the first",
-                joint.line, joint.name
-            ));
-            seen.insert(joint.name.as_str(), first);
-        }
-    }
-    if let Some((line, got)) = short_row {
-        warnings.push(format!(
-            "{file}:{line}: the last row has only {got} of {channel_count} values (the file was \
-             probably cut short); it was dropped"
-        ));
-        edits.push(LineEdit {
-            index: line - 1,
-            text: String::new(),
-        });
-    }
-    if declared_frames != rows as u64 {
-        warnings.push(format!(
-            "{file}:{frames_line}: Frames says {declared_frames} but {rows} complete rows follow; \
-             the {rows} rows were loaded"
-        ));
-    }
-    // Always hand bvh_anim canonical header lines: it reserves memory from the frame count, and it
-    // reads `Frame Time:` with a stricter tokenizer than ours.
-    edits.push(LineEdit {
-        index: frames_line - 1,
-        text: format!("Frames: {rows}"),
-    });
-    edits.push(LineEdit {
-        index: frame_time_line - 1,
-        // Exponent form keeps the line short whatever the magnitude.
-        text: format!("Frame Time: {frame_time_secs:e}"),
-    });
-    edits.sort_by_key(|e| e.index);
-
-    Ok(Scan {
-        joints,
-        channel_count,
-        frame_time_secs,
-        frame_time_line,
-        rows,
-        edits,
-        warnings,
-    })
+    Ok((rows, short_row))
 }
 
 /// Checks the words after `CHANNELS`: the count, the names and the set they form.
