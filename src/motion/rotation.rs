@@ -32,6 +32,16 @@ pub fn quat_from_channels(axes: &[Axis], angles_rad: &[f64]) -> DQuat {
         })
 }
 
+/// The six orders of three different axes, the rotation channel orders the loader accepts.
+pub const TAIT_BRYAN_ORDERS: [[Axis; 3]; 6] = [
+    [Axis::X, Axis::Y, Axis::Z],
+    [Axis::X, Axis::Z, Axis::Y],
+    [Axis::Y, Axis::X, Axis::Z],
+    [Axis::Y, Axis::Z, Axis::X],
+    [Axis::Z, Axis::X, Axis::Y],
+    [Axis::Z, Axis::Y, Axis::X],
+];
+
 /// Whether three axes are all different (a Tait-Bryan order, as every BVH file uses).
 pub fn is_tait_bryan(order: [Axis; 3]) -> bool {
     euler_rot(order).is_some()
@@ -108,15 +118,6 @@ mod tests {
     use super::*;
     use rand::{RngExt, SeedableRng};
 
-    const ORDERS: [[Axis; 3]; 6] = [
-        [Axis::X, Axis::Y, Axis::Z],
-        [Axis::X, Axis::Z, Axis::Y],
-        [Axis::Y, Axis::X, Axis::Z],
-        [Axis::Y, Axis::Z, Axis::X],
-        [Axis::Z, Axis::X, Axis::Y],
-        [Axis::Z, Axis::Y, Axis::X],
-    ];
-
     #[test]
     fn composition_follows_channel_order() {
         // Rz(90) * Rx(90) applied to +y: Rx turns +y into +z, Rz leaves +z alone.
@@ -131,7 +132,7 @@ mod tests {
     #[test]
     fn every_order_round_trips_random_rotations() {
         let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(7);
-        for order in ORDERS {
+        for order in TAIT_BRYAN_ORDERS {
             for _ in 0..2000 {
                 let angles: [f64; 3] = std::array::from_fn(|_| {
                     rng.random_range(-std::f64::consts::PI..std::f64::consts::PI)
@@ -149,7 +150,7 @@ mod tests {
 
     #[test]
     fn gimbal_lock_still_reproduces_the_rotation() {
-        for order in ORDERS {
+        for order in TAIT_BRYAN_ORDERS {
             for b in [90f64, -90.0] {
                 let angles = [0.7, b.to_radians(), -0.4];
                 let q = quat_from_channels(&order, &angles);
@@ -173,7 +174,7 @@ mod tests {
     #[test]
     fn glam_orders_mean_the_same_rotations() {
         let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(11);
-        for order in ORDERS {
+        for order in TAIT_BRYAN_ORDERS {
             let rot = euler_rot(order).unwrap();
             for _ in 0..200 {
                 let [a, b, c]: [f64; 3] = std::array::from_fn(|_| {

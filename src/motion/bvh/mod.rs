@@ -90,10 +90,17 @@ fn bvh_tokens(line: &str) -> impl Iterator<Item = &str> {
         .filter(|t| !t.is_empty())
 }
 
-/// A two-joint file shared by the reader's and the writer's tests; the reader's tests give the
-/// line numbers they assert.
+/// Fixtures shared by the reader's and the writer's tests.
 #[cfg(test)]
-const SMALL: &str = "HIERARCHY
+mod fixtures {
+    use glam::DQuat;
+
+    use super::{BvhError, Loaded, parse};
+    use crate::motion::Axis;
+    use crate::motion::rotation;
+
+    /// A two-joint file; the reader's tests give the line numbers they assert.
+    pub(super) const SMALL: &str = "HIERARCHY
 ROOT Hips
 {
 \tOFFSET 0 0 0
@@ -114,3 +121,41 @@ Frame Time: 0.0333333
 1 2 3 10 20 30 40 50 60
 4 5 6 0 0 0 0 0 90
 ";
+
+    /// `SMALL` with its 1-based line `n` replaced.
+    pub(super) fn with_line(n: usize, text: &str) -> String {
+        let mut lines: Vec<&str> = SMALL.lines().collect();
+        lines[n - 1] = text;
+        lines.join("\n") + "\n"
+    }
+
+    /// Parses `text` as `t.bvh`, failing the test on an error.
+    pub(super) fn ok(text: &str) -> Loaded {
+        match parse(text.as_bytes(), "t.bvh") {
+            Ok(l) => l,
+            Err(e) => panic!("{e}"),
+        }
+    }
+
+    /// Parses `text` as `t.bvh`, failing the test unless it is an error that names the file.
+    pub(super) fn err(text: impl AsRef<[u8]>) -> BvhError {
+        match parse(text.as_ref(), "t.bvh") {
+            Ok(_) => panic!("loaded, expected an error"),
+            Err(e) => {
+                assert!(e.to_string().starts_with("t.bvh"), "{e}");
+                e
+            }
+        }
+    }
+
+    /// The rotation of these channels with these angles in degrees.
+    pub(super) fn deg(axes: &[Axis], angles: &[f64]) -> DQuat {
+        let rad: Vec<f64> = angles.iter().map(|a| a.to_radians()).collect();
+        rotation::quat_from_channels(axes, &rad)
+    }
+
+    /// Whether two rotations agree to 1e-9 rad.
+    pub(super) fn close(a: DQuat, b: DQuat) -> bool {
+        rotation::rotation_angle_between(a, b) < 1e-9
+    }
+}

@@ -1222,43 +1222,8 @@ fn convert(bvh: &bvh_anim::Bvh, scan: &Scan, text: &str, file: &str) -> Result<M
 
 #[cfg(test)]
 mod tests {
-    use glam::DQuat;
-
-    use super::super::SMALL;
+    use super::super::fixtures::{SMALL, close, deg, err, ok, with_line};
     use super::*;
-
-    /// `SMALL` with its 1-based line `n` replaced.
-    fn with_line(n: usize, text: &str) -> String {
-        let mut lines: Vec<&str> = SMALL.lines().collect();
-        lines[n - 1] = text;
-        lines.join("\n") + "\n"
-    }
-
-    fn ok(text: &str) -> Loaded {
-        match parse(text.as_bytes(), "t.bvh") {
-            Ok(l) => l,
-            Err(e) => panic!("{e}"),
-        }
-    }
-
-    fn err(text: impl AsRef<[u8]>) -> BvhError {
-        match parse(text.as_ref(), "t.bvh") {
-            Ok(_) => panic!("loaded, expected an error"),
-            Err(e) => {
-                assert!(e.to_string().starts_with("t.bvh"), "{e}");
-                e
-            }
-        }
-    }
-
-    fn deg(axes: &[Axis], angles: &[f64]) -> DQuat {
-        let rad: Vec<f64> = angles.iter().map(|a| a.to_radians()).collect();
-        rotation::quat_from_channels(axes, &rad)
-    }
-
-    fn close(a: DQuat, b: DQuat) -> bool {
-        rotation::rotation_angle_between(a, b) < 1e-9
-    }
 
     #[test]
     fn loads_the_small_file() {

@@ -170,46 +170,15 @@ pub fn save(motion: &Motion, path: &Path) -> Result<(), BvhError> {
 mod tests {
     use std::sync::Arc;
 
-    use glam::DQuat;
-
-    use super::super::{Loaded, SMALL, parse};
+    use super::super::fixtures::{SMALL, close, deg, ok, with_line};
+    use super::super::parse;
     use super::*;
-    use crate::motion::{Axis, Skeleton};
-
-    /// `SMALL` with its 1-based line `n` replaced.
-    fn with_line(n: usize, text: &str) -> String {
-        let mut lines: Vec<&str> = SMALL.lines().collect();
-        lines[n - 1] = text;
-        lines.join("\n") + "\n"
-    }
-
-    fn ok(text: &str) -> Loaded {
-        match parse(text.as_bytes(), "t.bvh") {
-            Ok(l) => l,
-            Err(e) => panic!("{e}"),
-        }
-    }
-
-    fn deg(axes: &[Axis], angles: &[f64]) -> DQuat {
-        let rad: Vec<f64> = angles.iter().map(|a| a.to_radians()).collect();
-        rotation::quat_from_channels(axes, &rad)
-    }
-
-    fn close(a: DQuat, b: DQuat) -> bool {
-        rotation::rotation_angle_between(a, b) < 1e-9
-    }
+    use crate::motion::Skeleton;
+    use crate::motion::rotation::TAIT_BRYAN_ORDERS;
 
     #[test]
     fn every_rotation_order_composes_in_listed_order_and_round_trips() {
-        let orders = [
-            [Axis::X, Axis::Y, Axis::Z],
-            [Axis::X, Axis::Z, Axis::Y],
-            [Axis::Y, Axis::X, Axis::Z],
-            [Axis::Y, Axis::Z, Axis::X],
-            [Axis::Z, Axis::X, Axis::Y],
-            [Axis::Z, Axis::Y, Axis::X],
-        ];
-        for order in orders {
+        for order in TAIT_BRYAN_ORDERS {
             let names: Vec<String> = order
                 .iter()
                 .map(|a| format!("{}rotation", a.letter()))
