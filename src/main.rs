@@ -191,10 +191,7 @@ fn classify(args: &ClassifyArgs) -> Result<()> {
     }
     let settings = &args.settings;
     let ga = settings.ga_params();
-    let bar = progress_bar(
-        args.quiet || settings.baseline != run::Baseline::None,
-        0,
-    );
+    let bar = progress_bar(args.quiet || settings.baseline != run::Baseline::None, 0);
     let mut on_report = |report: Report| {
         match report {
             Report::Prepared { warning, ks, .. } => {

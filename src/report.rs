@@ -514,7 +514,10 @@ fn upgrade_v1(value: &mut serde_json::Value) {
     if !params.contains_key("effective_analysis_fps")
         && let Some(t) = frame_time.filter(|t| *t > 0.0)
     {
-        params.insert("effective_analysis_fps".into(), json!(1.0 / t / stride as f64));
+        params.insert(
+            "effective_analysis_fps".into(),
+            json!(1.0 / t / stride as f64),
+        );
     }
     params.entry("ks_run").or_insert(Value::Array(ks));
 }
@@ -629,7 +632,10 @@ mod tests {
         assert!(matches!(e, ReportError::Schema { .. }), "{e}");
         assert!(serde_json::from_str::<Classification>(&future).is_err());
         // A wrong field in a schema 2 file names its line.
-        let bad = text.replace("\"stop_reason\": \"generations\"", "\"stop_reason\": \"later\"");
+        let bad = text.replace(
+            "\"stop_reason\": \"generations\"",
+            "\"stop_reason\": \"later\"",
+        );
         match Classification::parse(&bad, "bad.json") {
             Err(ReportError::Json { line, .. }) => assert!(line > 1, "line {line}"),
             other => panic!("{other:?}"),

@@ -14,9 +14,7 @@ use super::kmedoids::{self, KMedoidsMethod};
 use super::segments::{CandidateCuts, CellMins, Genome, Segment, SegmentCache, segment_distance};
 
 /// How fitness evaluations are carried out. Both engines give identical results.
-#[derive(
-    Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize, Default, clap::ValueEnum,
-)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize, Default, clap::ValueEnum)]
 #[serde(rename_all = "kebab-case")]
 pub enum Engine {
     /// Parallel table, cached segment distances, memoised and parallel evaluations.
@@ -27,9 +25,7 @@ pub enum Engine {
 }
 
 /// How two segments are compared.
-#[derive(
-    Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize, Default, clap::ValueEnum,
-)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize, Default, clap::ValueEnum)]
 #[serde(rename_all = "kebab-case")]
 pub enum SegmentMetric {
     /// Eq. 1: uniform time warping, frame by frame.
@@ -42,9 +38,7 @@ pub enum SegmentMetric {
 }
 
 /// Which objective scores a clustering.
-#[derive(
-    Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize, Default, clap::ValueEnum,
-)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize, Default, clap::ValueEnum)]
 #[serde(rename_all = "kebab-case")]
 pub enum Objective {
     /// Eq. 5: `F = 1 / (w R + (1 - w) E')`.

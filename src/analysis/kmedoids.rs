@@ -9,9 +9,7 @@
 use serde::{Deserialize, Serialize};
 
 /// Which K-medoids algorithm clusters the segments inside the fitness.
-#[derive(
-    Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize, Default, clap::ValueEnum,
-)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize, Default, clap::ValueEnum)]
 #[serde(rename_all = "kebab-case")]
 pub enum KMedoidsMethod {
     /// Section 4.2 exactly: first K segments as seeds, alternate until assignments settle.

@@ -199,9 +199,7 @@ pub struct SweepProgress {
 }
 
 /// How the sweep chooses K from its runs.
-#[derive(
-    Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize, Default, clap::ValueEnum,
-)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize, Default, clap::ValueEnum)]
 #[serde(rename_all = "kebab-case")]
 pub enum KSelection {
     /// The highest fitness (section 6 of the paper).

@@ -9,8 +9,8 @@ use serde::{Deserialize, Serialize};
 use thiserror::Error;
 
 use super::timeline::Timeline;
-use crate::run::RunSettings;
 use crate::report::Classification;
+use crate::run::RunSettings;
 
 /// The most times a clip may repeat in a row (the timeline's Repeat box allows as many).
 pub const MAX_REPEAT: usize = 100;

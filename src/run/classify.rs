@@ -9,7 +9,7 @@ use thiserror::Error;
 
 use super::settings::{Baseline, RunSettings, SettingsError};
 use crate::analysis::ga::{GaError, GenerationReport};
-use crate::analysis::sweep::{self, RunResult, SweepPoint, Sweeper};
+use crate::analysis::sweep::{self, RunResult, SweepPlan, SweepPoint, SweepResult, Sweeper};
 use crate::analysis::{self, AnalysisError, Prepared};
 use crate::motion::Motion;
 use crate::report::{CaptureInfo, Classification, RunParams, StopReason};
@@ -172,12 +172,11 @@ pub fn classify(
         source,
     })?;
     let started = Instant::now();
-    let (prepared, stop) = prepare(&capture.motion, settings, progress).map_err(|source| {
-        RunError::Analysis {
+    let (prepared, stop) =
+        prepare(&capture.motion, settings, progress).map_err(|source| RunError::Analysis {
             path: path.clone(),
             source,
-        }
-    })?;
+        })?;
     let (plan, warning) = settings
         .plan(prepared.problem.cuts.max_segments())
         .map_err(|source| RunError::Settings {
@@ -195,10 +194,6 @@ pub fn classify(
             ks_run: plan.ks.clone(),
         },
     };
-    let search_error = |source| RunError::Search {
-        path: path.clone(),
-        source,
-    };
     let prepared_report = Report::Prepared {
         ks: plan.ks.clone(),
         cuts: prepared.problem.cuts.bits(),
@@ -212,27 +207,12 @@ pub fn classify(
         search: Duration::ZERO,
     };
     let searching = Instant::now();
-    let template = settings.fitness_template();
-    let result = if settings.baseline == Baseline::Uniform {
-        let result =
-            sweep::uniform_baseline(&prepared.problem, template, &plan.ks, plan.select)
-                .map_err(search_error)?;
-        let _ = progress(prepared_report);
-        Some(result)
-    } else {
-        let mut sweeper =
-            Sweeper::new(&prepared.problem, template, &settings.ga_params(), &plan)
-                .map_err(search_error)?;
-        if progress(prepared_report) == Control::Stop {
-            stopped = true;
-        }
-        if !stopped {
-            stopped = search
-                .run(&mut sweeper, settings.generations, progress)
-                .map_err(search_error)?;
-        }
-        sweeper.finish()
-    };
+    let result = search
+        .sweep(settings, &plan, prepared_report, &mut stopped, progress)
+        .map_err(|source| RunError::Search {
+            path: path.clone(),
+            source,
+        })?;
     timings.search = searching.elapsed();
     let classification = result.map(|r| {
         let chosen = r.chosen();
@@ -307,6 +287,33 @@ impl Search<'_> {
             sweep,
             self.params.clone(),
         )
+    }
+
+    /// Runs the plan, the GA's sweep or the uniform baseline, telling the callback `prepared`
+    /// first; `stopped` says whether the callback stopped it, before or during the search.
+    fn sweep(
+        &self,
+        settings: &RunSettings,
+        plan: &SweepPlan,
+        prepared: Report,
+        stopped: &mut bool,
+        progress: &mut Callback<'_>,
+    ) -> Result<Option<SweepResult>, GaError> {
+        let problem = &self.prepared.problem;
+        let template = settings.fitness_template();
+        if settings.baseline == Baseline::Uniform {
+            let result = sweep::uniform_baseline(problem, template, &plan.ks, plan.select)?;
+            let _ = progress(prepared);
+            return Ok(Some(result));
+        }
+        let mut sweeper = Sweeper::new(problem, template, &settings.ga_params(), plan)?;
+        if progress(prepared) == Control::Stop {
+            *stopped = true;
+        }
+        if !*stopped {
+            *stopped = self.run(&mut sweeper, settings.generations, progress)?;
+        }
+        Ok(sweeper.finish())
     }
 
     /// Steps the sweep to its end, reporting each generation, each better classification at the

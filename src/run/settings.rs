@@ -23,9 +23,7 @@ use crate::analysis::kmedoids::KMedoidsMethod;
 use crate::analysis::sweep::{KSelection, SweepPlan};
 
 /// Which algorithm runs.
-#[derive(
-    Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize, Default, clap::ValueEnum,
-)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize, Default, clap::ValueEnum)]
 #[serde(rename_all = "kebab-case")]
 pub enum Mode {
     /// The improved default.
@@ -46,9 +44,7 @@ impl Mode {
 }
 
 /// What searches the segmentation.
-#[derive(
-    Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize, Default, clap::ValueEnum,
-)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize, Default, clap::ValueEnum)]
 #[serde(rename_all = "kebab-case")]
 pub enum Baseline {
     /// The GA's unified search (the paper).
@@ -246,10 +242,11 @@ impl RunSettings {
             })),
             k_select: Some(self.k_select()),
             merge_short_tail: Some(self.merge_short_tail.unwrap_or(false)),
-            velocity_weight: Some(
-                self.velocity_weight
-                    .unwrap_or(if faithful { 0.01 } else { 0.0 }),
-            ),
+            velocity_weight: Some(self.velocity_weight.unwrap_or(if faithful {
+                0.01
+            } else {
+                0.0
+            })),
             ..self.clone()
         }
     }
@@ -540,9 +537,6 @@ mod tests {
         assert_eq!(s.check(), Ok(()));
         assert!(parse_range("0..3").is_err());
         assert!(parse_range("5").is_err());
-        assert_eq!(
-            parse_joint_weight("a=b=1.5"),
-            Ok(("a=b".to_string(), 1.5))
-        );
+        assert_eq!(parse_joint_weight("a=b=1.5"), Ok(("a=b".to_string(), 1.5)));
     }
 }

@@ -15,12 +15,12 @@ use super::panels::{self, View};
 use super::pictures::Pictures;
 use super::screenshot::{self, Screenshot};
 use super::settings::{self, Persisted};
-use crate::analysis::mode::RunSettings;
 use crate::authoring::project::Project;
 use crate::authoring::timeline::{Edit, History, Timeline};
 use crate::motion::Motion;
 use crate::render::geometry::Orbit;
 use crate::report::Classification;
+use crate::run::RunSettings;
 use crate::worker::{Command, Event, Job, Worker};
 
 pub use super::commands::{Action, Capture, Message};

@@ -12,12 +12,12 @@ use eframe::egui;
 
 use super::pictures::Pictures;
 use super::playback::Playback;
-use crate::analysis::mode::RunSettings;
 use crate::authoring::project::Project;
 use crate::authoring::timeline::{Edit, Timeline};
 use crate::motion::{Motion, bvh};
 use crate::render::geometry::{self, Orbit};
 use crate::report::Classification;
+use crate::run::RunSettings;
 
 /// What a panel asks for; applied after the pass.
 #[derive(Clone, Debug, PartialEq)]

@@ -13,12 +13,12 @@ use super::commands::{Action, Capture, Loading, Message};
 use super::pictures::{Pictures, StripKey};
 use super::playback::{PlaySource, Playback};
 use super::run::{Run, RunStatus};
-use crate::run::{Mode, RunSettings};
 use crate::analysis::sweep::KSelection;
 use crate::motion::Motion;
 use crate::render::geometry::{self, Orbit, Scene, class_color_srgb};
 use crate::render::gpu::Look;
 use crate::report::{ClassOut, Classification};
+use crate::run::{Mode, RunSettings};
 
 /// What the panels read: the app's state for this pass.
 pub struct View<'a> {
