@@ -194,11 +194,13 @@ fn classify(args: &ClassifyArgs) -> Result<()> {
     let bar = progress_bar(args.quiet || settings.baseline != run::Baseline::None, 0);
     let mut on_report = |report: Report| {
         match report {
-            Report::Prepared { warning, ks, .. } => {
-                if let Some(w) = warning {
+            Report::Prepared(ready) => {
+                if let Some(w) = ready.warning {
                     eprintln!("warning: {}: {w}", args.capture.display());
                 }
-                bar.set_length((ks.len() * settings.runs_per_k.max(1) * ga.generations) as u64);
+                bar.set_length(
+                    (ready.ks.len() * settings.runs_per_k.max(1) * ga.generations) as u64,
+                );
             }
             // Each run owns G generations of the bar, whether or not it stops early.
             Report::Generation(p) => {

@@ -180,6 +180,32 @@ pub struct Classification {
     pub history: Vec<HistoryOut>,
 }
 
+/// A JSON document that does not parse, or does not have the expected shape, and where.
+#[derive(Debug, Error)]
+#[error("{path}:{line}:{column}: {message}")]
+pub struct JsonError {
+    /// The file.
+    pub path: String,
+    /// 1-based line (0 when the error has no place in the text).
+    pub line: usize,
+    /// 1-based column.
+    pub column: usize,
+    /// What is wrong.
+    pub message: String,
+}
+
+impl JsonError {
+    /// The error `e` met reading `path`.
+    pub fn new(path: &str, e: &serde_json::Error) -> Self {
+        Self {
+            path: path.to_string(),
+            line: e.line(),
+            column: e.column(),
+            message: e.to_string(),
+        }
+    }
+}
+
 /// Errors reading a classification.
 #[derive(Debug, Error)]
 pub enum ReportError {
@@ -192,17 +218,8 @@ pub enum ReportError {
         source: std::io::Error,
     },
     /// The JSON is malformed or not a classification.
-    #[error("{path}:{line}:{column}: {message}")]
-    Json {
-        /// The file.
-        path: String,
-        /// 1-based line.
-        line: usize,
-        /// 1-based column.
-        column: usize,
-        /// What is wrong.
-        message: String,
-    },
+    #[error(transparent)]
+    Json(#[from] JsonError),
     /// The schema tag is not one this version reads.
     #[error("{path}: schema {found:?} is not {SCHEMA:?} (nor {SCHEMA_V1:?})")]
     Schema {
@@ -350,12 +367,7 @@ impl Classification {
     /// Parses and checks a classification; `source` names it in errors.
     pub fn parse(text: &str, source: &str) -> Result<Self, ReportError> {
         let value: serde_json::Value =
-            serde_json::from_str(text).map_err(|e| ReportError::Json {
-                path: source.to_string(),
-                line: e.line(),
-                column: e.column(),
-                message: e.to_string(),
-            })?;
+            serde_json::from_str(text).map_err(|e| JsonError::new(source, &e))?;
         let found = value.get("schema").and_then(|s| s.as_str()).unwrap_or("");
         if found != SCHEMA && found != SCHEMA_V1 {
             return Err(ReportError::Schema {
@@ -370,12 +382,7 @@ impl Classification {
         } else {
             serde_json::from_value(value)
         }
-        .map_err(|e| ReportError::Json {
-            path: source.to_string(),
-            line: e.line(),
-            column: e.column(),
-            message: e.to_string(),
-        })?;
+        .map_err(|e| JsonError::new(source, &e))?;
         c.check_segments().map_err(|index| ReportError::Gap {
             path: source.to_string(),
             index,
@@ -637,7 +644,7 @@ mod tests {
             "\"stop_reason\": \"later\"",
         );
         match Classification::parse(&bad, "bad.json") {
-            Err(ReportError::Json { line, .. }) => assert!(line > 1, "line {line}"),
+            Err(ReportError::Json(e)) => assert!(e.line > 1, "line {}", e.line),
             other => panic!("{other:?}"),
         }
     }

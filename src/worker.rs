@@ -27,7 +27,7 @@ use crate::analysis::sweep::SweepPoint;
 use crate::motion::Motion;
 use crate::report::Classification;
 pub use crate::run::Progress;
-use crate::run::{self, Capture, Control, Report, RunSettings};
+use crate::run::{self, Capture, Control, Ready, Report, RunSettings};
 
 /// Something that wakes the receiving side (a UI's `request_repaint`).
 pub type Waker = Arc<dyn Fn() + Send + Sync>;
@@ -52,18 +52,7 @@ pub enum Event {
     /// Preparing the capture: the fraction done (0 to 1).
     Preparing(f64),
     /// The capture is ready and the search starts.
-    Prepared {
-        /// The K the sweep will run.
-        ks: Vec<usize>,
-        /// Candidate cuts.
-        cuts: usize,
-        /// Analysis frames.
-        analysis_frames: usize,
-        /// Seconds spent preparing.
-        secs: f64,
-        /// Set when the K range was clipped to the capture.
-        warning: Option<String>,
-    },
+    Prepared(Ready),
     /// Generation reports, oldest first; more than one when they were coalesced.
     Generations(Vec<Progress>),
     /// A better classification at the K running now.
@@ -254,19 +243,7 @@ fn run(job: &Job, commands: Receiver<Command>, cancel: &AtomicBool, out: &mut Ou
                     Control::Continue
                 };
             }
-            Report::Prepared {
-                ks,
-                cuts,
-                analysis_frames,
-                secs,
-                warning,
-            } => out.must(Event::Prepared {
-                ks,
-                cuts,
-                analysis_frames,
-                secs,
-                warning,
-            }),
+            Report::Prepared(ready) => out.must(Event::Prepared(ready)),
             Report::Generation(p) => out.generation(p),
             Report::Best(c) => out.must(Event::Best(c)),
             Report::KFinished(point, c) => out.must(Event::KFinished(point, c)),

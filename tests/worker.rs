@@ -174,7 +174,7 @@ fn a_sweep_reports_every_k_and_matches_the_engine_sweep() {
         events
             .iter()
             .any(|e| matches!(e, Event::Preparing(f) if *f >= 0.0))
-            || events.iter().any(|e| matches!(e, Event::Prepared { .. }))
+            || events.iter().any(|e| matches!(e, Event::Prepared(_)))
     );
     let Some(Event::Finished {
         result: Some(result),

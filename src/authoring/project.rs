@@ -9,7 +9,7 @@ use serde::{Deserialize, Serialize};
 use thiserror::Error;
 
 use super::timeline::Timeline;
-use crate::report::Classification;
+use crate::report::{Classification, JsonError};
 use crate::run::RunSettings;
 
 /// The most times a clip may repeat in a row (the timeline's Repeat box allows as many).
@@ -45,17 +45,8 @@ pub enum ProjectError {
         source: std::io::Error,
     },
     /// Not JSON, or not a project.
-    #[error("{path}:{line}:{column}: {message}")]
-    Json {
-        /// The project file.
-        path: String,
-        /// 1-based line.
-        line: usize,
-        /// 1-based column.
-        column: usize,
-        /// What is wrong.
-        message: String,
-    },
+    #[error(transparent)]
+    Json(#[from] JsonError),
     /// A schema this version does not read.
     #[error(
         "{path}: this is a {found:?} file; this version of Repertoire opens {PROJECT_SCHEMA:?} \
@@ -161,12 +152,7 @@ impl Project {
             path: shown.clone(),
             source,
         })?;
-        let json_err = |e: serde_json::Error| ProjectError::Json {
-            path: shown.clone(),
-            line: e.line(),
-            column: e.column(),
-            message: e.to_string(),
-        };
+        let json_err = |e: serde_json::Error| JsonError::new(&shown, &e);
         // The version first, so a future file says so rather than failing on a field.
         let value: serde_json::Value = serde_json::from_str(&text).map_err(json_err)?;
         let found = value

@@ -355,6 +355,11 @@ mod tests {
         Clip::of_segment(class, class, start, end)
     }
 
+    /// Inserts `clip` at `at`, which must succeed.
+    fn insert(t: &mut Timeline, at: usize, clip: Clip) {
+        t.apply(&Edit::Insert { at, clip }).unwrap();
+    }
+
     fn classes(t: &Timeline) -> Vec<usize> {
         t.clips.iter().map(|c| c.class).collect()
     }
@@ -362,21 +367,9 @@ mod tests {
     #[test]
     fn insert_move_remove_duplicate() {
         let mut t = Timeline::default();
-        t.apply(&Edit::Insert {
-            at: 0,
-            clip: clip(0, 0, 30),
-        })
-        .unwrap();
-        t.apply(&Edit::Insert {
-            at: 1,
-            clip: clip(1, 30, 60),
-        })
-        .unwrap();
-        t.apply(&Edit::Insert {
-            at: 0,
-            clip: clip(2, 60, 90),
-        })
-        .unwrap();
+        insert(&mut t, 0, clip(0, 0, 30));
+        insert(&mut t, 1, clip(1, 30, 60));
+        insert(&mut t, 0, clip(2, 60, 90));
         assert_eq!(classes(&t), [2, 0, 1]);
         t.apply(&Edit::Move { from: 0, to: 2 }).unwrap();
         assert_eq!(classes(&t), [0, 1, 2]);
@@ -391,11 +384,7 @@ mod tests {
             Err(TimelineError::NoClip { index: 3, len: 3 })
         );
         // Past the end appends.
-        t.apply(&Edit::Insert {
-            at: 99,
-            clip: clip(4, 0, 5),
-        })
-        .unwrap();
+        insert(&mut t, 99, clip(4, 0, 5));
         assert_eq!(classes(&t), [0, 0, 1, 4]);
         assert_eq!(
             t.apply(&Edit::Insert {
@@ -409,11 +398,7 @@ mod tests {
     #[test]
     fn trim_stays_inside_the_segment_and_repeat_unrolls() {
         let mut t = Timeline::default();
-        t.apply(&Edit::Insert {
-            at: 0,
-            clip: clip(0, 100, 160),
-        })
-        .unwrap();
+        insert(&mut t, 0, clip(0, 100, 160));
         t.apply(&Edit::Trim {
             index: 0,
             start_frame: 110,
@@ -454,16 +439,8 @@ mod tests {
     fn lengths_count_each_overlap_once() {
         let mut t = Timeline::default();
         // Two clips of 30 and 60 frames at 30 fps with a 0.25 s (8-frame) blend between.
-        t.apply(&Edit::Insert {
-            at: 0,
-            clip: clip(0, 0, 30),
-        })
-        .unwrap();
-        t.apply(&Edit::Insert {
-            at: 1,
-            clip: clip(1, 30, 90),
-        })
-        .unwrap();
+        insert(&mut t, 0, clip(0, 0, 30));
+        insert(&mut t, 1, clip(1, 30, 90));
         assert_eq!(t.blend_frames(30.0), [0, 8]);
         assert_eq!(t.len_frames(30.0), 30 + 60 - 8);
         assert_eq!(t.layout(30.0), [(0, 30), (22, 60)]);

@@ -58,24 +58,28 @@ pub enum Report {
     /// increasing, at most every 50 ms. Sent from whichever thread is building the table.
     Preparing(f64),
     /// The capture is ready and the search starts.
-    Prepared {
-        /// The K the sweep will run.
-        ks: Vec<usize>,
-        /// Candidate cuts.
-        cuts: usize,
-        /// Analysis frames.
-        analysis_frames: usize,
-        /// Seconds spent preparing.
-        secs: f64,
-        /// Set when the K range was clipped to the capture.
-        warning: Option<String>,
-    },
+    Prepared(Ready),
     /// A generation ran.
     Generation(Progress),
     /// A better classification at the K running now, marked [`StopReason::Running`].
     Best(Arc<Classification>),
     /// A K finished: its point of the score-against-K curve and its best classification.
     KFinished(SweepPoint, Arc<Classification>),
+}
+
+/// A prepared capture, as the search starts on it.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Ready {
+    /// The K the sweep will run.
+    pub ks: Vec<usize>,
+    /// Candidate cuts.
+    pub cuts: usize,
+    /// Analysis frames.
+    pub analysis_frames: usize,
+    /// Seconds spent preparing.
+    pub secs: f64,
+    /// Set when the K range was clipped to the capture.
+    pub warning: Option<String>,
 }
 
 /// What the caller's callback tells the run.
@@ -194,13 +198,13 @@ pub fn classify(
             ks_run: plan.ks.clone(),
         },
     };
-    let prepared_report = Report::Prepared {
+    let prepared_report = Report::Prepared(Ready {
         ks: plan.ks.clone(),
         cuts: prepared.problem.cuts.bits(),
         analysis_frames: prepared.problem.cuts.frames(),
         secs: started.elapsed().as_secs_f64(),
         warning,
-    };
+    });
     let mut timings = Timings {
         features: prepared.features_time,
         table: prepared.table_time,

@@ -13,5 +13,7 @@
 mod classify;
 pub mod settings;
 
-pub use classify::{Capture, Control, Outcome, Progress, Report, RunError, Timings, classify};
+pub use classify::{
+    Callback, Capture, Control, Outcome, Progress, Ready, Report, RunError, Timings, classify,
+};
 pub use settings::{Baseline, Mode, RunSettings, SettingsError, clip_ks};

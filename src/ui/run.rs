@@ -108,9 +108,9 @@ impl Run {
     pub fn apply(&mut self, event: Event) -> Option<String> {
         match event {
             Event::Preparing(f) => self.status = RunStatus::Preparing(f),
-            Event::Prepared { ks, warning, .. } => {
-                self.ks = ks;
-                self.warning = warning;
+            Event::Prepared(ready) => {
+                self.ks = ready.ks;
+                self.warning = ready.warning;
                 self.status = RunStatus::Running;
                 self.search_started = Some(Instant::now());
             }
@@ -287,13 +287,13 @@ mod tests {
         assert_eq!(run.status(), &RunStatus::Preparing(0.0));
         assert_eq!(run.apply(Event::Preparing(0.5)), None);
         assert_eq!(run.status(), &RunStatus::Preparing(0.5));
-        run.apply(Event::Prepared {
+        run.apply(Event::Prepared(crate::run::Ready {
             ks: vec![2, 3],
             cuts: 10,
             analysis_frames: 100,
             secs: 0.1,
             warning: Some("clipped".into()),
-        });
+        }));
         assert_eq!(run.status(), &RunStatus::Running);
         assert_eq!(run.ks(), [2, 3]);
         assert_eq!(run.warning(), Some("clipped"));
