@@ -4,8 +4,9 @@
 //! so a change that makes the default mode find worse classes fails here, not only in
 //! `benches/quality.sh`.
 //!
-//! Each test runs whole searches on real captures, which takes minutes: they are ignored by a
-//! plain `cargo test` and run by `.ci/test` (`--include-ignored`).
+//! Each test runs whole searches on real captures, together about 20 s on two cores, the slowest
+//! binary of the suite: they are ignored by a plain `cargo test` and run by `.ci/test`
+//! (`--include-ignored`).
 
 #![allow(clippy::unwrap_used)] // Integration tests: a failed unwrap is a failed test.
 
