@@ -1,8 +1,8 @@
 //! The desktop app: eframe with the wgpu renderer.
 //!
-//! [`app`] owns the state and runs the frame loop. Its rooms: [`run`] is the view a run's worker
-//! events build, [`playback`] what the viewport plays, [`commands`] the actions panels ask for and
-//! the file operations behind them, [`dialogs`] the file dialogs, [`screenshot`] the
+//! [`app`] owns the state and runs the frame loop. Its rooms: [`mod@run`] is the view a run's
+//! worker events build, [`playback`] what the viewport plays, [`commands`] the actions panels ask
+//! for and the file operations behind them, [`dialogs`] the file dialogs, [`screenshot`] the
 //! `--screenshot` mode. [`panels`] and [`timeline`] draw a read-only view and return actions,
 //! [`pictures`] renders class strips and the viewport on eframe's wgpu device, [`settings`]
 //! persists recent files and parameters. The GA runs on the `ga-worker` thread of

@@ -19,7 +19,7 @@ use crate::motion::Motion;
 use crate::render::geometry::{self, Orbit, Scene, class_color_srgb};
 use crate::render::gpu::Look;
 use crate::render::sheet::other_members;
-use crate::report::{ClassOut, Classification};
+use crate::report::{ClassOut, Classification, SegmentOut};
 
 /// What the panels read: the app's state for this pass.
 pub struct View<'a> {
@@ -686,14 +686,7 @@ fn band_ui(v: &View<'_>, ui: &mut egui::Ui, actions: &mut Vec<Action>) {
             s.end_frame as f64 / fps
         ));
         if response.clicked() {
-            actions.push(Action::Play(Playback::new(
-                s.start_frame,
-                s.end_frame,
-                format!(
-                    "class {} segment, frames {}..{}",
-                    s.class, s.start_frame, s.end_frame
-                ),
-            )));
+            actions.push(play_segment(s, format!("class {} segment", s.class)));
         }
     }
 }
@@ -876,15 +869,17 @@ fn strip_ui(
         (s.end_frame - s.start_frame) as f64 / motion.fps()
     ));
     if response.clicked() {
-        actions.push(Action::Play(Playback::new(
-            s.start_frame,
-            s.end_frame,
-            format!(
-                "class {class} {kind}, frames {}..{}",
-                s.start_frame, s.end_frame
-            ),
-        )));
+        actions.push(play_segment(&s, format!("class {class} {kind}")));
     }
+}
+
+/// Plays a segment, titled `what` and its frames.
+fn play_segment(s: &SegmentOut, what: String) -> Action {
+    Action::Play(Playback::new(
+        s.start_frame,
+        s.end_frame,
+        format!("{what}, frames {}..{}", s.start_frame, s.end_frame),
+    ))
 }
 
 /// Paints a whole texture over `rect`.
@@ -898,7 +893,7 @@ fn paint_texture(ui: &egui::Ui, id: egui::TextureId, rect: egui::Rect) {
 }
 
 /// The segment holding a frame in a classification.
-fn segment_at(c: &Classification, frame: usize) -> Option<&crate::report::SegmentOut> {
+fn segment_at(c: &Classification, frame: usize) -> Option<&SegmentOut> {
     c.segments
         .iter()
         .find(|s| (s.start_frame..s.end_frame).contains(&frame))

@@ -328,7 +328,8 @@ fn clip_ui(
     let body = ui
         .interact(r.shrink2(Vec2::new(EDGE, 0.0)), id, Sense::click_and_drag())
         .on_hover_text(format!(
-            "class {} · source frames {}..{} · {} frames · blend before {:.2} s ({} frames);              drag to move, drag an edge to trim, right-click for more",
+            "class {} · source frames {}..{} · {} frames · blend before {:.2} s ({} frames); \
+             drag to move, drag an edge to trim, right-click for more",
             clip.class,
             start_frame,
             end_frame,
