@@ -1,9 +1,11 @@
 //! Benchmarks of the engine's hot paths on a real capture (CMU 86_01): the pose-distance table,
-//! one fitness evaluation and one GA generation, each with the fast and the reference engine.
+//! one fitness evaluation and one GA generation, each with the fast and the reference engine, and
+//! a whole run at K = 8 through `run::classify`.
 //! Run with `cargo bench`; criterion prints the figures.
 
 use std::hint::black_box;
 use std::path::Path;
+use std::sync::Arc;
 
 use criterion::{Criterion, criterion_group, criterion_main};
 use rand::{RngExt, SeedableRng};
@@ -15,7 +17,7 @@ use repertoire::analysis::ga::{Ga, GaParams, repair};
 use repertoire::analysis::prepare;
 use repertoire::analysis::segments::Genome;
 use repertoire::motion::{Motion, bvh};
-use repertoire::run::{Mode, RunSettings};
+use repertoire::run::{Capture, Control, Mode, RunSettings, classify};
 
 fn capture() -> Motion {
     let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("../shared/data/cmu86/86_01.bvh");
@@ -135,5 +137,31 @@ fn generation(c: &mut Criterion) {
     group.finish();
 }
 
-criterion_group!(benches, table, evaluation, generation);
+/// A whole run through the one entry point the command line and the app use: prepare, search
+/// at K = 8 and build the result, on 86_01 at the default 30 fps.
+fn whole_run(c: &mut Criterion) {
+    let captures = [Capture {
+        path: "86_01.bvh".into(),
+        motion: Arc::new(capture()),
+    }];
+    let mut group = c.benchmark_group("classify");
+    group.sample_size(10);
+    for mode in [Mode::Default, Mode::Faithful] {
+        let settings = RunSettings {
+            k: Some(8),
+            ..RunSettings::for_mode(mode)
+        };
+        group.bench_function(format!("{}_k8_30fps", mode.name()), |b| {
+            b.iter(|| {
+                black_box(
+                    classify(&captures, &settings, &mut |_| Control::Continue)
+                        .unwrap_or_else(|e| panic!("{e}")),
+                )
+            })
+        });
+    }
+    group.finish();
+}
+
+criterion_group!(benches, table, evaluation, generation, whole_run);
 criterion_main!(benches);
