@@ -313,6 +313,46 @@ pub struct PoseFeatures {
     pub root_velocity_weight: f64,
 }
 
+/// The velocities at each analysis frame (one `pelvis_world` entry per frame, `dt` seconds apart)
+/// by central differences, one-sided at the ends; a single frame has zero velocity. Returns the
+/// angular velocity of each of the `c` compared rotations (frame-major, in the joint's local frame)
+/// and the pelvis velocity in its heading frame, in leg lengths (`leg`) per second.
+fn velocities(
+    rotations: &[DQuat],
+    c: usize,
+    pelvis_world: &[(DQuat, DVec3)],
+    dt: f64,
+    leg: f64,
+) -> (Vec<DVec3>, Vec<DVec3>) {
+    let frames = pelvis_world.len();
+    let neighbours = |f: usize| {
+        let a = f.saturating_sub(1);
+        let b = (f + 1).min(frames - 1);
+        (a, b, (b - a) as f64 * dt)
+    };
+    let mut angular_velocities = Vec::with_capacity(frames * c);
+    let mut root_velocities = Vec::with_capacity(frames);
+    for f in 0..frames {
+        let (a, b, span) = neighbours(f);
+        for k in 0..c {
+            if span > 0.0 {
+                let relative = rotations[a * c + k].conjugate() * rotations[b * c + k];
+                angular_velocities.push(log_quat(relative) / span);
+            } else {
+                angular_velocities.push(DVec3::ZERO);
+            }
+        }
+        if span > 0.0 {
+            let (heading, _) = pelvis_world[f];
+            let velocity = (pelvis_world[b].1 - pelvis_world[a].1) / span / leg;
+            root_velocities.push(heading.conjugate() * velocity);
+        } else {
+            root_velocities.push(DVec3::ZERO);
+        }
+    }
+    (angular_velocities, root_velocities)
+}
+
 impl PoseFeatures {
     /// Extracts the features of every `stride`-th frame of `motion` (frames 0, stride, 2 stride, ...).
     pub fn extract(
@@ -349,33 +389,8 @@ impl PoseFeatures {
             pelvis_world.push((heading, pelvis_position));
         }
 
-        // Central differences (one-sided at the ends); a single frame has zero velocity.
-        let neighbours = |f: usize| {
-            let a = f.saturating_sub(1);
-            let b = (f + 1).min(frames - 1);
-            (a, b, (b - a) as f64 * dt)
-        };
-        let c = compared.len();
-        let mut angular_velocities = Vec::with_capacity(frames * c);
-        let mut root_velocities = Vec::with_capacity(frames);
-        for f in 0..frames {
-            let (a, b, span) = neighbours(f);
-            for k in 0..c {
-                if span > 0.0 {
-                    let relative = rotations[a * c + k].conjugate() * rotations[b * c + k];
-                    angular_velocities.push(log_quat(relative) / span);
-                } else {
-                    angular_velocities.push(DVec3::ZERO);
-                }
-            }
-            if span > 0.0 {
-                let (heading, _) = pelvis_world[f];
-                let velocity = (pelvis_world[b].1 - pelvis_world[a].1) / span / leg;
-                root_velocities.push(heading.conjugate() * velocity);
-            } else {
-                root_velocities.push(DVec3::ZERO);
-            }
-        }
+        let (angular_velocities, root_velocities) =
+            velocities(&rotations, compared.len(), &pelvis_world, dt, leg);
 
         Ok(Self {
             frames,

@@ -270,44 +270,111 @@ fn channel_from_name(name: &str) -> Option<Channel> {
 
 /// The validator's walk of the whole text. See the parent module's docs for what it checks.
 fn validate(text: &str, file: &str) -> Result<Scan, BvhError> {
-    let syntax = |line: usize, message: String| BvhError::Syntax {
-        file: file.to_owned(),
-        line,
-        message,
-    };
     let mut lines = numbered_lines(text).filter(|(_, l)| !l.trim_ascii().is_empty());
     let mut last_line = text.split('\n').count();
     if text.ends_with('\n') {
         // The empty piece after a final newline is not a line.
         last_line = last_line.saturating_sub(1).max(1);
     }
+    let hierarchy_line = hierarchy_keyword(lines.next(), file)?;
+    let mut walker = Walker {
+        file,
+        hierarchy_line,
+        joints: Vec::new(),
+        stack: Vec::new(),
+        pending: None,
+    };
+    let mut closed = false;
+    for (n, line) in lines.by_ref() {
+        if walker.line(n, line)? {
+            closed = true;
+            break;
+        }
+    }
+    if !closed {
+        return Err(walker.unclosed(last_line));
+    }
+    let joints = walker.joints;
+    let channel_count: usize = joints
+        .iter()
+        .map(|j| j.channels.as_ref().map_or(0, Vec::len))
+        .sum();
+    let header = motion_header(
+        &mut lines,
+        last_line,
+        hierarchy_line,
+        &joints,
+        channel_count,
+        file,
+    )?;
+    let (rows, short_row) = count_rows(lines, channel_count, file)?;
+    Ok(finish_scan(
+        joints,
+        channel_count,
+        &header,
+        rows,
+        short_row,
+        file,
+    ))
+}
 
-    // HIERARCHY.
-    let hierarchy_line = match lines.next() {
-        None => return Err(syntax(1, "the file is empty; expected HIERARCHY".into())),
+/// A `Syntax` error of `file` at `line`.
+fn syntax(file: &str, line: usize, message: String) -> BvhError {
+    BvhError::Syntax {
+        file: file.to_owned(),
+        line,
+        message,
+    }
+}
+
+/// Checks the first non-blank line, which must be `HIERARCHY`, and returns its number.
+fn hierarchy_keyword(first: Option<(usize, &str)>, file: &str) -> Result<usize, BvhError> {
+    match first {
+        None => Err(syntax(
+            file,
+            1,
+            "the file is empty; expected HIERARCHY".into(),
+        )),
         Some((n, l)) => {
             if words(l).ne(["HIERARCHY"]) {
                 return Err(syntax(
+                    file,
                     n,
                     format!("expected HIERARCHY, found `{}`", shorten(l.trim_ascii())),
                 ));
             }
-            n
+            Ok(n)
         }
-    };
+    }
+}
 
-    let mut joints: Vec<ScanJoint> = Vec::new();
-    let mut stack: Vec<Block> = Vec::new();
-    let mut pending: Option<Pending> = None;
-    let mut closed = false;
+/// The hierarchy walk between `HIERARCHY` and the `}` that closes the `ROOT` block: one method
+/// per keyword, each checking its line against the joints and blocks seen so far.
+struct Walker<'f> {
+    file: &'f str,
+    /// The `HIERARCHY` line, 1-based (named when a second one turns up).
+    hierarchy_line: usize,
+    joints: Vec<ScanJoint>,
+    /// The open `{` blocks, innermost last.
+    stack: Vec<Block>,
+    /// A `ROOT`, `JOINT` or `End Site` still waiting for its `{`.
+    pending: Option<Pending>,
+}
 
-    for (n, line) in lines.by_ref() {
+impl Walker<'_> {
+    /// A `Syntax` error at `line`.
+    fn syntax(&self, line: usize, message: String) -> BvhError {
+        syntax(self.file, line, message)
+    }
+
+    /// Checks hierarchy line `n`; true once the `ROOT` block is closed.
+    fn line(&mut self, n: usize, line: &str) -> Result<bool, BvhError> {
         let first = bvh_tokens(line).next().unwrap_or("");
         let ws: Vec<&str> = words(line).take(64).collect();
-        if let Some(p) = pending
+        if let Some(p) = self.pending
             && first != "{"
         {
-            return Err(syntax(
+            return Err(self.syntax(
                 n,
                 format!(
                     "expected `{{` after line {}, found `{}`",
@@ -317,277 +384,284 @@ fn validate(text: &str, file: &str) -> Result<Scan, BvhError> {
             ));
         }
         match first {
-            "HIERARCHY" => {
-                return Err(syntax(
-                    n,
-                    format!("a second HIERARCHY (the first is on line {hierarchy_line})"),
-                ));
-            }
-            "ROOT" | "JOINT" => {
-                let is_root = first == "ROOT";
-                if ws.first() != Some(&first) {
-                    return Err(syntax(
-                        n,
-                        format!(
-                            "expected `{first} <name>`, found `{}`",
-                            shorten(line.trim())
-                        ),
-                    ));
-                }
-                let parent = match (is_root, stack.last()) {
-                    (true, None) if joints.is_empty() => None,
-                    (true, _) => {
-                        return Err(syntax(
-                            n,
-                            "a second ROOT: only one skeleton is supported".into(),
-                        ));
-                    }
-                    (false, Some(Block::Joint(p))) => Some(*p),
-                    (false, Some(Block::EndSite(_))) => {
-                        return Err(syntax(n, "JOINT inside an End Site".into()));
-                    }
-                    (false, None) => {
-                        return Err(syntax(n, "JOINT outside the ROOT block".into()));
-                    }
-                };
-                let name = match ws.get(1) {
-                    Some(name) if bvh_tokens(name).next().is_some() => (*name).to_owned(),
-                    _ => return Err(syntax(n, format!("{first} has no name"))),
-                };
-                if ws.len() > 2 {
-                    return Err(syntax(
-                        n,
-                        format!(
-                            "unexpected `{}` after the name of {first} {name}",
-                            shorten(ws[2])
-                        ),
-                    ));
-                }
-                if joints.len() >= MAX_JOINTS {
-                    return Err(BvhError::TooManyJoints {
-                        file: file.to_owned(),
-                        line: n,
-                        limit: MAX_JOINTS,
-                    });
-                }
-                if let Some(p) = parent {
-                    if joints[p].end_site_line.is_some() {
-                        return Err(syntax(
-                            n,
-                            format!(
-                                "JOINT {name} follows the End Site of {}: an End Site must be a joint's only child",
-                                joints[p].name
-                            ),
-                        ));
-                    }
-                    joints[p].has_children = true;
-                }
-                joints.push(ScanJoint {
-                    name,
-                    parent,
-                    line: n,
-                    offset_line: None,
-                    channels: None,
-                    end_site_line: None,
-                    has_children: false,
-                });
-                pending = Some(Pending {
-                    block: Block::Joint(joints.len() - 1),
-                    line: n,
-                });
-            }
-            "End" => {
-                if ws.as_slice() != ["End", "Site"] {
-                    return Err(syntax(
-                        n,
-                        format!("expected `End Site`, found `{}`", shorten(line.trim())),
-                    ));
-                }
-                let owner = match stack.last() {
-                    Some(Block::Joint(j)) => *j,
-                    _ => return Err(syntax(n, "End Site outside a JOINT block".into())),
-                };
-                let joint = &joints[owner];
-                if joint.parent.is_none() {
-                    return Err(syntax(
-                        n,
-                        "End Site directly under ROOT is not supported (bvh_anim misreads it)"
-                            .into(),
-                    ));
-                }
-                if joint.has_children || joint.end_site_line.is_some() {
-                    return Err(syntax(
-                        n,
-                        format!(
-                            "{} has another child: an End Site must be a joint's only child",
-                            joint.name
-                        ),
-                    ));
-                }
-                pending = Some(Pending {
-                    block: Block::EndSite(owner),
-                    line: n,
-                });
-            }
-            "{" => {
-                if ws.as_slice() != ["{"] {
-                    return Err(syntax(n, format!("unexpected `{}`", shorten(line.trim()))));
-                }
-                let Some(p) = pending.take() else {
-                    return Err(syntax(
-                        n,
-                        "`{` without a ROOT, JOINT or End Site before it".into(),
-                    ));
-                };
-                if stack.len() >= MAX_DEPTH {
-                    return Err(BvhError::TooDeep {
-                        file: file.to_owned(),
-                        line: n,
-                        limit: MAX_DEPTH,
-                    });
-                }
-                stack.push(p.block);
-            }
-            "}" => {
-                if ws.as_slice() != ["}"] {
-                    return Err(syntax(n, format!("unexpected `{}`", shorten(line.trim()))));
-                }
-                match stack.pop() {
-                    None => return Err(syntax(n, "`}` without a matching `{`".into())),
-                    Some(Block::Joint(j)) => {
-                        let joint = &joints[j];
-                        if joint.offset_line.is_none() {
-                            return Err(syntax(
-                                n,
-                                format!("{} (line {}) has no OFFSET", joint.name, joint.line),
-                            ));
-                        }
-                        if !joint.has_children && joint.end_site_line.is_none() {
-                            // bvh_anim misplaces such a joint's parent, so it is refused here
-                            // with a clear message rather than by the structural invariant.
-                            return Err(syntax(
-                                n,
-                                format!(
-                                    "{} (line {}) has neither a JOINT nor an End Site inside it",
-                                    joint.name, joint.line
-                                ),
-                            ));
-                        }
-                    }
-                    Some(Block::EndSite(j)) => {
-                        if joints[j].end_site_line.is_none() {
-                            return Err(syntax(
-                                n,
-                                format!("the End Site of {} has no OFFSET", joints[j].name),
-                            ));
-                        }
-                    }
-                }
-                if stack.is_empty() {
-                    closed = true;
-                    break;
-                }
-            }
-            "OFFSET" => {
-                if ws.first() != Some(&"OFFSET") || ws.len() != 4 {
-                    return Err(syntax(
-                        n,
-                        format!("expected `OFFSET x y z`, found `{}`", shorten(line.trim())),
-                    ));
-                }
-                // Only the spelling is checked: bvh_anim reads the values.
-                if let Some(tok) = ws[1..].iter().find(|t| !is_numeral(t)) {
-                    return Err(bad_offset(file, n, tok));
-                }
-                match stack.last() {
-                    Some(Block::Joint(j)) => {
-                        if joints[*j].offset_line.replace(n).is_some() {
-                            return Err(syntax(
-                                n,
-                                format!("a second OFFSET for {}", joints[*j].name),
-                            ));
-                        }
-                    }
-                    Some(Block::EndSite(j)) => {
-                        if joints[*j].end_site_line.replace(n).is_some() {
-                            return Err(syntax(n, "a second OFFSET in an End Site".into()));
-                        }
-                    }
-                    None => return Err(syntax(n, "OFFSET outside a joint".into())),
-                }
-            }
-            "CHANNELS" => {
-                let Some(Block::Joint(j)) = stack.last().copied() else {
-                    return Err(syntax(n, "CHANNELS outside a ROOT or JOINT block".into()));
-                };
-                if ws.first() != Some(&"CHANNELS") {
-                    return Err(syntax(
-                        n,
-                        format!(
-                            "expected `CHANNELS n names...`, found `{}`",
-                            shorten(line.trim())
-                        ),
-                    ));
-                }
-                let channels = scan_channels(&ws[1..], n, file, line)?;
-                if joints[j].channels.replace(channels).is_some() {
-                    return Err(syntax(
-                        n,
-                        format!("a second CHANNELS for {}", joints[j].name),
-                    ));
-                }
-            }
-            "MOTION" => {
-                return Err(syntax(
-                    n,
-                    format!(
-                        "MOTION before the hierarchy is closed ({} `{{` still open)",
-                        stack.len()
-                    ),
-                ));
-            }
-            other => {
-                return Err(syntax(
-                    n,
-                    format!("unexpected `{}` in the hierarchy", shorten(other)),
-                ));
-            }
+            "HIERARCHY" => Err(self.syntax(
+                n,
+                format!(
+                    "a second HIERARCHY (the first is on line {})",
+                    self.hierarchy_line
+                ),
+            )),
+            "ROOT" | "JOINT" => self.joint(n, line, first, &ws).map(|()| false),
+            "End" => self.end_site(n, line, &ws).map(|()| false),
+            "{" => self.open(n, line, &ws).map(|()| false),
+            "}" => self.close(n, line, &ws),
+            "OFFSET" => self.offset(n, line, &ws).map(|()| false),
+            "CHANNELS" => self.channels(n, line, &ws).map(|()| false),
+            "MOTION" => Err(self.syntax(
+                n,
+                format!(
+                    "MOTION before the hierarchy is closed ({} `{{` still open)",
+                    self.stack.len()
+                ),
+            )),
+            other => Err(self.syntax(
+                n,
+                format!("unexpected `{}` in the hierarchy", shorten(other)),
+            )),
         }
     }
-    if !closed {
-        return Err(syntax(
+
+    /// The error for a file that ends before the `ROOT` block is closed.
+    fn unclosed(&self, last_line: usize) -> BvhError {
+        self.syntax(
             last_line,
-            if joints.is_empty() {
+            if self.joints.is_empty() {
                 "the file ends before a ROOT".into()
             } else {
                 format!(
                     "the file ends inside the hierarchy ({} `{{` still open)",
-                    stack.len()
+                    self.stack.len()
                 )
             },
-        ));
+        )
     }
-    let channel_count: usize = joints
-        .iter()
-        .map(|j| j.channels.as_ref().map_or(0, Vec::len))
-        .sum();
 
-    let header = motion_header(
-        &mut lines,
-        last_line,
-        hierarchy_line,
-        &joints,
-        channel_count,
-        file,
-    )?;
-    let Header {
+    /// `ROOT name` or `JOINT name` (`keyword`): a new joint, waiting for its `{`.
+    fn joint(&mut self, n: usize, line: &str, keyword: &str, ws: &[&str]) -> Result<(), BvhError> {
+        if ws.first() != Some(&keyword) {
+            return Err(self.syntax(
+                n,
+                format!(
+                    "expected `{keyword} <name>`, found `{}`",
+                    shorten(line.trim())
+                ),
+            ));
+        }
+        let parent = self.parent_of(n, keyword == "ROOT")?;
+        let name = match ws.get(1) {
+            Some(name) if bvh_tokens(name).next().is_some() => (*name).to_owned(),
+            _ => return Err(self.syntax(n, format!("{keyword} has no name"))),
+        };
+        if ws.len() > 2 {
+            return Err(self.syntax(
+                n,
+                format!(
+                    "unexpected `{}` after the name of {keyword} {name}",
+                    shorten(ws[2])
+                ),
+            ));
+        }
+        if self.joints.len() >= MAX_JOINTS {
+            return Err(BvhError::TooManyJoints {
+                file: self.file.to_owned(),
+                line: n,
+                limit: MAX_JOINTS,
+            });
+        }
+        if let Some(p) = parent {
+            if self.joints[p].end_site_line.is_some() {
+                return Err(self.syntax(
+                    n,
+                    format!(
+                        "JOINT {name} follows the End Site of {}: an End Site must be a joint's only child",
+                        self.joints[p].name
+                    ),
+                ));
+            }
+            self.joints[p].has_children = true;
+        }
+        self.joints.push(ScanJoint {
+            name,
+            parent,
+            line: n,
+            offset_line: None,
+            channels: None,
+            end_site_line: None,
+            has_children: false,
+        });
+        self.pending = Some(Pending {
+            block: Block::Joint(self.joints.len() - 1),
+            line: n,
+        });
+        Ok(())
+    }
+
+    /// The parent of a `ROOT` (`is_root`) or `JOINT` on line `n`: the innermost open joint block.
+    fn parent_of(&self, n: usize, is_root: bool) -> Result<Option<usize>, BvhError> {
+        match (is_root, self.stack.last()) {
+            (true, None) if self.joints.is_empty() => Ok(None),
+            (true, _) => {
+                Err(self.syntax(n, "a second ROOT: only one skeleton is supported".into()))
+            }
+            (false, Some(Block::Joint(p))) => Ok(Some(*p)),
+            (false, Some(Block::EndSite(_))) => {
+                Err(self.syntax(n, "JOINT inside an End Site".into()))
+            }
+            (false, None) => Err(self.syntax(n, "JOINT outside the ROOT block".into())),
+        }
+    }
+
+    /// `End Site`: the only child of the innermost joint (not the root), waiting for its `{`.
+    fn end_site(&mut self, n: usize, line: &str, ws: &[&str]) -> Result<(), BvhError> {
+        if ws != ["End", "Site"] {
+            return Err(self.syntax(
+                n,
+                format!("expected `End Site`, found `{}`", shorten(line.trim())),
+            ));
+        }
+        let owner = match self.stack.last() {
+            Some(Block::Joint(j)) => *j,
+            _ => return Err(self.syntax(n, "End Site outside a JOINT block".into())),
+        };
+        let joint = &self.joints[owner];
+        if joint.parent.is_none() {
+            return Err(self.syntax(
+                n,
+                "End Site directly under ROOT is not supported (bvh_anim misreads it)".into(),
+            ));
+        }
+        if joint.has_children || joint.end_site_line.is_some() {
+            return Err(self.syntax(
+                n,
+                format!(
+                    "{} has another child: an End Site must be a joint's only child",
+                    joint.name
+                ),
+            ));
+        }
+        self.pending = Some(Pending {
+            block: Block::EndSite(owner),
+            line: n,
+        });
+        Ok(())
+    }
+
+    /// `{`: opens the block of the pending keyword.
+    fn open(&mut self, n: usize, line: &str, ws: &[&str]) -> Result<(), BvhError> {
+        if ws != ["{"] {
+            return Err(self.syntax(n, format!("unexpected `{}`", shorten(line.trim()))));
+        }
+        let Some(p) = self.pending.take() else {
+            return Err(self.syntax(n, "`{` without a ROOT, JOINT or End Site before it".into()));
+        };
+        if self.stack.len() >= MAX_DEPTH {
+            return Err(BvhError::TooDeep {
+                file: self.file.to_owned(),
+                line: n,
+                limit: MAX_DEPTH,
+            });
+        }
+        self.stack.push(p.block);
+        Ok(())
+    }
+
+    /// `}`: closes the innermost block, which must be complete; true when it was the `ROOT`'s.
+    fn close(&mut self, n: usize, line: &str, ws: &[&str]) -> Result<bool, BvhError> {
+        if ws != ["}"] {
+            return Err(self.syntax(n, format!("unexpected `{}`", shorten(line.trim()))));
+        }
+        match self.stack.pop() {
+            None => return Err(self.syntax(n, "`}` without a matching `{`".into())),
+            Some(Block::Joint(j)) => {
+                let joint = &self.joints[j];
+                if joint.offset_line.is_none() {
+                    return Err(self.syntax(
+                        n,
+                        format!("{} (line {}) has no OFFSET", joint.name, joint.line),
+                    ));
+                }
+                if !joint.has_children && joint.end_site_line.is_none() {
+                    // bvh_anim misplaces such a joint's parent, so it is refused here
+                    // with a clear message rather than by the structural invariant.
+                    return Err(self.syntax(
+                        n,
+                        format!(
+                            "{} (line {}) has neither a JOINT nor an End Site inside it",
+                            joint.name, joint.line
+                        ),
+                    ));
+                }
+            }
+            Some(Block::EndSite(j)) => {
+                if self.joints[j].end_site_line.is_none() {
+                    return Err(self.syntax(
+                        n,
+                        format!("the End Site of {} has no OFFSET", self.joints[j].name),
+                    ));
+                }
+            }
+        }
+        Ok(self.stack.is_empty())
+    }
+
+    /// `OFFSET x y z`: three numerals, once per joint or End Site block.
+    fn offset(&mut self, n: usize, line: &str, ws: &[&str]) -> Result<(), BvhError> {
+        if ws.first() != Some(&"OFFSET") || ws.len() != 4 {
+            return Err(self.syntax(
+                n,
+                format!("expected `OFFSET x y z`, found `{}`", shorten(line.trim())),
+            ));
+        }
+        // Only the spelling is checked: bvh_anim reads the values.
+        if let Some(tok) = ws[1..].iter().find(|t| !is_numeral(t)) {
+            return Err(bad_offset(self.file, n, tok));
+        }
+        match self.stack.last() {
+            Some(Block::Joint(j)) => {
+                if self.joints[*j].offset_line.replace(n).is_some() {
+                    return Err(
+                        self.syntax(n, format!("a second OFFSET for {}", self.joints[*j].name))
+                    );
+                }
+            }
+            Some(Block::EndSite(j)) => {
+                if self.joints[*j].end_site_line.replace(n).is_some() {
+                    return Err(self.syntax(n, "a second OFFSET in an End Site".into()));
+                }
+            }
+            None => return Err(self.syntax(n, "OFFSET outside a joint".into())),
+        }
+        Ok(())
+    }
+
+    /// `CHANNELS n names...`: once per joint block (see [`scan_channels`]).
+    fn channels(&mut self, n: usize, line: &str, ws: &[&str]) -> Result<(), BvhError> {
+        let Some(Block::Joint(j)) = self.stack.last().copied() else {
+            return Err(self.syntax(n, "CHANNELS outside a ROOT or JOINT block".into()));
+        };
+        if ws.first() != Some(&"CHANNELS") {
+            return Err(self.syntax(
+                n,
+                format!(
+                    "expected `CHANNELS n names...`, found `{}`",
+                    shorten(line.trim())
+                ),
+            ));
+        }
+        let channels = scan_channels(&ws[1..], n, self.file, line)?;
+        if self.joints[j].channels.replace(channels).is_some() {
+            return Err(self.syntax(n, format!("a second CHANNELS for {}", self.joints[j].name)));
+        }
+        Ok(())
+    }
+}
+
+/// The scan from the walk's results: the warnings (repeated joint names, a dropped final row, a
+/// `Frames:` count that disagrees with the rows) and the line edits for bvh_anim.
+fn finish_scan(
+    joints: Vec<ScanJoint>,
+    channel_count: usize,
+    header: &Header,
+    rows: usize,
+    short_row: Option<(usize, usize)>,
+    file: &str,
+) -> Scan {
+    let &Header {
         frames_line,
         declared_frames,
         frame_time_line,
         frame_time_secs,
     } = header;
-    let (rows, short_row) = count_rows(lines, channel_count, file)?;
-
     let mut edits = Vec::new();
     let mut warnings = Vec::new();
     let mut seen = std::collections::HashMap::with_capacity(joints.len());
@@ -629,8 +703,7 @@ fn validate(text: &str, file: &str) -> Result<Scan, BvhError> {
         text: format!("Frame Time: {frame_time_secs:e}"),
     });
     edits.sort_by_key(|e| e.index);
-
-    Ok(Scan {
+    Scan {
         joints,
         channel_count,
         frame_time_secs,
@@ -638,7 +711,7 @@ fn validate(text: &str, file: &str) -> Result<Scan, BvhError> {
         rows,
         edits,
         warnings,
-    })
+    }
 }
 
 /// The `MOTION` header as the validator read it.
@@ -662,84 +735,93 @@ fn motion_header<'a>(
     channel_count: usize,
     file: &str,
 ) -> Result<Header, BvhError> {
-    let syntax = |line: usize, message: String| BvhError::Syntax {
-        file: file.to_owned(),
-        line,
-        message,
-    };
     let mut header = |what: &str| {
         lines
             .next()
-            .ok_or_else(|| syntax(last_line, format!("the file ends before {what}")))
+            .ok_or_else(|| syntax(file, last_line, format!("the file ends before {what}")))
     };
     let (n, l) = header("MOTION")?;
-    if words(l).ne(["MOTION"]) {
-        let message = match bvh_tokens(l).next() {
-            Some("HIERARCHY") => {
-                format!("a second HIERARCHY (the first is on line {hierarchy_line})")
-            }
-            Some("ROOT") => "a second ROOT: only one skeleton is supported".to_owned(),
-            _ => format!(
-                "expected MOTION after the hierarchy, found `{}`",
-                shorten(l.trim())
-            ),
-        };
-        return Err(syntax(n, message));
-    }
+    motion_keyword(n, l, hierarchy_line, file)?;
     if channel_count == 0 {
         return Err(syntax(
+            file,
             joints.first().map_or(n, |j| j.line),
             "the hierarchy declares no channels, so there is no motion to read".into(),
         ));
     }
     let (frames_line, l) = header("the Frames: line")?;
-    let toks: Vec<&str> = bvh_tokens(l).take(3).collect();
-    let declared_frames: u64 = match toks.as_slice() {
-        ["Frames", count] => count.parse().map_err(|_| {
-            syntax(
-                frames_line,
-                format!(
-                    "Frames: `{}` is not a whole number of frames",
-                    shorten(count)
-                ),
-            )
-        })?,
-        _ => {
-            return Err(syntax(
-                frames_line,
-                format!("expected `Frames: n`, found `{}`", shorten(l.trim())),
-            ));
-        }
-    };
+    let declared_frames = frames_count(frames_line, l, file)?;
     let (frame_time_line, l) = header("the Frame Time: line")?;
-    let toks: Vec<&str> = bvh_tokens(l).take(4).collect();
-    let frame_time_secs = match toks.as_slice() {
-        ["Frame", "Time", value] => match value.parse::<f64>() {
-            Ok(t) if t.is_finite() && t > 0.0 && value.len() <= MAX_NUMBER_CHARS => t,
-            _ => {
-                return Err(BvhError::BadFrameTime {
-                    file: file.to_owned(),
-                    line: frame_time_line,
-                    value: shorten(value),
-                });
-            }
-        },
-        _ => {
-            return Err(syntax(
-                frame_time_line,
-                format!(
-                    "expected `Frame Time: seconds`, found `{}`",
-                    shorten(l.trim())
-                ),
-            ));
-        }
-    };
+    let frame_time_secs = frame_time(frame_time_line, l, file)?;
     Ok(Header {
         frames_line,
         declared_frames,
         frame_time_line,
         frame_time_secs,
     })
+}
+
+/// Checks that line `n` is `MOTION`, naming a second `HIERARCHY` or `ROOT` found instead.
+fn motion_keyword(n: usize, l: &str, hierarchy_line: usize, file: &str) -> Result<(), BvhError> {
+    if words(l).eq(["MOTION"]) {
+        return Ok(());
+    }
+    let message = match bvh_tokens(l).next() {
+        Some("HIERARCHY") => {
+            format!("a second HIERARCHY (the first is on line {hierarchy_line})")
+        }
+        Some("ROOT") => "a second ROOT: only one skeleton is supported".to_owned(),
+        _ => format!(
+            "expected MOTION after the hierarchy, found `{}`",
+            shorten(l.trim())
+        ),
+    };
+    Err(syntax(file, n, message))
+}
+
+/// Reads the count of the `Frames:` line `n`.
+fn frames_count(n: usize, l: &str, file: &str) -> Result<u64, BvhError> {
+    let toks: Vec<&str> = bvh_tokens(l).take(3).collect();
+    match toks.as_slice() {
+        ["Frames", count] => count.parse().map_err(|_| {
+            syntax(
+                file,
+                n,
+                format!(
+                    "Frames: `{}` is not a whole number of frames",
+                    shorten(count)
+                ),
+            )
+        }),
+        _ => Err(syntax(
+            file,
+            n,
+            format!("expected `Frames: n`, found `{}`", shorten(l.trim())),
+        )),
+    }
+}
+
+/// Reads the `Frame Time:` line `n`: a positive finite number of seconds.
+fn frame_time(n: usize, l: &str, file: &str) -> Result<f64, BvhError> {
+    let toks: Vec<&str> = bvh_tokens(l).take(4).collect();
+    match toks.as_slice() {
+        ["Frame", "Time", value] => match value.parse::<f64>() {
+            Ok(t) if t.is_finite() && t > 0.0 && value.len() <= MAX_NUMBER_CHARS => Ok(t),
+            _ => Err(BvhError::BadFrameTime {
+                file: file.to_owned(),
+                line: n,
+                value: shorten(value),
+            }),
+        },
+        _ => Err(syntax(
+            file,
+            n,
+            format!(
+                "expected `Frame Time: seconds`, found `{}`",
+                shorten(l.trim())
+            ),
+        )),
+    }
 }
 
 /// Checks the shape of the rows, one numeral per channel, without reading their values (they
@@ -1046,19 +1128,24 @@ fn offset(
     }
 }
 
+/// A `Mismatch` error: bvh_anim and the validator disagree on the structure.
+fn mismatch(file: &str, line: Option<usize>, message: String) -> BvhError {
+    BvhError::Mismatch {
+        file: file.to_owned(),
+        line,
+        message,
+    }
+}
+
 /// Builds the runtime motion from our hierarchy walk and bvh_anim's numbers, after checking the
 /// structural invariant: the same joints with the same parents and channels, numbered in file
 /// order, and one row of `channel_count` values per complete row the validator counted.
 fn convert(bvh: &bvh_anim::Bvh, scan: &Scan, text: &str, file: &str) -> Result<Motion, BvhError> {
-    let mismatch = |line: Option<usize>, message: String| BvhError::Mismatch {
-        file: file.to_owned(),
-        line,
-        message,
-    };
     // `Joint::data` borrows from the short-lived view `joints()` yields, so the data is cloned.
     let theirs: Vec<bvh_anim::JointData> = bvh.joints().map(|j| j.data().clone()).collect();
     if theirs.len() != scan.joints.len() {
         return Err(mismatch(
+            file,
             None,
             format!(
                 "bvh_anim read {} joints, the validator {}",
@@ -1067,62 +1154,46 @@ fn convert(bvh: &bvh_anim::Bvh, scan: &Scan, text: &str, file: &str) -> Result<M
             ),
         ));
     }
+    let (joints, indices) = convert_joints(&theirs, scan, text, file)?;
+    let frames = bvh.frames();
+    if frames.len() != scan.rows {
+        return Err(mismatch(
+            file,
+            None,
+            format!(
+                "bvh_anim read {} frames, the validator {}",
+                frames.len(),
+                scan.rows
+            ),
+        ));
+    }
+    let skeleton = Skeleton::new(joints).map_err(|source| BvhError::Motion {
+        file: file.to_owned(),
+        source,
+    })?;
+    let poses = convert_poses(bvh, &skeleton, &indices, scan, text, file)?;
+    Motion::new(Arc::new(skeleton), scan.frame_time_secs, poses).map_err(|source| {
+        BvhError::Motion {
+            file: file.to_owned(),
+            source,
+        }
+    })
+}
+
+/// Our joints with bvh_anim's offsets, and the motion-row index of each joint's channels, after
+/// checking each joint against ours ([`check_joint`]) and the total channel count.
+fn convert_joints(
+    theirs: &[bvh_anim::JointData],
+    scan: &Scan,
+    text: &str,
+    file: &str,
+) -> Result<(Vec<Joint>, Vec<Vec<usize>>), BvhError> {
     let mut buf = String::new();
     let mut joints = Vec::with_capacity(theirs.len());
-    // Motion-row index of each joint's channels.
     let mut indices: Vec<Vec<usize>> = Vec::with_capacity(theirs.len());
     let mut next_index = 0usize;
-    for (i, (ours, data)) in scan.joints.iter().zip(&theirs).enumerate() {
-        let at = Some(ours.line);
-        let short_name = bvh_tokens(&ours.name).next().unwrap_or("");
-        if data.name().as_bytes() != short_name.as_bytes() {
-            return Err(mismatch(
-                at,
-                format!(
-                    "joint {i} is `{}` to bvh_anim, `{}` to the validator",
-                    data.name(),
-                    ours.name
-                ),
-            ));
-        }
-        if data.parent_index() != ours.parent {
-            return Err(mismatch(
-                at,
-                format!(
-                    "joint {} has parent {:?} to bvh_anim, {:?} to the validator",
-                    ours.name,
-                    data.parent_index(),
-                    ours.parent
-                ),
-            ));
-        }
-        let our_channels = ours.channels.clone().unwrap_or_default();
-        let their_channels: Vec<Channel> = data
-            .channels()
-            .iter()
-            .map(|c| to_channel(c.channel_type()))
-            .collect();
-        if their_channels != our_channels {
-            return Err(mismatch(
-                at,
-                format!("the channels of {} differ", ours.name),
-            ));
-        }
-        let mut idx = Vec::with_capacity(their_channels.len());
-        for c in data.channels() {
-            if c.motion_index() != next_index {
-                return Err(mismatch(
-                    at,
-                    format!(
-                        "the channels of {} are not numbered in file order",
-                        ours.name
-                    ),
-                ));
-            }
-            idx.push(next_index);
-            next_index += 1;
-        }
-        indices.push(idx);
+    for (i, (ours, data)) in scan.joints.iter().zip(theirs).enumerate() {
+        indices.push(check_joint(i, ours, data, &mut next_index, file)?);
         let end_site = match (data.end_site(), ours.end_site_line) {
             (None, None) => None,
             (Some(e), Some(line)) => {
@@ -1130,7 +1201,8 @@ fn convert(bvh: &bvh_anim::Bvh, scan: &Scan, text: &str, file: &str) -> Result<M
             }
             _ => {
                 return Err(mismatch(
-                    at,
+                    file,
+                    Some(ours.line),
                     format!("{} has an End Site to only one reader", ours.name),
                 ));
             }
@@ -1142,12 +1214,13 @@ fn convert(bvh: &bvh_anim::Bvh, scan: &Scan, text: &str, file: &str) -> Result<M
                 let o = data.offset();
                 offset([o.x, o.y, o.z], ours.offset_line, text, file, &mut buf)?
             },
-            channels: our_channels,
+            channels: ours.channels.clone().unwrap_or_default(),
             end_site,
         });
     }
     if next_index != scan.channel_count {
         return Err(mismatch(
+            file,
             None,
             format!(
                 "bvh_anim counts {next_index} channels, the validator {}",
@@ -1155,22 +1228,84 @@ fn convert(bvh: &bvh_anim::Bvh, scan: &Scan, text: &str, file: &str) -> Result<M
             ),
         ));
     }
-    let frames = bvh.frames();
-    if frames.len() != scan.rows {
+    Ok((joints, indices))
+}
+
+/// Checks bvh_anim's joint `i` against ours (name, parent, channels, channels numbered from
+/// `next_index` in file order) and returns the motion-row index of each of its channels.
+fn check_joint(
+    i: usize,
+    ours: &ScanJoint,
+    data: &bvh_anim::JointData,
+    next_index: &mut usize,
+    file: &str,
+) -> Result<Vec<usize>, BvhError> {
+    let at = Some(ours.line);
+    let short_name = bvh_tokens(&ours.name).next().unwrap_or("");
+    if data.name().as_bytes() != short_name.as_bytes() {
         return Err(mismatch(
-            None,
+            file,
+            at,
             format!(
-                "bvh_anim read {} frames, the validator {}",
-                frames.len(),
-                scan.rows
+                "joint {i} is `{}` to bvh_anim, `{}` to the validator",
+                data.name(),
+                ours.name
             ),
         ));
     }
+    if data.parent_index() != ours.parent {
+        return Err(mismatch(
+            file,
+            at,
+            format!(
+                "joint {} has parent {:?} to bvh_anim, {:?} to the validator",
+                ours.name,
+                data.parent_index(),
+                ours.parent
+            ),
+        ));
+    }
+    let their_channels: Vec<Channel> = data
+        .channels()
+        .iter()
+        .map(|c| to_channel(c.channel_type()))
+        .collect();
+    if their_channels != ours.channels.clone().unwrap_or_default() {
+        return Err(mismatch(
+            file,
+            at,
+            format!("the channels of {} differ", ours.name),
+        ));
+    }
+    let mut idx = Vec::with_capacity(their_channels.len());
+    for c in data.channels() {
+        if c.motion_index() != *next_index {
+            return Err(mismatch(
+                file,
+                at,
+                format!(
+                    "the channels of {} are not numbered in file order",
+                    ours.name
+                ),
+            ));
+        }
+        idx.push(*next_index);
+        *next_index += 1;
+    }
+    Ok(idx)
+}
 
-    let skeleton = Skeleton::new(joints).map_err(|source| BvhError::Motion {
-        file: file.to_owned(),
-        source,
-    })?;
+/// One pose per bvh_anim frame, refusing a row of the wrong length (a mismatch) or with a value
+/// that is not finite (an `f32` overflow, named by its line).
+fn convert_poses(
+    bvh: &bvh_anim::Bvh,
+    skeleton: &Skeleton,
+    indices: &[Vec<usize>],
+    scan: &Scan,
+    text: &str,
+    file: &str,
+) -> Result<Vec<Pose>, BvhError> {
+    let mut buf = String::new();
     let mut poses = Vec::with_capacity(scan.rows);
     let mut angles = Vec::with_capacity(6);
     let mut axes = Vec::with_capacity(6);
@@ -1178,6 +1313,7 @@ fn convert(bvh: &bvh_anim::Bvh, scan: &Scan, text: &str, file: &str) -> Result<M
         let values = frame.as_slice();
         if values.len() != scan.channel_count {
             return Err(mismatch(
+                file,
                 None,
                 format!("frame {f} has {} values in bvh_anim", values.len()),
             ));
@@ -1190,7 +1326,7 @@ fn convert(bvh: &bvh_anim::Bvh, scan: &Scan, text: &str, file: &str) -> Result<M
         }
         let mut translations = Vec::with_capacity(skeleton.len());
         let mut rotations = Vec::with_capacity(skeleton.len());
-        for (joint, idx) in skeleton.joints().iter().zip(&indices) {
+        for (joint, idx) in skeleton.joints().iter().zip(indices) {
             let mut translation = joint.offset;
             angles.clear();
             axes.clear();
@@ -1212,12 +1348,7 @@ fn convert(bvh: &bvh_anim::Bvh, scan: &Scan, text: &str, file: &str) -> Result<M
             rotations,
         });
     }
-    Motion::new(Arc::new(skeleton), scan.frame_time_secs, poses).map_err(|source| {
-        BvhError::Motion {
-            file: file.to_owned(),
-            source,
-        }
-    })
+    Ok(poses)
 }
 
 #[cfg(test)]

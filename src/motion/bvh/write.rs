@@ -6,7 +6,7 @@ use std::path::Path;
 
 use super::{BvhError, bvh_tokens, file_label};
 use crate::motion::rotation;
-use crate::motion::{ChannelKind, Motion};
+use crate::motion::{ChannelKind, Joint, Motion, Pose};
 
 /// An `InvalidInput` error for a motion the writer cannot express.
 fn invalid(message: String) -> io::Error {
@@ -21,8 +21,30 @@ fn invalid(message: String) -> io::Error {
 /// whenever it came from [`parse`](super::parse). Fails with [`io::ErrorKind::InvalidInput`] when a joint's name
 /// is not one BVH word or its rotation channels are not none or three different axes.
 pub fn write(motion: &Motion, out: &mut impl Write) -> io::Result<()> {
-    let skeleton = motion.skeleton();
-    let joints = skeleton.joints();
+    let joints = motion.skeleton().joints();
+    let (children, depth) = tree(joints)?;
+    let (mut text, order) = hierarchy_text(joints, &children, &depth);
+    // Rust's `Display` for f64 is the shortest form that parses back to the same number.
+    let _ = write!(
+        text,
+        "MOTION\nFrames: {}\nFrame Time: {}\n",
+        motion.len_frames(),
+        motion.frame_time_secs()
+    );
+    out.write_all(text.as_bytes())?;
+
+    for pose in motion.poses() {
+        text.clear();
+        push_row(&mut text, joints, &order, pose);
+        text.push('\n');
+        out.write_all(text.as_bytes())?;
+    }
+    out.flush()
+}
+
+/// The children and the depth of each joint, after checking that every joint can be written: a
+/// name of one BVH word, and rotation channels of none or three different axes.
+fn tree(joints: &[Joint]) -> io::Result<(Vec<Vec<usize>>, Vec<usize>)> {
     let mut children: Vec<Vec<usize>> = vec![Vec::new(); joints.len()];
     let mut depth = vec![0usize; joints.len()];
     for (i, joint) in joints.iter().enumerate() {
@@ -47,7 +69,20 @@ pub fn write(motion: &Motion, out: &mut impl Write) -> io::Result<()> {
             )));
         }
     }
+    Ok((children, depth))
+}
 
+/// Appends `d` tabs.
+fn indent(text: &mut String, d: usize) {
+    text.extend(std::iter::repeat_n('\t', d));
+}
+
+/// The `HIERARCHY` section, and the joints in the order it lists them (depth first from the root).
+fn hierarchy_text(
+    joints: &[Joint],
+    children: &[Vec<usize>],
+    depth: &[usize],
+) -> (String, Vec<usize>) {
     enum Step {
         Open(usize),
         Close(usize),
@@ -55,33 +90,11 @@ pub fn write(motion: &Motion, out: &mut impl Write) -> io::Result<()> {
     let mut order = Vec::with_capacity(joints.len());
     let mut text = String::from("HIERARCHY\n");
     let mut stack = vec![Step::Open(0)];
-    let indent = |text: &mut String, d: usize| text.extend(std::iter::repeat_n('\t', d));
     while let Some(step) = stack.pop() {
         match step {
             Step::Open(i) => {
-                let joint = &joints[i];
-                let d = depth[i];
                 order.push(i);
-                indent(&mut text, d);
-                let keyword = if joint.parent.is_none() {
-                    "ROOT"
-                } else {
-                    "JOINT"
-                };
-                let _ = writeln!(text, "{keyword} {}", joint.name);
-                indent(&mut text, d);
-                text.push_str("{\n");
-                indent(&mut text, d + 1);
-                let o = joint.offset;
-                let _ = writeln!(text, "OFFSET {:.6} {:.6} {:.6}", o.x, o.y, o.z);
-                if !joint.channels.is_empty() {
-                    indent(&mut text, d + 1);
-                    let _ = write!(text, "CHANNELS {}", joint.channels.len());
-                    for c in &joint.channels {
-                        let _ = write!(text, " {}", c.bvh_name());
-                    }
-                    text.push('\n');
-                }
+                push_joint_head(&mut text, &joints[i], depth[i]);
                 stack.push(Step::Close(i));
                 stack.extend(children[i].iter().rev().map(|&c| Step::Open(c)));
             }
@@ -102,57 +115,70 @@ pub fn write(motion: &Motion, out: &mut impl Write) -> io::Result<()> {
             }
         }
     }
-    // Rust's `Display` for f64 is the shortest form that parses back to the same number.
-    let _ = write!(
-        text,
-        "MOTION\nFrames: {}\nFrame Time: {}\n",
-        motion.len_frames(),
-        motion.frame_time_secs()
-    );
-    out.write_all(text.as_bytes())?;
-
-    for pose in motion.poses() {
-        text.clear();
-        let mut first = true;
-        for &i in &order {
-            let joint = &joints[i];
-            let axes = joint.rotation_axes();
-            let euler_deg = if axes.len() == 3 {
-                rotation::euler_from_quat([axes[0], axes[1], axes[2]], pose.rotations[i])
-                    .map(f64::to_degrees)
-            } else {
-                [0.0; 3]
-            };
-            let mut next_rotation = 0;
-            for c in &joint.channels {
-                let v = match c.kind {
-                    ChannelKind::Position => pose.translations[i][c.axis.index()],
-                    ChannelKind::Rotation => {
-                        let v = euler_deg[next_rotation];
-                        next_rotation += 1;
-                        v
-                    }
-                };
-                if !first {
-                    text.push(' ');
-                }
-                first = false;
-                let start = text.len();
-                let _ = write!(text, "{v:.6}");
-                // A tiny negative value would print as `-0.000000`; write it as plain zero.
-                if &text[start..] == "-0.000000" {
-                    text.replace_range(start..start + 1, "");
-                }
-            }
-        }
-        text.push('\n');
-        out.write_all(text.as_bytes())?;
-    }
-    out.flush()
+    (text, order)
 }
 
-/// Saves `motion` to `path` atomically: it is written to a temporary file in the same directory,
-/// synced, and renamed over the target, so a failure never leaves a half-written file nor
+/// Appends the opening of `joint`'s block at depth `d`: its keyword and name, `{`, `OFFSET` and
+/// `CHANNELS`.
+fn push_joint_head(text: &mut String, joint: &Joint, d: usize) {
+    indent(text, d);
+    let keyword = if joint.parent.is_none() {
+        "ROOT"
+    } else {
+        "JOINT"
+    };
+    let _ = writeln!(text, "{keyword} {}", joint.name);
+    indent(text, d);
+    text.push_str("{\n");
+    indent(text, d + 1);
+    let o = joint.offset;
+    let _ = writeln!(text, "OFFSET {:.6} {:.6} {:.6}", o.x, o.y, o.z);
+    if !joint.channels.is_empty() {
+        indent(text, d + 1);
+        let _ = write!(text, "CHANNELS {}", joint.channels.len());
+        for c in &joint.channels {
+            let _ = write!(text, " {}", c.bvh_name());
+        }
+        text.push('\n');
+    }
+}
+
+/// Appends the channel values of `pose`, joints in `order`, separated by single spaces.
+fn push_row(text: &mut String, joints: &[Joint], order: &[usize], pose: &Pose) {
+    let mut first = true;
+    for &i in order {
+        let joint = &joints[i];
+        let axes = joint.rotation_axes();
+        let euler_deg = if axes.len() == 3 {
+            rotation::euler_from_quat([axes[0], axes[1], axes[2]], pose.rotations[i])
+                .map(f64::to_degrees)
+        } else {
+            [0.0; 3]
+        };
+        let mut next_rotation = 0;
+        for c in &joint.channels {
+            let v = match c.kind {
+                ChannelKind::Position => pose.translations[i][c.axis.index()],
+                ChannelKind::Rotation => {
+                    let v = euler_deg[next_rotation];
+                    next_rotation += 1;
+                    v
+                }
+            };
+            if !first {
+                text.push(' ');
+            }
+            first = false;
+            let start = text.len();
+            let _ = write!(text, "{v:.6}");
+            // A tiny negative value would print as `-0.000000`; write it as plain zero.
+            if &text[start..] == "-0.000000" {
+                text.replace_range(start..start + 1, "");
+            }
+        }
+    }
+}
+
 /// Saves `motion` to `path` atomically through [`crate::files::write_atomic`]: the whole file is
 /// made in memory first, so a motion the writer cannot express never touches the disk, and a
 /// failed write never leaves a half-written file nor clobbers an existing one.
