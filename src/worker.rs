@@ -1,8 +1,8 @@
 //! The GA worker thread and its message protocol.
 //!
-//! [`Worker::start`] spawns a thread named `ga-worker` that prepares a capture (features and the
-//! distance table, reporting progress), then steps a [`Sweeper`] one generation at a time and
-//! streams [`Event`]s back over a bounded channel, calling a waker after each so a UI can repaint.
+//! [`Worker::start`] spawns a thread named `ga-worker` that runs [`run::classify`], the entry
+//! point the command line uses too, and turns its reports into [`Event`]s on a bounded channel,
+//! calling a waker after each so a UI can repaint.
 //! The receiver is polled with `try_recv`; nothing here ever waits on it except for back-pressure
 //! on a full channel, which only slows the worker.
 //!
@@ -12,7 +12,8 @@
 //! - A new best classification ([`Event::Best`]), a finished K, the end and a failure are always
 //!   delivered (the worker waits for room), after every generation report before them.
 //!
-//! Control: [`Command`]s pause, resume and stop between generations; dropping the [`Worker`]
+//! Control: [`Command`]s pause, resume and stop between generations (the worker answers
+//! `classify`'s callback with them, and holds inside it while paused); dropping the [`Worker`]
 //! sets its cancel flag (as puffin's `Client` does) and the thread ends at the next generation.
 //! Only immutable `Arc`s cross the thread boundary.
 
