@@ -316,24 +316,12 @@ impl History {
 
     /// Steps back; false when there is nothing to undo.
     pub fn undo(&mut self) -> bool {
-        match self.undo.pop() {
-            Some(t) => {
-                self.redo.push(std::mem::replace(&mut self.current, t));
-                true
-            }
-            None => false,
-        }
+        step(&mut self.current, &mut self.undo, &mut self.redo)
     }
 
     /// Steps forward again; false when there is nothing to redo.
     pub fn redo(&mut self) -> bool {
-        match self.redo.pop() {
-            Some(t) => {
-                self.undo.push(std::mem::replace(&mut self.current, t));
-                true
-            }
-            None => false,
-        }
+        step(&mut self.current, &mut self.redo, &mut self.undo)
     }
 
     /// Whether [`History::undo`] would do something.
@@ -344,6 +332,18 @@ impl History {
     /// Whether [`History::redo`] would do something.
     pub fn can_redo(&self) -> bool {
         !self.redo.is_empty()
+    }
+}
+
+/// Makes the newest timeline of `from` current, keeping the current one on `to`; false when
+/// `from` is empty. Undo and redo are this, each way round.
+fn step(current: &mut Timeline, from: &mut Vec<Timeline>, to: &mut Vec<Timeline>) -> bool {
+    match from.pop() {
+        Some(t) => {
+            to.push(std::mem::replace(current, t));
+            true
+        }
+        None => false,
     }
 }
 
