@@ -190,7 +190,6 @@ fn classify(args: &ClassifyArgs) -> Result<()> {
         eprintln!("warning: {w}");
     }
     let settings = &args.settings;
-    let ga = settings.ga_params();
     let bar = progress_bar(args.quiet || settings.baseline != run::Baseline::None, 0);
     let mut on_report = |report: Report| {
         match report {
@@ -198,13 +197,11 @@ fn classify(args: &ClassifyArgs) -> Result<()> {
                 if let Some(w) = ready.warning {
                     eprintln!("warning: {}: {w}", args.capture.display());
                 }
-                bar.set_length(
-                    (ready.ks.len() * settings.runs_per_k.max(1) * ga.generations) as u64,
-                );
             }
             // Each run owns G generations of the bar, whether or not it stops early.
             Report::Generation(p) => {
-                bar.set_position((p.runs_done * ga.generations + p.report.generation) as u64);
+                bar.set_length((p.runs_total * p.generations) as u64);
+                bar.set_position((p.runs_done * p.generations + p.report.generation) as u64);
                 bar.set_message(format!("K={} best F={:.4}", p.k, p.report.best_fitness));
             }
             Report::Preparing(_) | Report::Best(_) | Report::KFinished(..) => {}
