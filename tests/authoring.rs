@@ -67,7 +67,7 @@ fn max_rotation_error_deg(a: &Motion, b: &Motion) -> f64 {
 
 #[test]
 fn a_capture_exported_as_one_untouched_clip_gives_back_its_channels() {
-    let path = common::shared_data(common::CMU_86_01);
+    let path = common::data(common::CMU_86_01);
     let source = bvh::load(&path).unwrap().motion;
     let t = untouched_clip(&source);
     let built = build::build(&source, &t).unwrap();
@@ -113,10 +113,7 @@ fn check_junctions(source: &Motion, c: &Classification, ids: &[usize], blend_sec
 
 #[test]
 fn medoid_sequences_join_without_a_pop() {
-    for (path, k) in [
-        (common::sample(), 6),
-        (common::shared_data(common::CMU_86_01), 5),
-    ] {
+    for (path, k) in [(common::sample(), 6), (common::data(common::CMU_86_01), 5)] {
         let source = bvh::load(&path).unwrap().motion;
         let c = classify(&source, &path, k);
         let all: Vec<usize> = (0..c.classes.len()).collect();
@@ -195,7 +192,7 @@ fn authored_files_read_back_in_python_bvh() {
     let dir = tmp.path().to_path_buf();
     let script = common::root().join("tests/support/compare_bvh.py");
     // The untouched clip against its source, channel by channel.
-    let path = common::shared_data(common::CMU_86_01);
+    let path = common::data(common::CMU_86_01);
     let source = bvh::load(&path).unwrap().motion;
     let t = untouched_clip(&source);
     let untouched = dir.join("untouched.bvh");

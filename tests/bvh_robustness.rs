@@ -19,7 +19,12 @@ use repertoire::motion::bvh::{self, BvhError};
 /// The header of a real capture (`rel` in the shared data) and its first `frames` rows, with
 /// `Frames:` set to match.
 fn cut(rel: &str, frames: usize) -> String {
-    let text = std::fs::read_to_string(common::shared_data(rel)).unwrap();
+    cut_file(&common::data(rel), frames)
+}
+
+/// [`cut`] of any file.
+fn cut_file(path: &std::path::Path, frames: usize) -> String {
+    let text = std::fs::read_to_string(path).unwrap();
     let lines: Vec<&str> = text.lines().collect();
     let motion = lines.iter().position(|l| l.trim() == "MOTION").unwrap();
     let mut out: Vec<String> = lines[..=motion].iter().map(|l| (*l).to_owned()).collect();
@@ -317,11 +322,13 @@ fn fuzz(base: &str, name: &str, seed: u64, iterations: usize) -> Tally {
 
 #[test]
 fn random_damage_never_panics_and_every_error_names_the_file() {
-    for (rel, name, seed) in [
-        (common::CMU_86_01, "86_01_cut.bvh", 1u64),
-        (common::BANDAI_KICK, "kick_cut.bvh", 2),
-    ] {
-        let base = cut(rel, 40);
+    let mut bases = vec![(cut(common::CMU_86_01, 40), "86_01_cut.bvh", 1u64)];
+    // The six-channel joints of the Bandai clips, when this machine has them.
+    let test = "random_damage_never_panics_and_every_error_names_the_file (Bandai part)";
+    if let Some(kick) = common::bandai(common::BANDAI_KICK, test) {
+        bases.push((cut_file(&kick, 40), "kick_cut.bvh", 2));
+    }
+    for (base, name, seed) in bases {
         assert_eq!(
             bvh::parse(base.as_bytes(), name)
                 .unwrap()
@@ -337,7 +344,7 @@ fn random_damage_never_panics_and_every_error_names_the_file() {
 }
 
 fn small() -> String {
-    cut(common::BANDAI_KICK, 3)
+    cut(common::CMU_86_01, 3)
 }
 
 /// The 1-based number of the first line starting with `prefix`.
@@ -412,7 +419,14 @@ fn zero_and_negative_frame_times_are_errors() {
 fn a_nan_value_is_an_error_naming_its_line() {
     let text = small();
     let n = line_starting(&text, "Frame Time") + 2;
-    let row = text.lines().nth(n - 1).unwrap().replacen("0 ", "nan ", 1);
+    let mut values: Vec<&str> = text
+        .lines()
+        .nth(n - 1)
+        .unwrap()
+        .split_whitespace()
+        .collect();
+    values[0] = "nan";
+    let row = values.join(" ");
     let e = expect_err(replace_line(&text, n, &row).as_bytes());
     assert!(
         matches!(e, BvhError::BadValue { line, index: 1, .. } if line == n),
@@ -473,7 +487,7 @@ fn non_utf8_is_an_error_naming_its_line() {
 
 #[test]
 fn a_capture_without_frames_is_an_error_naming_its_line() {
-    let text = cut(common::BANDAI_KICK, 0);
+    let text = cut(common::CMU_86_01, 0);
     let n = line_starting(&text, "Frame Time");
     let e = expect_err(text.as_bytes());
     assert_eq!(e.line(), Some(n + 1), "{e}");

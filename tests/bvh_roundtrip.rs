@@ -124,16 +124,19 @@ fn round_trip(path: &Path, expect_joints: usize) {
 
 #[test]
 fn cmu_86_01_round_trips() {
-    round_trip(&common::shared_data(common::CMU_86_01), 31);
+    round_trip(&common::data(common::CMU_86_01), 31);
 }
 
 #[test]
 fn bandai_six_channel_file_round_trips() {
-    round_trip(&common::shared_data(common::BANDAI_KICK), 22);
+    let test = "bandai_six_channel_file_round_trips";
+    if let Some(path) = common::bandai(common::BANDAI_KICK, test) {
+        round_trip(&path, 22);
+    }
 }
 
 fn small_motion() -> Motion {
-    let text = std::fs::read_to_string(common::shared_data(common::BANDAI_KICK)).unwrap();
+    let text = std::fs::read_to_string(common::data(common::CMU_86_01)).unwrap();
     let cut: Vec<&str> = text.lines().collect();
     let motion_at = cut.iter().position(|l| l.trim() == "MOTION").unwrap();
     let mut small = cut[..motion_at + 3].join("\n");
@@ -193,13 +196,20 @@ fn save_to_a_directory_path_fails_without_clobbering() {
 }
 
 #[test]
-fn every_shared_capture_loads_without_warnings() {
-    let root = common::shared_data_dir();
+fn every_test_capture_loads_without_warnings() {
+    let root = common::data_dir();
+    let mut folders: Vec<_> = ["cmu86", "cmu_exercise", "unlabelled"]
+        .iter()
+        .map(|f| root.join(f))
+        .collect();
+    let test = "every_test_capture_loads_without_warnings (Bandai part)";
+    if common::bandai(common::BANDAI_KICK, test).is_some() {
+        folders.extend(common::bandai_dir());
+    }
     let mut count = 0;
-    for folder in ["cmu86", "cmu_exercise", "bandai", "unlabelled"] {
-        let Ok(entries) = std::fs::read_dir(root.join(folder)) else {
-            continue;
-        };
+    for folder in folders {
+        let entries =
+            std::fs::read_dir(&folder).unwrap_or_else(|e| panic!("{}: {e}", folder.display()));
         for entry in entries {
             let path = entry.unwrap().path();
             if path.extension().is_some_and(|e| e == "bvh") {
@@ -210,5 +220,5 @@ fn every_shared_capture_loads_without_warnings() {
             }
         }
     }
-    assert!(count >= 2, "only {count} captures found");
+    assert!(count >= 6, "only {count} captures found");
 }

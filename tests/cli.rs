@@ -110,14 +110,14 @@ fn classify_writes_the_documented_json() {
 fn same_seed_same_json_and_eval_scores_it() {
     let tmp = common::scratch("cli-seed");
     let dir = tmp.path().to_path_buf();
-    let capture = common::shared_data(common::CMU_86_01);
+    let capture = common::data(common::CMU_86_01);
     let args = ["--k", "4", "--generations", "80", "--seed", "7"];
     classify(&capture, &args, &dir.join("a.json"));
     classify(&capture, &args, &dir.join("b.json"));
     let a = std::fs::read(dir.join("a.json")).unwrap();
     assert_eq!(a, std::fs::read(dir.join("b.json")).unwrap());
 
-    let labels = common::shared_data("cmu86/86_01.labels.csv");
+    let labels = common::data("cmu86/86_01.labels.csv");
     let out = run(bin()
         .arg("eval")
         .arg(dir.join("a.json"))
@@ -142,7 +142,7 @@ fn same_seed_same_json_and_eval_scores_it() {
 fn uniform_baseline_takes_every_cut() {
     let tmp = common::scratch("cli-baseline");
     let dir = tmp.path().to_path_buf();
-    let capture = common::shared_data(common::CMU_13_30);
+    let capture = common::data(common::CMU_13_30);
     let args = ["--faithful", "--baseline", "uniform", "--k-range", "5..7"];
     let c = classify(&capture, &args, &dir.join("u.json"));
     // 2465 frames at 120 fps: 20.5 s, cuts every second, so 21 segments.
@@ -176,7 +176,7 @@ fn uniform_baseline_takes_every_cut() {
 fn modes_echo_their_settings() {
     let tmp = common::scratch("cli-modes");
     let dir = tmp.path().to_path_buf();
-    let capture = common::shared_data(common::CMU_13_30);
+    let capture = common::data(common::CMU_13_30);
     let short = ["--generations", "20", "--k-range", "5..6"];
     let default = classify(&capture, &short, &dir.join("d.json"));
     let p = &default.params.settings;
@@ -217,7 +217,7 @@ fn modes_echo_their_settings() {
 fn reference_engine_gives_the_same_json() {
     let tmp = common::scratch("cli-engines");
     let dir = tmp.path().to_path_buf();
-    let capture = common::shared_data(common::CMU_13_30);
+    let capture = common::data(common::CMU_13_30);
     let args = ["--k", "5", "--generations", "40", "--analysis-fps", "15"];
     let fast = classify(&capture, &args, &dir.join("fast.json"));
     let mut with_ref: Vec<&str> = args.to_vec();
@@ -254,7 +254,7 @@ fn bad_input_gets_a_clear_error() {
     assert!(String::from_utf8_lossy(&missing.stderr).contains("nope.bvh"));
 
     // K larger than a 20 s capture can hold (one segment per half second in the default mode).
-    let capture = common::shared_data(common::CMU_13_30);
+    let capture = common::data(common::CMU_13_30);
     let out = run(bin()
         .arg("classify")
         .arg(&capture)

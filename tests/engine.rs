@@ -19,7 +19,7 @@ use repertoire::motion::{Motion, Pose, bvh};
 use repertoire::run::{Mode, RunSettings};
 
 fn load(rel: &str) -> Motion {
-    bvh::load(&common::shared_data(rel)).expect("load").motion
+    bvh::load(&common::data(rel)).expect("load").motion
 }
 
 /// The faithful mode's settings, on `engine`.

@@ -22,7 +22,7 @@ use repertoire::run::{self, Capture, Control, Mode, RunSettings};
 /// Classifies `{rel}.bvh` of the shared data with `settings` through the one entry point the
 /// app's worker and the command line use, and scores the result against its labels.
 fn classify_and_score(rel: &str, settings: &RunSettings) -> (Classification, Scores) {
-    let path = common::shared_data(&format!("{rel}.bvh"));
+    let path = common::data(&format!("{rel}.bvh"));
     let motion = Arc::new(bvh::load(&path).unwrap().motion);
     let captures = [Capture {
         path,
@@ -31,7 +31,7 @@ fn classify_and_score(rel: &str, settings: &RunSettings) -> (Classification, Sco
     let outcome = run::classify(&captures, settings, &mut |_| Control::Continue).unwrap();
     assert!(!outcome.stopped);
     let c = outcome.classification.unwrap();
-    let labels = Labels::load(common::shared_data(&format!("{rel}.labels.csv"))).unwrap();
+    let labels = Labels::load(common::data(&format!("{rel}.labels.csv"))).unwrap();
     let scores = eval::score(&c.frame_classes(), &labels, motion.frame_time_secs()).unwrap();
     (c, scores)
 }

@@ -45,13 +45,16 @@ fn round_trip_through_python(original: &Path) {
 #[test]
 #[ignore = "needs the PyPI `bvh` package: run with `bash .ci/test`"]
 fn cmu_export_reads_back_in_python_bvh() {
-    round_trip_through_python(&common::shared_data(common::CMU_86_01));
+    round_trip_through_python(&common::data(common::CMU_86_01));
 }
 
 #[test]
 #[ignore = "needs the PyPI `bvh` package: run with `bash .ci/test`"]
 fn bandai_export_reads_back_in_python_bvh() {
-    round_trip_through_python(&common::shared_data(common::BANDAI_KICK));
+    let test = "bandai_export_reads_back_in_python_bvh";
+    if let Some(path) = common::bandai(common::BANDAI_KICK, test) {
+        round_trip_through_python(&path);
+    }
 }
 
 #[test]

@@ -453,7 +453,7 @@ mod tests {
     #[test]
     fn real_label_files_parse_and_span_their_captures() {
         let mut checked = 0;
-        for folder in ["cmu86", "cmu_exercise", "bandai"] {
+        for folder in ["cmu86", "cmu_exercise"] {
             let mut entries: Vec<PathBuf> = std::fs::read_dir(format!("{DATA}/{folder}"))
                 .unwrap()
                 .map(|entry| entry.unwrap().path())
@@ -470,7 +470,7 @@ mod tests {
                 checked += 1;
             }
         }
-        assert_eq!(checked, 1 + 3 + 19);
+        assert_eq!(checked, 1 + 3);
 
         let l = Labels::load(format!("{DATA}/cmu86/86_01.labels.csv")).unwrap();
         assert_eq!(l.label_names(), vec!["walk", "jump", "punch", "leg_kick"]);

@@ -4,7 +4,7 @@
 //! and `benches/quality.sh` use it to measure what the search found. [`labels`] reads, checks and
 //! writes label files; [`scores`] compares a classification with them.
 //!
-//! The two implement the section "Label files and scores" of `shared/data/README.md`:
+//! The two implement these definitions (`tests/data/README.md` describes the label files there):
 //!
 //! - A label file (`*.labels.csv`) is `start_frame,end_frame,label`, 0-based frame indices into the
 //!   BVH MOTION block, end exclusive, covering the whole capture with no gaps ([`Labels`]).
@@ -43,8 +43,8 @@ pub use scores::{Metrics, Scores, frames_from_segments, hungarian_max, score};
 mod test_support {
     use super::{LabelSpan, Labels};
 
-    /// The shared data folder with the real captures and their label files.
-    pub(super) const DATA: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/../shared/data");
+    /// The repository's folder of real captures and their label files.
+    pub(super) const DATA: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/tests/data");
 
     /// Labels from `(start_frame, end_frame, label)` triples, unchecked.
     pub(super) fn labels(spans: &[(usize, usize, &str)]) -> Labels {

@@ -1,9 +1,9 @@
 //! The synthetic sample capture: a procedural performer on a CMU-like skeleton who walks, does
 //! jumping jacks, punches, squats, kicks and circles the arms, in seeded blocks with known labels.
 //!
-//! The project ships no recorded motion (see `shared/data/README.md`), so this module makes a
-//! labelled capture of its own for demos, tests and the first-run experience. It is built in
-//! three layers:
+//! The app bundles no recorded motion (the real captures in `tests/data/` are for the tests), so
+//! this module makes a labelled capture of its own for demos, tests and the first-run experience.
+//! It is built in three layers:
 //!
 //! 1. A *schedule*: rounds of the six movement types, each round a seeded permutation, so that
 //!    every type appears in at least two blocks and no two neighbouring blocks share a type. Block
@@ -104,7 +104,7 @@ pub struct SynthCapture {
 }
 
 impl SynthCapture {
-    /// The labels in the project's label file format (`shared/data/README.md`): a header line
+    /// The labels in the project's label file format (`tests/data/README.md`): a header line
     /// `start_frame,end_frame,label`, then one line per block.
     pub fn labels_csv(&self) -> String {
         let mut out = String::from("start_frame,end_frame,label\n");

@@ -16,23 +16,63 @@ use tempfile::TempDir;
 pub const CMU_86_01: &str = "cmu86/86_01.bvh";
 /// A 20 s exercise capture (CMU subject 13, 120 fps, labelled).
 pub const CMU_13_30: &str = "cmu_exercise/13_30.bvh";
-/// A Bandai Namco capture with six channels on every joint.
-pub const BANDAI_KICK: &str = "bandai/dataset-1_kick_normal_001.bvh";
+/// A Bandai Namco capture with six channels on every joint: optional, see [`bandai`].
+pub const BANDAI_KICK: &str = "dataset-1_kick_normal_001.bvh";
 
 /// The crate's root folder.
 pub fn root() -> &'static Path {
     Path::new(env!("CARGO_MANIFEST_DIR"))
 }
 
-/// The folder of real captures and their labels (see its README). This is the one line that
-/// says where the data lives.
-pub fn shared_data_dir() -> PathBuf {
-    root().join("../shared/data")
+/// The folder of real captures and their labels in the repository, `tests/data` (see its
+/// README). This is the one line that says where the data lives.
+pub fn data_dir() -> PathBuf {
+    root().join("tests/data")
 }
 
-/// A file in the shared data folder, named relative to it: `shared_data(CMU_86_01)`.
-pub fn shared_data(rel: &str) -> PathBuf {
-    shared_data_dir().join(rel)
+/// A capture or label file in `tests/data`, named relative to it: `data(CMU_86_01)`.
+pub fn data(rel: &str) -> PathBuf {
+    data_dir().join(rel)
+}
+
+/// The folder of the Bandai Namco clips, when this machine has it: `$REPERTOIRE_BANDAI`, or
+/// `../shared/data/bandai` beside the clone. They are CC BY-NC, so the repository cannot ship
+/// them.
+pub fn bandai_dir() -> Option<PathBuf> {
+    let dir = match std::env::var_os("REPERTOIRE_BANDAI") {
+        Some(dir) => PathBuf::from(dir),
+        None => root().join("../shared/data/bandai"),
+    };
+    dir.is_dir().then_some(dir)
+}
+
+/// The Bandai clip `file` (say [`BANDAI_KICK`]), or `None` after saying on stderr that `test`
+/// skipped and why. A test that needs the clip returns early on `None`:
+/// `let Some(path) = common::bandai(BANDAI_KICK, "my_test") else { return };`.
+pub fn bandai(file: &str, test: &str) -> Option<PathBuf> {
+    let path = bandai_dir().map(|dir| dir.join(file));
+    match path {
+        Some(path) if path.is_file() => Some(path),
+        _ => {
+            skipped(
+                test,
+                &format!(
+                    "needs the Bandai Namco clip {file} (CC BY-NC, not in the repository): set \
+                     REPERTOIRE_BANDAI to its folder, or put it in ../shared/data/bandai"
+                ),
+            );
+            None
+        }
+    }
+}
+
+/// Says that `test` skipped, and why, on the process's real stderr: libtest captures `eprintln!`
+/// of a passing test, so this writes around it. `.ci/test` counts these lines.
+pub fn skipped(test: &str, why: &str) {
+    use std::io::Write;
+    let line = format!("SKIPPED {test}: {why}\n");
+    // One write of the whole line, so tests running in parallel cannot interleave inside it.
+    let _ = std::io::stderr().lock().write_all(line.as_bytes());
 }
 
 /// The bundled synthetic sample, `assets/sample.bvh`.

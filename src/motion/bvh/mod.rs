@@ -1,8 +1,8 @@
 //! BVH read and write: the file form at the edge of the runtime [`Motion`].
 //!
 //! # Reading
-//! One parser reads the numbers: the `bvh_anim` 0.4 crate. That crate is "alpha quality" (see
-//! `shared/STACK.md`): it panics on a second `HIERARCHY`, a nameless `ROOT`/`JOINT` or an `End`
+//! One parser reads the numbers: the `bvh_anim` 0.4 crate. That crate calls itself "alpha
+//! quality", and it is (see `docs/bvh-reader.md`): it panics on a second `HIERARCHY`, a nameless `ROOT`/`JOINT` or an `End`
 //! without `Site`, aborts the whole process when a `Frames:` or `CHANNELS` count makes it reserve
 //! too much memory, silently accepts a `CHANNELS` count that disagrees with the names listed, and
 //! misreads an `End Site` beside a child joint and a leaf joint without an `End Site`. So every byte
