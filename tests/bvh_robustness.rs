@@ -320,26 +320,32 @@ fn fuzz(base: &str, name: &str, seed: u64, iterations: usize) -> Tally {
     tally
 }
 
+/// Damages `base` (named `name`) 4,000 ways from `seed`; each must load or be an error naming
+/// the file, and both must happen often.
+fn damage(base: &str, name: &str, seed: u64) {
+    assert_eq!(
+        bvh::parse(base.as_bytes(), name)
+            .unwrap()
+            .motion
+            .len_frames(),
+        40
+    );
+    let tally = fuzz(base, name, seed, 4000);
+    eprintln!("{name}: {tally:?}");
+    assert!(tally.ok + tally.ok_with_warnings > 100, "{tally:?}");
+    assert!(tally.errors.values().sum::<usize>() > 100, "{tally:?}");
+}
+
 #[test]
 fn random_damage_never_panics_and_every_error_names_the_file() {
-    let mut bases = vec![(cut(common::CMU_86_01, 40), "86_01_cut.bvh", 1u64)];
-    // The six-channel joints of the Bandai clips, when this machine has them.
-    let test = "random_damage_never_panics_and_every_error_names_the_file (Bandai part)";
+    damage(&cut(common::CMU_86_01, 40), "86_01_cut.bvh", 1);
+}
+
+#[test]
+fn random_damage_to_six_channel_joints_never_panics() {
+    let test = "random_damage_to_six_channel_joints_never_panics";
     if let Some(kick) = common::bandai(common::BANDAI_KICK, test) {
-        bases.push((cut_file(&kick, 40), "kick_cut.bvh", 2));
-    }
-    for (base, name, seed) in bases {
-        assert_eq!(
-            bvh::parse(base.as_bytes(), name)
-                .unwrap()
-                .motion
-                .len_frames(),
-            40
-        );
-        let tally = fuzz(&base, name, seed, 4000);
-        eprintln!("{name}: {tally:?}");
-        assert!(tally.ok + tally.ok_with_warnings > 100, "{tally:?}");
-        assert!(tally.errors.values().sum::<usize>() > 100, "{tally:?}");
+        damage(&cut_file(&kick, 40), "kick_cut.bvh", 2);
     }
 }
 

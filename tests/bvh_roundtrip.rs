@@ -195,30 +195,37 @@ fn save_to_a_directory_path_fails_without_clobbering() {
     assert!(leftovers.is_empty(), "{leftovers:?}");
 }
 
+/// Loads every `.bvh` in `folder`: each without warnings, with frames. Returns how many.
+fn load_all(folder: &std::path::Path) -> usize {
+    let entries = std::fs::read_dir(folder).unwrap_or_else(|e| panic!("{}: {e}", folder.display()));
+    let mut count = 0;
+    for entry in entries {
+        let path = entry.unwrap().path();
+        if path.extension().is_some_and(|e| e == "bvh") {
+            let loaded = bvh::load(&path).unwrap_or_else(|e| panic!("{e}"));
+            assert!(loaded.warnings.is_empty(), "{:?}", loaded.warnings);
+            assert!(loaded.motion.len_frames() > 0);
+            count += 1;
+        }
+    }
+    count
+}
+
 #[test]
 fn every_test_capture_loads_without_warnings() {
     let root = common::data_dir();
-    let mut folders: Vec<_> = ["cmu86", "cmu_exercise", "unlabelled"]
+    let count: usize = ["cmu86", "cmu_exercise", "unlabelled"]
         .iter()
-        .map(|f| root.join(f))
-        .collect();
-    let test = "every_test_capture_loads_without_warnings (Bandai part)";
+        .map(|f| load_all(&root.join(f)))
+        .sum();
+    assert_eq!(count, 6, "the six CMU captures of tests/data");
+}
+
+#[test]
+fn every_bandai_clip_loads_without_warnings() {
+    let test = "every_bandai_clip_loads_without_warnings";
     if common::bandai(common::BANDAI_KICK, test).is_some() {
-        folders.extend(common::bandai_dir());
+        let dir = common::bandai_dir().expect("bandai() found it");
+        assert_eq!(load_all(&dir), 19);
     }
-    let mut count = 0;
-    for folder in folders {
-        let entries =
-            std::fs::read_dir(&folder).unwrap_or_else(|e| panic!("{}: {e}", folder.display()));
-        for entry in entries {
-            let path = entry.unwrap().path();
-            if path.extension().is_some_and(|e| e == "bvh") {
-                let loaded = bvh::load(&path).unwrap_or_else(|e| panic!("{e}"));
-                assert!(loaded.warnings.is_empty(), "{:?}", loaded.warnings);
-                assert!(loaded.motion.len_frames() > 0);
-                count += 1;
-            }
-        }
-    }
-    assert!(count >= 6, "only {count} captures found");
 }
