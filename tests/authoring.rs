@@ -84,35 +84,50 @@ fn a_capture_exported_as_one_untouched_clip_gives_back_its_channels() {
     tmp.close().unwrap();
 }
 
-/// The largest angular speed across each junction (the blend window and a frame either side)
-/// against the largest inside the plays, away from their junctions.
-fn check_junctions(source: &Motion, c: &Classification, ids: &[usize], blend_secs: f64) {
+/// The largest angular speed across each junction (from the frame before its blend window to the
+/// frame after it)
+/// against the largest inside the two plays it joins: a pop is a junction faster than both.
+/// Every junction the builder calls within its limit must be; returns how many it does not.
+fn check_junctions(source: &Motion, c: &Classification, ids: &[usize], blend_secs: f64) -> usize {
     let t = medoid_sequence(c, ids, blend_secs).unwrap();
+    let joins = build::junctions(source, &t);
     let built = build::build(source, &t).unwrap();
     let blends = build::junction_blends(source, &t);
     assert_eq!(built.len_frames(), t.len_frames_with(&blends));
-    let inside = t
+    let inside: Vec<f64> = t
         .plays()
         .iter()
         .map(|p| max_angular_speed(source, p.start_frame..p.end_frame))
-        .fold(0.0, f64::max);
+        .collect();
     let mut at = 0;
+    let mut over = 0;
     for (i, play) in t.plays().iter().enumerate() {
         let start = at - blends[i];
         if i > 0 {
-            let across = max_angular_speed(&built, start.saturating_sub(1)..at + 2);
-            assert!(
-                across <= inside,
-                "junction {i} (classes {ids:?}, blend {blend_secs} s): {across:.2} rad/s across, \
-                 {inside:.2} rad/s at most inside the clips"
+            // Frame to frame from the one before the window to the one after it.
+            let across = max_angular_speed(&built, start..at + 1);
+            let joined = inside[i - 1].max(inside[i]);
+            let what = format!(
+                "junction {i} (classes {} to {}, blend {blend_secs} s): {across:.2} rad/s \
+                 across, {joined:.2} rad/s at most inside the two clips it joins",
+                ids[i - 1],
+                ids[i]
             );
+            // The builder's own verdict agrees with the motion it built.
+            assert_eq!(joins[i].within_limit, across <= joined + 1e-9, "{what}");
+            if !joins[i].within_limit {
+                eprintln!("{what}: no window keeps it within, marked");
+                over += 1;
+            }
         }
         at = start + play.len_frames();
     }
+    over
 }
 
 #[test]
-fn medoid_sequences_join_without_a_pop() {
+fn medoid_sequences_join_without_a_pop_or_say_so() {
+    let (mut junctions, mut over) = (0, 0);
     for (path, k) in [(common::sample(), 6), (common::data(common::CMU_86_01), 5)] {
         let source = bvh::load(&path).unwrap().motion;
         let c = classify(&source, &path, k);
@@ -120,9 +135,13 @@ fn medoid_sequences_join_without_a_pop() {
         let mut back_and_forth = all.clone();
         back_and_forth.extend(all.iter().rev());
         for blend in [timeline::DEFAULT_BLEND_SECS, 0.5] {
-            check_junctions(&source, &c, &back_and_forth, blend);
+            over += check_junctions(&source, &c, &back_and_forth, blend);
+            junctions += back_and_forth.len() - 1;
         }
     }
+    // Each class to the next, back, and each to itself once: nearly all find a smooth window.
+    eprintln!("{over} of {junctions} junctions marked as faster than their clips");
+    assert!(over * 10 <= junctions, "{over} of {junctions}");
 }
 
 #[test]

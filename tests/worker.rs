@@ -146,8 +146,10 @@ fn pause_holds_the_search_and_stop_returns_the_result_so_far() {
     assert!(stopped);
     let result = result.unwrap();
     assert_eq!(result.k, 3);
-    // A stopped run says so (it used to be saved as a baseline).
+    // A stopped run says so (it used to be saved as a baseline), in the file too.
     assert_eq!(result.stop_reason, StopReason::Stopped);
+    let json: serde_json::Value = serde_json::to_value(&*result).unwrap();
+    assert_eq!(json["stop_reason"], "stopped");
     // The thread ends by itself.
     for _ in 0..100 {
         if w.is_finished() {
@@ -170,11 +172,39 @@ fn a_sweep_reports_every_k_and_matches_the_engine_sweep() {
         })
         .collect();
     assert_eq!(ks, vec![2, 3, 4]);
+    // Preparing reports rise from 0 to 1, then one Prepared names the plan, before any
+    // generation.
+    let preparing: Vec<f64> = events
+        .iter()
+        .filter_map(|e| match e {
+            Event::Preparing(f) => Some(*f),
+            _ => None,
+        })
+        .collect();
+    assert!(preparing.windows(2).all(|w| w[0] <= w[1]), "{preparing:?}");
     assert!(
-        events
+        preparing.iter().all(|f| (0.0..=1.0).contains(f)),
+        "{preparing:?}"
+    );
+    let prepared: Vec<usize> = (0..events.len())
+        .filter(|&i| matches!(events[i], Event::Prepared(_)))
+        .collect();
+    assert_eq!(prepared.len(), 1, "one Prepared event");
+    let Event::Prepared(ready) = &events[prepared[0]] else {
+        unreachable!()
+    };
+    assert_eq!(ready.ks, vec![2, 3, 4]);
+    assert!(ready.cuts > 0 && ready.analysis_frames > 0, "{ready:?}");
+    let first_generation = events
+        .iter()
+        .position(|e| matches!(e, Event::Generations(_)))
+        .unwrap();
+    assert!(prepared[0] < first_generation);
+    assert!(
+        events[prepared[0]..]
             .iter()
-            .any(|e| matches!(e, Event::Preparing(f) if *f >= 0.0))
-            || events.iter().any(|e| matches!(e, Event::Prepared(_)))
+            .all(|e| !matches!(e, Event::Preparing(_))),
+        "Preparing after Prepared"
     );
     let Some(Event::Finished {
         result: Some(result),

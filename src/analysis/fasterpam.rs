@@ -708,7 +708,8 @@ mod tests {
             );
         }
         eprintln!("BUILD + FasterPAM optimal on {optimal}/200, worst ratio {worst:.3}");
-        assert!(optimal >= 180, "optimal on only {optimal}/200");
+        // docs/quality.md quotes this count: the seeded instances give 195 today.
+        assert!(optimal >= 195, "optimal on only {optimal}/200");
     }
 
     #[test]

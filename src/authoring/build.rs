@@ -143,6 +143,10 @@ pub struct Junction {
     pub frames: usize,
     /// How the weight rises.
     pub profile: Profile,
+    /// Whether every joint turns across the junction no faster than it does inside either clip
+    /// at its fastest; `false` only where no window [`junctions`] tries does so, and the
+    /// junction may show as a pop.
+    pub within_limit: bool,
 }
 
 /// The blend of each junction as built, in frames (one entry per play, 0 before the first).
@@ -157,8 +161,10 @@ pub fn junction_blends(source: &Motion, timeline: &Timeline) -> Vec<usize> {
 /// Each junction as built (one entry per play; the first is a 0-frame cut): the requested
 /// blend where that keeps every joint within the fastest it turns inside either clip; else the
 /// nearest window that does, trying longer ones first (up to half of either clip), then shorter
-/// ones (down to half the request), each with the smooth and then the linear profile; if none
-/// does, the one that turns slowest. A requested 0 stays a hard cut.
+/// ones (down to half the request). No window reaches into frames of a clip that the junction
+/// before it blends already, so a short clip gets shorter windows; each with the smooth and then the linear profile; if none
+/// does, the one that turns slowest, marked not [`Junction::within_limit`]. A requested 0 stays a
+/// hard cut.
 pub fn junctions(source: &Motion, timeline: &Timeline) -> Vec<Junction> {
     let plays = timeline.plays();
     let requested = timeline.blend_frames(source.fps());
@@ -168,6 +174,7 @@ pub fn junctions(source: &Motion, timeline: &Timeline) -> Vec<Junction> {
         .map(|&frames| Junction {
             frames,
             profile: Profile::Smooth,
+            within_limit: true,
         })
         .collect();
     for i in 1..plays.len() {
@@ -178,9 +185,21 @@ pub fn junctions(source: &Motion, timeline: &Timeline) -> Vec<Junction> {
         if a.end_frame > poses.len() || b.end_frame > poses.len() {
             continue;
         }
+        // The frames of `a` that the junction before it has not blended already: two windows
+        // must not overlap, or the motion built would differ from the window measured here.
+        let room = a
+            .len_frames()
+            .saturating_sub(out[i - 1].frames)
+            .min(b.len_frames());
+        let wanted = requested[i].min(room);
+        out[i].frames = wanted;
+        if wanted == 0 {
+            continue;
+        }
         let cap = (a.len_frames() / 2)
             .min(b.len_frames() / 2)
-            .max(requested[i]);
+            .max(wanted)
+            .min(room);
         let limit = max_angular_speed(source, a.start_frame..a.end_frame)
             .max(max_angular_speed(source, b.start_frame..b.end_frame));
         let tail = &poses[a.start_frame..a.end_frame];
@@ -188,18 +207,22 @@ pub fn junctions(source: &Motion, timeline: &Timeline) -> Vec<Junction> {
         // The requested window first, then longer ones up to the cap, then shorter ones down
         // to half the request (which moves the window's first step off a spike in the clip).
         // At most 64 longer windows are tried, so a long clip's search stays short.
-        let longest = cap.min(requested[i] + 64);
-        let lengths =
-            (requested[i]..=longest).chain((requested[i].div_ceil(2)..requested[i]).rev());
+        let longest = cap.min(wanted + 64);
+        let lengths = (wanted..=longest).chain((wanted.div_ceil(2)..wanted).rev());
         let mut best: Option<(f64, Junction)> = None;
         'search: for frames in lengths {
             for profile in [Profile::Smooth, Profile::Linear] {
-                let j = Junction { frames, profile };
+                let mut j = Junction {
+                    frames,
+                    profile,
+                    within_limit: true,
+                };
                 let peak = window_peak(tail, head, j, source.fps());
                 if peak <= limit {
                     best = Some((peak, j));
                     break 'search;
                 }
+                j.within_limit = false;
                 if best.is_none_or(|(p, _)| peak < p) {
                     best = Some((peak, j));
                 }
