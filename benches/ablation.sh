@@ -13,7 +13,7 @@ out=target/ablation
 mkdir -p "$out"
 cp target/release/repertoire "$out/repertoire"
 bin=$out/repertoire
-data=../shared/data
+data=${REPERTOIRE_DATA:-tests/data}
 captures=(cmu86/86_01 cmu_exercise/13_29 cmu_exercise/13_30 cmu_exercise/14_14 sample)
 
 paths() {

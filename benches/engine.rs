@@ -20,10 +20,10 @@ use repertoire::motion::{Motion, bvh};
 use repertoire::run::{Capture, Control, Mode, RunSettings, classify};
 
 fn capture() -> Motion {
-    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("../shared/data/cmu86/86_01.bvh");
+    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data/cmu86/86_01.bvh");
     match bvh::load(&path) {
         Ok(loaded) => loaded.motion,
-        Err(e) => panic!("the benchmarks need the shared data: {e}"),
+        Err(e) => panic!("the benchmarks read CMU 86_01 from tests/data: {e}"),
     }
 }
 

@@ -14,7 +14,7 @@ cp target/release/repertoire target/quality/repertoire
 bin=target/quality/repertoire
 out=target/quality
 mkdir -p "$out"
-data=../shared/data
+data=${REPERTOIRE_DATA:-tests/data}
 captures=(cmu86/86_01 cmu_exercise/13_29 cmu_exercise/13_30 cmu_exercise/14_14)
 if (($# == 0)); then set -- ""; fi
 

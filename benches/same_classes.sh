@@ -17,7 +17,7 @@ if [[ -z $new ]]; then
     cp target/release/repertoire target/same-classes/repertoire
     new=target/same-classes/repertoire
 fi
-data=${REPERTOIRE_DATA:-../shared/data}
+data=${REPERTOIRE_DATA:-tests/data}
 captures=("$data/cmu86/86_01.bvh" "$data/cmu_exercise/13_29.bvh" "$data/cmu_exercise/14_14.bvh"
     assets/sample.bvh)
 status=0
