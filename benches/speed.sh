@@ -18,7 +18,7 @@ row() {
     local label=$1 file=$2
     shift 2
     local out
-    out=$( { /usr/bin/time -f "wall %e %M" "$bin" classify "$file" "$@" --timings -q >/dev/null; } 2>&1)
+    out=$( { /usr/bin/time -f "wall %e %M" "$bin" classify "$file" "$@" --timings -q; } 2>&1)
     local wall mem table search
     wall=$(awk '/^wall/ { print $2 }' <<<"$out")
     mem=$(awk '/^wall/ { printf "%d", $3 / 1024 }' <<<"$out")
