@@ -1,7 +1,177 @@
-//! Writing files so that a failure never leaves half a file behind or clobbers the old one.
+//! Reading and writing the user's files: reads refuse directories and devices and stop at a size
+//! cap (pipes such as `<(zcat take.bvh.gz)` are read under the same cap); writes never leave half a
+//! file behind or clobber the old one; [`printable`] escapes text taken from a file before any
+//! message shows it.
+//!
+//! # Error convention
+//! Every error type of the crate that wraps another error puts the cause in its own message and
+//! does not expose it as [`std::error::Error::source`] (the field is called `cause`, not
+//! `source`): its `Display` is then complete on its own (the app shows errors with `to_string`),
+//! and the command line's `{:#}`, which follows the source chain, prints each cause once.
 
-use std::io::Write as _;
+use std::borrow::Cow;
+use std::io::{Read as _, Write as _};
 use std::path::Path;
+
+use thiserror::Error;
+
+/// Why [`read_capped`] did not return a file's bytes. Each message names the path.
+#[derive(Debug, Error)]
+pub enum ReadError {
+    /// The path is a directory.
+    #[error("{path}: is a directory, not a file")]
+    Directory {
+        /// The path as given.
+        path: String,
+    },
+    /// The path is a device, socket or other special file (a pipe is accepted).
+    #[error("{path}: is not a regular file (a device or socket), so it was not read")]
+    NotAFile {
+        /// The path as given.
+        path: String,
+    },
+    /// The file, or what the pipe delivered, is larger than the cap.
+    #[error("{path}: the file has {bytes} bytes, more than the limit of {limit}")]
+    TooLarge {
+        /// The path as given.
+        path: String,
+        /// The file's size, or a lower bound on it (a pipe is read to one byte past the cap).
+        bytes: u64,
+        /// The cap.
+        limit: u64,
+    },
+    /// The operating system refused to open or read the file.
+    #[error("{path}: {cause}")]
+    Io {
+        /// The path as given.
+        path: String,
+        /// The operating system's error.
+        cause: std::io::Error,
+    },
+}
+
+/// Reads the file at `path`, at most `limit` bytes, calling `progress` with the fraction read
+/// (by the declared size; 0 for a pipe). Directories and devices are refused before any read; a
+/// regular file larger than `limit` is refused by its size without being read; a pipe (a FIFO, as
+/// `/dev/fd/N` from a shell's `<(…)`) is read to at most `limit + 1` bytes, so one that delivers
+/// more is refused too.
+pub fn read_capped(path: &Path, limit: u64, progress: &dyn Fn(f64)) -> Result<Vec<u8>, ReadError> {
+    let shown = || path.display().to_string();
+    let io = |cause| ReadError::Io {
+        path: shown(),
+        cause,
+    };
+    // `metadata` follows symlinks, as opening does; checking before opening keeps a device (whose
+    // open may block or have effects) unopened.
+    let meta = std::fs::metadata(path).map_err(io)?;
+    if meta.is_dir() {
+        return Err(ReadError::Directory { path: shown() });
+    }
+    let pipe = is_pipe(&meta);
+    if !meta.is_file() && !pipe {
+        return Err(ReadError::NotAFile { path: shown() });
+    }
+    let declared = if pipe { 0 } else { meta.len() };
+    if declared > limit {
+        return Err(ReadError::TooLarge {
+            path: shown(),
+            bytes: declared,
+            limit,
+        });
+    }
+    let handle = std::fs::File::open(path).map_err(io)?;
+    // The metadata may lie (a growing file, a pipe), so the read itself is capped too.
+    let mut bytes = Vec::with_capacity(usize::try_from(declared).unwrap_or(0));
+    let mut reader = handle.take(limit.saturating_add(1));
+    let mut chunk = vec![0u8; 1 << 20];
+    loop {
+        let n = match reader.read(&mut chunk) {
+            Ok(0) => break,
+            Ok(n) => n,
+            Err(e) if e.kind() == std::io::ErrorKind::Interrupted => continue,
+            Err(e) => return Err(io(e)),
+        };
+        bytes.extend_from_slice(&chunk[..n]);
+        if declared > 0 {
+            progress((bytes.len() as f64 / declared as f64).min(1.0));
+        }
+    }
+    if bytes.len() as u64 > limit {
+        return Err(ReadError::TooLarge {
+            path: shown(),
+            bytes: bytes.len() as u64,
+            limit,
+        });
+    }
+    Ok(bytes)
+}
+
+/// Whether the metadata is a FIFO's (a named pipe, or the `/dev/fd/N` of a shell's `<(…)`).
+#[cfg(unix)]
+fn is_pipe(meta: &std::fs::Metadata) -> bool {
+    use std::os::unix::fs::FileTypeExt as _;
+    meta.file_type().is_fifo()
+}
+
+/// Whether the metadata is a FIFO's: never, off Unix.
+#[cfg(not(unix))]
+fn is_pipe(_meta: &std::fs::Metadata) -> bool {
+    false
+}
+
+/// Whether `c` would act on a terminal rather than show: a control character (C0, DEL, C1) or a
+/// Unicode format control that reorders or hides text (the bidi embeddings, overrides and
+/// isolates, the marks, zero-width characters, the BOM, the soft hyphen).
+pub fn is_unprintable(c: char) -> bool {
+    c.is_control()
+        || matches!(
+            c,
+            '\u{00AD}'
+                | '\u{061C}'
+                | '\u{180E}'
+                | '\u{200B}'..='\u{200F}'
+                | '\u{2028}'..='\u{202E}'
+                | '\u{2060}'..='\u{2069}'
+                | '\u{FEFF}'
+                | '\u{FFF9}'..='\u{FFFB}'
+        )
+}
+
+/// `text` as it can be shown in a message: every [`is_unprintable`] character written as its
+/// escape (`\u{1b}`), and a backslash doubled only when something was escaped, so that ordinary
+/// text (Windows paths included) comes back unchanged. Every name or other text taken from a file
+/// goes through this before an error, warning or status line prints it.
+pub fn printable(text: &str) -> Cow<'_, str> {
+    if !text.chars().any(is_unprintable) {
+        return Cow::Borrowed(text);
+    }
+    let mut out = String::with_capacity(text.len() + 16);
+    for c in text.chars() {
+        if is_unprintable(c) {
+            out.extend(c.escape_unicode());
+        } else if c == '\\' {
+            out.push_str("\\\\");
+        } else {
+            out.push(c);
+        }
+    }
+    Cow::Owned(out)
+}
+
+/// At most `max` characters of `text` for a message, made [`printable`], with `...` when cut.
+pub fn excerpt(text: &str, max: usize) -> String {
+    let mut chars = text.char_indices();
+    let cut = match chars.nth(max) {
+        Some((at, _)) => &text[..at],
+        None => text,
+    };
+    let shown = printable(cut);
+    if cut.len() < text.len() {
+        format!("{shown}...")
+    } else {
+        shown.into_owned()
+    }
+}
 
 /// Writes `bytes` to a temporary file beside `path`, syncs it to disk, then renames it over
 /// `path`. On any error the temporary file is removed and `path` is untouched.
@@ -40,6 +210,66 @@ pub fn write_atomic(path: &Path, bytes: &[u8]) -> std::io::Result<()> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn printable_escapes_controls_and_bidi_and_keeps_plain_text() {
+        assert_eq!(printable("Hips"), "Hips");
+        assert_eq!(printable(r"C:\take.bvh"), r"C:\take.bvh");
+        assert_eq!(printable("a\u{1b}[2Jb"), "a\\u{1b}[2Jb");
+        assert_eq!(printable("x\0y"), "x\\u{0}y");
+        assert_eq!(printable("ev\u{202e}il"), "ev\\u{202e}il");
+        // Once something is escaped, a backslash in the text is doubled so the two cannot be
+        // confused.
+        assert_eq!(printable("\\u{1b}\u{1b}"), "\\\\u{1b}\\u{1b}");
+        assert!(
+            !printable("\u{7f}\u{85}\u{2066}\u{feff}")
+                .chars()
+                .any(is_unprintable)
+        );
+    }
+
+    #[test]
+    fn excerpt_cuts_long_text_with_an_ellipsis() {
+        let long = "x".repeat(1_000_000);
+        let e = excerpt(&long, 80);
+        assert_eq!(e, format!("{}...", "x".repeat(80)));
+        assert_eq!(excerpt("short", 80), "short");
+        assert_eq!(excerpt("é\u{1b}", 1), "é...");
+    }
+
+    #[test]
+    fn read_capped_refuses_directories_devices_and_oversized_files() {
+        let scratch = tempfile::tempdir().unwrap();
+        let dir = scratch.path();
+        let e = read_capped(dir, 100, &|_| {}).unwrap_err();
+        assert!(matches!(e, ReadError::Directory { .. }), "{e}");
+        assert!(e.to_string().ends_with("is a directory, not a file"), "{e}");
+        let file = dir.join("f.txt");
+        std::fs::write(&file, b"0123456789").unwrap();
+        assert_eq!(read_capped(&file, 10, &|_| {}).unwrap(), b"0123456789");
+        let e = read_capped(&file, 9, &|_| {}).unwrap_err();
+        assert!(
+            matches!(
+                e,
+                ReadError::TooLarge {
+                    bytes: 10,
+                    limit: 9,
+                    ..
+                }
+            ),
+            "{e}"
+        );
+        #[cfg(unix)]
+        {
+            let e = read_capped(Path::new("/dev/null"), 9, &|_| {}).unwrap_err();
+            assert!(matches!(e, ReadError::NotAFile { .. }), "{e}");
+        }
+        let e = read_capped(&dir.join("missing"), 9, &|_| {}).unwrap_err();
+        // The cause is said once.
+        let shown = e.to_string();
+        assert!(matches!(e, ReadError::Io { .. }), "{shown}");
+        assert!(std::error::Error::source(&e).is_none());
+    }
 
     #[test]
     fn a_failed_write_leaves_the_old_file_and_no_temporary() {

@@ -21,7 +21,26 @@ pub enum CutsError {
     /// The capture has no frames.
     #[error("the capture has no frames")]
     NoFrames,
+    /// The frame time is not a positive finite number of seconds.
+    #[error("frame time {0} s must be a positive finite number")]
+    BadFrameTime(f64),
+    /// The spacing would make more candidate cuts than [`MAX_CANDIDATE_CUTS`].
+    #[error(
+        "the cut spacing makes {cuts} candidate cuts, more than the limit of {limit}: choose a \
+         larger --cut-every-secs"
+    )]
+    TooManyCuts {
+        /// The cuts the spacing would make.
+        cuts: usize,
+        /// The limit.
+        limit: usize,
+    },
 }
+
+/// The most candidate cuts [`CandidateCuts::regular`] makes: far more than any capture the
+/// distance table's own size limit admits (its frames, at one cut per frame), and a bound on the
+/// genome length whatever the caller passes.
+pub const MAX_CANDIDATE_CUTS: usize = 1_000_000;
 
 /// The pre-allocated cut locations `T_1 .. T_{N-1}` of section 3, in analysis frames.
 ///
@@ -47,20 +66,45 @@ impl CandidateCuts {
         if !(every_secs.is_finite() && every_secs > 0.0) {
             return Err(CutsError::BadSpacing(every_secs));
         }
+        if !(frame_time_secs.is_finite() && frame_time_secs > 0.0) {
+            return Err(CutsError::BadFrameTime(frame_time_secs));
+        }
         if frames == 0 {
             return Err(CutsError::NoFrames);
         }
-        let mut cuts = Vec::new();
-        for m in 1.. {
-            let at = (m as f64 * every_secs / frame_time_secs).round();
-            if at >= frames as f64 {
-                break;
-            }
-            let at = at as usize;
-            if at > cuts.last().copied().unwrap_or(0) {
-                cuts.push(at);
-            }
+        // Cut m lands on frame round(m * step). With a step of at most one frame every boundary
+        // is a cut, so the loop below runs over frames, never over `duration / spacing` (which a
+        // huge frame time or a tiny spacing makes astronomically many).
+        let step = every_secs / frame_time_secs;
+        let count = if step <= 1.0 {
+            frames - 1
+        } else {
+            // Bounded by frames / step < frames.
+            ((frames as f64 - 0.5) / step).floor().max(0.0) as usize
+        };
+        if count > MAX_CANDIDATE_CUTS {
+            return Err(CutsError::TooManyCuts {
+                cuts: count,
+                limit: MAX_CANDIDATE_CUTS,
+            });
         }
+        let cuts: Vec<usize> = if step <= 1.0 {
+            (1..frames).collect()
+        } else {
+            let mut cuts = Vec::with_capacity(count);
+            for m in 1..=count + 1 {
+                // The same arithmetic as ever, so existing cut positions do not move.
+                let at = (m as f64 * every_secs / frame_time_secs).round();
+                if at >= frames as f64 {
+                    break;
+                }
+                let at = at as usize;
+                if at > cuts.last().copied().unwrap_or(0) {
+                    cuts.push(at);
+                }
+            }
+            cuts
+        };
         Ok(Self {
             frames,
             cuts,
@@ -281,10 +325,6 @@ impl CellMins {
                 *o = row[a..b].iter().fold(f32::INFINITY, |m, &v| m.min(v));
             }
         };
-        let mut mins = vec![0f32; n * cells];
-        mins.par_chunks_mut(cells.max(1))
-            .enumerate()
-            .for_each(|(a, out)| reduce(table.row(a), out));
         let layer0 = |table: &DistanceTable| {
             let mut mins = vec![0f32; n * cells];
             mins.par_chunks_mut(cells.max(1))
@@ -543,6 +583,31 @@ mod tests {
             .map(|i| ((i / n) as f32 - (i % n) as f32).abs())
             .collect();
         DistanceTable::from_values(n, values).unwrap()
+    }
+
+    #[test]
+    fn hostile_spacings_and_frame_times_end_quickly() {
+        // A frame time of 1e9 s with cuts every 0.5 s: every frame boundary is a cut, found
+        // without stepping through 2e9 spacings per frame.
+        let cuts = CandidateCuts::regular(5, 1e9, 0.5).unwrap();
+        assert_eq!(cuts.cuts(), &[1, 2, 3, 4]);
+        let cuts = CandidateCuts::regular(5, 1.0 / 120.0, 1e-9).unwrap();
+        assert_eq!(cuts.cuts(), &[1, 2, 3, 4]);
+        // A spacing longer than the capture: no cut.
+        assert!(
+            CandidateCuts::regular(5, 0.1, 1e300)
+                .unwrap()
+                .cuts()
+                .is_empty()
+        );
+        assert!(matches!(
+            CandidateCuts::regular(MAX_CANDIDATE_CUTS + 2, 1.0, 0.5),
+            Err(CutsError::TooManyCuts { .. })
+        ));
+        for bad in [0.0, -1.0, f64::NAN, f64::INFINITY] {
+            assert!(CandidateCuts::regular(5, bad, 0.5).is_err());
+            assert!(CandidateCuts::regular(5, 0.1, bad).is_err());
+        }
     }
 
     #[test]

@@ -127,28 +127,28 @@ pub enum RunError {
     #[error("{0} captures given: this version classifies one capture at a time")]
     Several(usize),
     /// The settings cannot run on this capture.
-    #[error("{path}: {source}")]
+    #[error("{path}: {cause}")]
     Settings {
         /// The capture.
         path: String,
         /// What is wrong.
-        source: SettingsError,
+        cause: SettingsError,
     },
     /// The capture could not be prepared.
-    #[error("{path}: {source}")]
+    #[error("{path}: {cause}")]
     Analysis {
         /// The capture.
         path: String,
         /// What is wrong.
-        source: AnalysisError,
+        cause: AnalysisError,
     },
     /// The search could not start or failed.
-    #[error("{path}: {source}")]
+    #[error("{path}: {cause}")]
     Search {
         /// The capture.
         path: String,
         /// What is wrong.
-        source: GaError,
+        cause: GaError,
     },
 }
 
@@ -171,22 +171,29 @@ pub fn classify(
         more => return Err(RunError::Several(more.len())),
     };
     let path = capture.path.display().to_string();
-    settings.check().map_err(|source| RunError::Settings {
+    settings.check().map_err(|cause| RunError::Settings {
         path: path.clone(),
-        source,
+        cause,
     })?;
     let started = Instant::now();
     let (prepared, stop) =
-        prepare(&capture.motion, settings, progress).map_err(|source| RunError::Analysis {
+        prepare(&capture.motion, settings, progress).map_err(|cause| RunError::Analysis {
             path: path.clone(),
-            source,
+            cause,
         })?;
+    let settings_err = |cause| RunError::Settings {
+        path: path.clone(),
+        cause,
+    };
+    settings
+        .check_length(
+            prepared.problem.cuts.frames(),
+            prepared.analysis_frame_time_secs,
+        )
+        .map_err(settings_err)?;
     let (plan, warning) = settings
         .plan(prepared.problem.cuts.max_segments())
-        .map_err(|source| RunError::Settings {
-            path: path.clone(),
-            source,
-        })?;
+        .map_err(settings_err)?;
     let mut stopped = stop == Control::Stop;
     let search = Search {
         capture: CaptureInfo::of(&capture.path, &capture.motion),
@@ -213,9 +220,9 @@ pub fn classify(
     let searching = Instant::now();
     let result = search
         .sweep(settings, &plan, prepared_report, &mut stopped, progress)
-        .map_err(|source| RunError::Search {
+        .map_err(|cause| RunError::Search {
             path: path.clone(),
-            source,
+            cause,
         })?;
     timings.search = searching.elapsed();
     let classification = result.map(|r| {

@@ -169,6 +169,45 @@ pub enum SettingsError {
         /// What it must be.
         rule: &'static str,
     },
+    /// A number is NaN, infinite or outside its bounds.
+    #[error("{name} {value} must be a number from {lo} to {hi}")]
+    NumberOutOfRange {
+        /// The option.
+        name: &'static str,
+        /// Its value.
+        value: f64,
+        /// The least value allowed.
+        lo: f64,
+        /// The greatest value allowed.
+        hi: f64,
+    },
+    /// A count is outside its bounds.
+    #[error("{name} {value} must be from {lo} to {hi}")]
+    CountOutOfRange {
+        /// The option.
+        name: &'static str,
+        /// Its value.
+        value: usize,
+        /// The least value allowed.
+        lo: usize,
+        /// The greatest value allowed.
+        hi: usize,
+    },
+    /// The capture has too few analysis frames for the K asked: no cut spacing can help.
+    #[error(
+        "the capture is too short to classify: it has {frames} analysis frame(s) ({secs} s), \
+         and K = {k} needs at least {need}"
+    )]
+    TooShort {
+        /// The smallest K asked for.
+        k: usize,
+        /// The fewest analysis frames that K needs (one per class, and at least two).
+        need: usize,
+        /// The capture's analysis frames.
+        frames: usize,
+        /// Its length in seconds.
+        secs: f64,
+    },
     /// Even the smallest K of the range does not fit the capture.
     #[error(
         "the capture allows at most {max_k} segments (one per {every_secs} s of candidate cuts), \
@@ -267,7 +306,8 @@ impl RunSettings {
         })
     }
 
-    /// Checks what can be checked without a capture.
+    /// Checks what can be checked without a capture: every number against its bounds (see
+    /// [`BOUNDS`](RunSettings::BOUNDS)), NaN and infinity refused everywhere. The seed is free.
     pub fn check(&self) -> Result<(), SettingsError> {
         if self.k == Some(0) {
             return Err(SettingsError::ZeroK);
@@ -276,19 +316,42 @@ impl RunSettings {
         if self.k.is_none() && (a == 0 || b < a) {
             return Err(SettingsError::KRange(a, b));
         }
-        let positive = |name, value: f64| {
-            if value.is_finite() && value > 0.0 {
-                Ok(())
-            } else {
-                Err(SettingsError::OutOfRange {
+        let counts = [
+            ("--k", self.k.unwrap_or(1)),
+            ("--k-range end", if self.k.is_none() { b } else { 1 }),
+            ("--runs-per-k", self.runs_per_k),
+            ("--population", self.population),
+            ("--generations", self.generations),
+            ("--elites", self.elites),
+            ("--patience", self.patience),
+        ];
+        for (name, value) in counts {
+            let (lo, hi) = Self::count_bounds(name);
+            if !(lo..=hi).contains(&value) {
+                return Err(SettingsError::CountOutOfRange {
                     name,
                     value,
-                    rule: "a positive number",
-                })
+                    lo,
+                    hi,
+                });
             }
-        };
-        positive("cut spacing (s)", self.cut_every_secs())?;
-        positive("analysis rate (fps)", self.analysis_fps)?;
+        }
+        let mut numbers = vec![
+            ("--cut-every-secs", self.cut_every_secs()),
+            ("--analysis-fps", self.analysis_fps),
+            ("--min-medoid-secs", self.min_medoid_secs),
+            ("--height-weight", self.height_weight),
+            ("--velocity-weight", self.velocity_weight.unwrap_or(0.0)),
+            ("--root-velocity-weight", self.root_velocity_weight),
+        ];
+        numbers.extend(
+            self.joint_weights
+                .iter()
+                .map(|(_, w)| ("--joint-weight", *w)),
+        );
+        for (name, value) in numbers {
+            check_number(name, value, Self::number_bounds(name))?;
+        }
         if !(self.omega > 0.0 && self.omega <= 1.0) {
             return Err(SettingsError::OutOfRange {
                 name: "w",
@@ -297,6 +360,54 @@ impl RunSettings {
             });
         }
         Ok(())
+    }
+
+    /// The bounds of every number of the settings but the seed (free) and `w` (in (0, 1]): name,
+    /// least and greatest value, both included. They are far outside any useful value and exist
+    /// so that no setting can make a run loop for days, overflow a sum or allocate without limit:
+    /// - the cut spacing from 1 ms (closer than any analysis frame) to an hour;
+    /// - the analysis rate from 0.1 to 10,000 frames a second (the capture's own rate caps it);
+    /// - the medoid floor from 0 to an hour;
+    /// - every weight from 0 to 1e6 (the defaults are 0 to 1; a squared distance of a real
+    ///   capture times 1e6 stays far inside `f64`).
+    pub const BOUNDS: [(&'static str, f64, f64); 7] = [
+        ("--cut-every-secs", 1e-3, 3600.0),
+        ("--analysis-fps", 0.1, 10_000.0),
+        ("--min-medoid-secs", 0.0, 3600.0),
+        ("--height-weight", 0.0, 1e6),
+        ("--velocity-weight", 0.0, 1e6),
+        ("--root-velocity-weight", 0.0, 1e6),
+        ("--joint-weight", 0.0, 1e6),
+    ];
+
+    /// The bounds of every count: K and the K range at most 1,000 classes; at most 1,000 runs per
+    /// K; a population of 2 to 100,000; 1 to 1,000,000 generations; elites and patience up to
+    /// those (elites must also be fewer than the population, which the GA checks; patience 0 means
+    /// never stop early).
+    pub const COUNT_BOUNDS: [(&'static str, usize, usize); 7] = [
+        ("--k", 1, 1000),
+        ("--k-range end", 1, 1000),
+        ("--runs-per-k", 1, 1000),
+        ("--population", 2, 100_000),
+        ("--generations", 1, 1_000_000),
+        ("--elites", 0, 100_000),
+        ("--patience", 0, 1_000_000),
+    ];
+
+    /// The bounds of the number `name` in [`BOUNDS`](RunSettings::BOUNDS).
+    fn number_bounds(name: &str) -> (f64, f64) {
+        Self::BOUNDS
+            .iter()
+            .find(|(n, _, _)| *n == name)
+            .map_or((f64::NEG_INFINITY, f64::INFINITY), |&(_, lo, hi)| (lo, hi))
+    }
+
+    /// The bounds of the count `name` in [`COUNT_BOUNDS`](RunSettings::COUNT_BOUNDS).
+    fn count_bounds(name: &str) -> (usize, usize) {
+        Self::COUNT_BOUNDS
+            .iter()
+            .find(|(n, _, _)| *n == name)
+            .map_or((0, usize::MAX), |&(_, lo, hi)| (lo, hi))
     }
 
     /// How the motion is prepared: the segment distance, mirroring, cuts and feature weights.
@@ -346,6 +457,22 @@ impl RunSettings {
             Mode::Faithful => KSelection::Fitness,
             Mode::Default => KSelection::LogKnee,
         })
+    }
+
+    /// Checks that a capture of `frames` analysis frames of `frame_time_secs` each can hold the
+    /// smallest K asked for at all: with fewer frames than classes, no cut spacing can help, so
+    /// the error says the capture is too short rather than suggesting closer cuts.
+    pub fn check_length(&self, frames: usize, frame_time_secs: f64) -> Result<(), SettingsError> {
+        let k = self.k.unwrap_or(self.k_range().0);
+        if frames < k.max(2) {
+            return Err(SettingsError::TooShort {
+                k,
+                need: k.max(2),
+                frames,
+                secs: frames as f64 * frame_time_secs,
+            });
+        }
+        Ok(())
     }
 
     /// The K to run for a capture that allows at most `max_k` segments, and a warning when the
@@ -398,6 +525,20 @@ pub fn clip_ks(
     Ok(((from..=to).collect(), None))
 }
 
+/// Checks that `value` is a finite number within `(lo, hi)`, both included.
+fn check_number(name: &'static str, value: f64, (lo, hi): (f64, f64)) -> Result<(), SettingsError> {
+    if value.is_finite() && (lo..=hi).contains(&value) {
+        Ok(())
+    } else {
+        Err(SettingsError::NumberOutOfRange {
+            name,
+            value,
+            lo,
+            hi,
+        })
+    }
+}
+
 /// Parses `A..B` (or `A..=B`), both ends included, `1 <= A <= B`.
 pub fn parse_range(s: &str) -> Result<(usize, usize), String> {
     let (a, b) = s
@@ -421,6 +562,12 @@ pub fn parse_joint_weight(s: &str) -> Result<(String, f64), String> {
         .rsplit_once('=')
         .ok_or_else(|| format!("{s:?}: expected NAME=WEIGHT"))?;
     let w: f64 = w.parse().map_err(|e| format!("{w:?}: {e}"))?;
+    let (lo, hi) = RunSettings::number_bounds("--joint-weight");
+    if !(w.is_finite() && (lo..=hi).contains(&w)) {
+        return Err(format!(
+            "{s:?}: the weight must be a number from {lo} to {hi}"
+        ));
+    }
     Ok((name.to_string(), w))
 }
 
@@ -538,5 +685,192 @@ mod tests {
         assert!(parse_range("0..3").is_err());
         assert!(parse_range("5").is_err());
         assert_eq!(parse_joint_weight("a=b=1.5"), Ok(("a=b".to_string(), 1.5)));
+    }
+
+    #[test]
+    fn every_number_is_bounded_and_nan_is_refused() {
+        let ok = RunSettings::default();
+        assert_eq!(ok.check(), Ok(()));
+        let hostile: Vec<(&str, RunSettings)> = vec![
+            (
+                "--cut-every-secs",
+                RunSettings {
+                    cut_every_secs: Some(1e-9),
+                    ..ok.clone()
+                },
+            ),
+            (
+                "--cut-every-secs",
+                RunSettings {
+                    cut_every_secs: Some(f64::NAN),
+                    ..ok.clone()
+                },
+            ),
+            (
+                "--analysis-fps",
+                RunSettings {
+                    analysis_fps: 1e-300,
+                    ..ok.clone()
+                },
+            ),
+            (
+                "--analysis-fps",
+                RunSettings {
+                    analysis_fps: f64::INFINITY,
+                    ..ok.clone()
+                },
+            ),
+            (
+                "--min-medoid-secs",
+                RunSettings {
+                    min_medoid_secs: 1e308,
+                    ..ok.clone()
+                },
+            ),
+            (
+                "--min-medoid-secs",
+                RunSettings {
+                    min_medoid_secs: f64::NAN,
+                    ..ok.clone()
+                },
+            ),
+            (
+                "--min-medoid-secs",
+                RunSettings {
+                    min_medoid_secs: -1.0,
+                    ..ok.clone()
+                },
+            ),
+            (
+                "--height-weight",
+                RunSettings {
+                    height_weight: -0.5,
+                    ..ok.clone()
+                },
+            ),
+            (
+                "--velocity-weight",
+                RunSettings {
+                    velocity_weight: Some(1e7),
+                    ..ok.clone()
+                },
+            ),
+            (
+                "--root-velocity-weight",
+                RunSettings {
+                    root_velocity_weight: f64::NAN,
+                    ..ok.clone()
+                },
+            ),
+            (
+                "--joint-weight",
+                RunSettings {
+                    joint_weights: vec![("Hips".into(), 1e308)],
+                    ..ok.clone()
+                },
+            ),
+            (
+                "--runs-per-k",
+                RunSettings {
+                    runs_per_k: usize::MAX,
+                    ..ok.clone()
+                },
+            ),
+            (
+                "--runs-per-k",
+                RunSettings {
+                    runs_per_k: 0,
+                    ..ok.clone()
+                },
+            ),
+            (
+                "--population",
+                RunSettings {
+                    population: usize::MAX,
+                    ..ok.clone()
+                },
+            ),
+            (
+                "--generations",
+                RunSettings {
+                    generations: 0,
+                    ..ok.clone()
+                },
+            ),
+            (
+                "--generations",
+                RunSettings {
+                    generations: usize::MAX,
+                    ..ok.clone()
+                },
+            ),
+            (
+                "--elites",
+                RunSettings {
+                    elites: usize::MAX,
+                    ..ok.clone()
+                },
+            ),
+            (
+                "--patience",
+                RunSettings {
+                    patience: usize::MAX,
+                    ..ok.clone()
+                },
+            ),
+            (
+                "--k",
+                RunSettings {
+                    k: Some(usize::MAX),
+                    ..ok.clone()
+                },
+            ),
+            (
+                "--k-range end",
+                RunSettings {
+                    k_range: Some((2, usize::MAX)),
+                    ..ok.clone()
+                },
+            ),
+        ];
+        for (name, s) in hostile {
+            let e = s.check().unwrap_err();
+            assert!(e.to_string().starts_with(name), "{name}: {e}");
+        }
+        // The seed is free, and each bound is itself accepted.
+        assert_eq!(
+            RunSettings {
+                seed: u64::MAX,
+                ..ok.clone()
+            }
+            .check(),
+            Ok(())
+        );
+        let at_bounds = RunSettings {
+            cut_every_secs: Some(1e-3),
+            analysis_fps: 10_000.0,
+            min_medoid_secs: 0.0,
+            runs_per_k: 1000,
+            joint_weights: vec![("Hips".into(), 1e6)],
+            ..ok.clone()
+        };
+        assert_eq!(at_bounds.check(), Ok(()));
+        assert!(parse_joint_weight("Hips=1e308").is_err());
+        assert!(parse_joint_weight("Hips=nan").is_err());
+        assert!(parse_joint_weight("Hips=-1").is_err());
+    }
+
+    #[test]
+    fn a_capture_shorter_than_k_is_too_short_not_a_matter_of_cuts() {
+        let s = RunSettings::default();
+        let e = s.check_length(1, 1.0 / 30.0).unwrap_err();
+        let text = e.to_string();
+        assert!(text.contains("too short to classify"), "{text}");
+        assert!(text.contains("1 analysis frame(s)"), "{text}");
+        assert!(!text.contains("closer cuts"), "{text}");
+        assert_eq!(s.check_length(2, 1.0 / 30.0), Ok(()));
+        let k6 = RunSettings { k: Some(6), ..s };
+        assert!(k6.check_length(5, 0.1).is_err());
+        assert_eq!(k6.check_length(6, 0.1), Ok(()));
     }
 }

@@ -11,12 +11,20 @@ use crate::motion::MotionError;
 #[derive(Debug, Error)]
 pub enum BvhError {
     /// The file could not be read, written or renamed.
-    #[error("{file}: {source}")]
+    #[error("{file}: {cause}")]
     Io {
         /// The file name.
         file: String,
-        /// The underlying error.
-        source: io::Error,
+        /// The underlying error (in the message, not a `source`: see [`crate::files`]).
+        cause: io::Error,
+    },
+    /// The path is a directory, a device or another file that is not read as a capture.
+    #[error("{file}: {what}")]
+    NotAFile {
+        /// The file name.
+        file: String,
+        /// What the path is instead, as a sentence fragment ("is a directory, not a file").
+        what: &'static str,
     },
     /// The file is larger than [`MAX_FILE_BYTES`](super::MAX_FILE_BYTES).
     #[error("{file}: the file has {bytes} bytes, more than the limit of {limit}")]
@@ -92,8 +100,14 @@ pub enum BvhError {
         /// The limit.
         limit: usize,
     },
-    /// The frame time is not a positive finite number of seconds.
-    #[error("{file}:{line}: Frame Time {value} is not a positive finite number of seconds")]
+    /// The frame time is not a number of seconds from
+    /// [`MIN_FRAME_TIME_SECS`](super::MIN_FRAME_TIME_SECS) to
+    /// [`MAX_FRAME_TIME_SECS`](super::MAX_FRAME_TIME_SECS).
+    #[error(
+        "{file}:{line}: Frame Time {value} is not a number of seconds from {} to {}",
+        super::MIN_FRAME_TIME_SECS,
+        super::MAX_FRAME_TIME_SECS
+    )]
     BadFrameTime {
         /// The file name.
         file: String,
@@ -156,12 +170,12 @@ pub enum BvhError {
         message: String,
     },
     /// The data read does not form a valid runtime motion.
-    #[error("{file}: {source}")]
+    #[error("{file}: {cause}")]
     Motion {
         /// The file name.
         file: String,
-        /// The invariant broken.
-        source: MotionError,
+        /// The invariant broken (in the message, not a `source`: see [`crate::files`]).
+        cause: MotionError,
     },
 }
 
@@ -175,6 +189,7 @@ impl BvhError {
     pub fn file(&self) -> &str {
         match self {
             BvhError::Io { file, .. }
+            | BvhError::NotAFile { file, .. }
             | BvhError::TooLarge { file, .. }
             | BvhError::NotUtf8 { file, .. }
             | BvhError::Syntax { file, .. }
@@ -206,6 +221,7 @@ impl BvhError {
             | BvhError::RowLength { line, .. } => Some(*line),
             BvhError::Library { line, .. } | BvhError::Mismatch { line, .. } => *line,
             BvhError::Io { .. }
+            | BvhError::NotAFile { .. }
             | BvhError::TooLarge { .. }
             | BvhError::LibraryPanic { .. }
             | BvhError::Motion { .. } => None,

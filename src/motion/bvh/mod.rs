@@ -11,7 +11,8 @@
 //! 1. The validator checks UTF-8, the limits ([`MAX_FILE_BYTES`], [`MAX_DEPTH`], [`MAX_JOINTS`]),
 //!    the whole hierarchy (one `HIERARCHY`, one `ROOT`, named joints, `End Site`, balanced braces,
 //!    an `OFFSET` of three numerals per block, `CHANNELS` counts that match their names and form a
-//!    valid set), the `MOTION` header (a `Frames:` count, a positive finite `Frame Time:`) and the
+//!    valid set), the `MOTION` header (a `Frames:` count, a `Frame Time:` from
+//!    [`MIN_FRAME_TIME_SECS`] to [`MAX_FRAME_TIME_SECS`]) and the
 //!    shape of every row: exactly one numeral per channel. It reads no motion value: a numeral is
 //!    only checked to be spelled as one.
 //! 2. It hands `bvh_anim` a copy in which the `Frames:` count is the number of complete rows
@@ -34,8 +35,14 @@
 //! - A `Frames:` count that disagrees with the rows present loads the rows present, with a warning.
 //! - A final row with too few values (a file cut short) is dropped with a warning; a short row
 //!   anywhere else is an error.
-//! - Non-numeric, NaN or infinite values, rows with too many values, a zero, negative or non-finite
-//!   frame time, and every structural problem are errors naming the line.
+//! - Non-numeric, NaN or infinite values, rows with too many values, a frame time outside
+//!   [`MIN_FRAME_TIME_SECS`]..=[`MAX_FRAME_TIME_SECS`], and every structural problem are errors
+//!   naming the line.
+//! - A joint name with a control or invisible formatting character (ESC, NUL, U+202E…,
+//!   [`crate::files::is_unprintable`]) is an error: names are printed, and such a name could
+//!   retitle or clear a terminal. Every token quoted in an error is escaped the same way.
+//! - A `Frames: 0` file with no rows (an armature template) is an error saying that the file has a
+//!   skeleton but no motion.
 //!
 //! # Runtime form
 //! Joints are stored depth-first, parents first, in file order. A joint's rotation is the product
@@ -63,6 +70,14 @@ use super::Motion;
 
 /// The largest file [`load`] and [`parse`] accept, in bytes (512 MiB).
 pub const MAX_FILE_BYTES: u64 = 512 * 1024 * 1024;
+/// The shortest `Frame Time:` the loader accepts, in seconds: 10 µs, 100,000 frames a second,
+/// fifty times the fastest optical capture systems. Anything shorter is a typo or a hostile
+/// file, and the writer's shortest decimal of every time in the bounds stays far inside the
+/// loader's 64-character limit for a number, so every accepted file can be written back and read.
+pub const MIN_FRAME_TIME_SECS: f64 = 1e-5;
+/// The longest `Frame Time:` the loader accepts, in seconds: one frame a minute. A pose file
+/// with one frame often says 1 s; a capture with frames more than a minute apart is no capture.
+pub const MAX_FRAME_TIME_SECS: f64 = 60.0;
 /// The deepest nesting of `{` blocks the loader accepts.
 pub const MAX_DEPTH: usize = 256;
 /// The most joints (`ROOT` and `JOINT`, not `End Site`) the loader accepts.

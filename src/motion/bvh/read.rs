@@ -6,13 +6,15 @@
 
 use std::borrow::Cow;
 use std::fmt::Write as _;
-use std::io::Read as _;
 use std::path::Path;
 use std::sync::Arc;
 
 use glam::DVec3;
 
-use super::{BvhError, Loaded, MAX_DEPTH, MAX_FILE_BYTES, MAX_JOINTS, bvh_tokens, file_label};
+use super::{
+    BvhError, Loaded, MAX_DEPTH, MAX_FILE_BYTES, MAX_FRAME_TIME_SECS, MAX_JOINTS,
+    MIN_FRAME_TIME_SECS, bvh_tokens, file_label,
+};
 use crate::motion::rotation;
 use crate::motion::{Axis, Channel, ChannelKind, Joint, Motion, Pose, Skeleton};
 
@@ -23,34 +25,29 @@ pub fn load(path: &Path) -> Result<Loaded, BvhError> {
 /// [`load`], calling `progress` with the fraction done (0 to 1): reading the file is the first
 /// 30 %, checking it and parsing the rest, by stage.
 pub fn load_reporting(path: &Path, progress: &dyn Fn(f64)) -> Result<Loaded, BvhError> {
+    use crate::files::ReadError;
     let file = file_label(path);
-    let io_err = |source| BvhError::Io {
-        file: file.clone(),
-        source,
-    };
-    let handle = std::fs::File::open(path).map_err(io_err)?;
-    let declared = handle.metadata().map_err(io_err)?.len();
-    if declared > MAX_FILE_BYTES {
-        return Err(BvhError::TooLarge {
-            file,
-            bytes: declared,
-            limit: MAX_FILE_BYTES,
-        });
-    }
-    // The metadata may lie (a growing file, a pipe), so the read itself is capped too.
-    let mut bytes = Vec::with_capacity(usize::try_from(declared).unwrap_or(0));
-    let mut reader = handle.take(MAX_FILE_BYTES + 1);
-    let mut chunk = vec![0u8; 1 << 20];
-    loop {
-        let n = match reader.read(&mut chunk) {
-            Ok(0) => break,
-            Ok(n) => n,
-            Err(e) if e.kind() == std::io::ErrorKind::Interrupted => continue,
-            Err(e) => return Err(io_err(e)),
-        };
-        bytes.extend_from_slice(&chunk[..n]);
-        progress(0.3 * (bytes.len() as f64 / declared.max(1) as f64).min(1.0));
-    }
+    let bytes = crate::files::read_capped(path, MAX_FILE_BYTES, &|f| progress(0.3 * f)).map_err(
+        |e| match e {
+            ReadError::Directory { .. } => BvhError::NotAFile {
+                file: file.clone(),
+                what: "is a directory, not a BVH file",
+            },
+            ReadError::NotAFile { .. } => BvhError::NotAFile {
+                file: file.clone(),
+                what: "is not a regular file (a device or socket), so it was not read",
+            },
+            ReadError::TooLarge { bytes, limit, .. } => BvhError::TooLarge {
+                file: file.clone(),
+                bytes,
+                limit,
+            },
+            ReadError::Io { cause, .. } => BvhError::Io {
+                file: file.clone(),
+                cause,
+            },
+        },
+    )?;
     parse_reporting(&bytes, &file, &|f| progress(0.3 + 0.7 * f))
 }
 
@@ -82,7 +79,11 @@ pub fn parse_reporting(
         return Err(BvhError::Syntax {
             file: source.to_owned(),
             line: scan.frame_time_line + 1,
-            message: "the MOTION section has no complete frame".into(),
+            message: format!(
+                "the file has a skeleton ({} joints) but no motion: the MOTION section has no \
+                 complete frame",
+                scan.joints.len()
+            ),
         });
     }
     progress(0.2);
@@ -171,14 +172,9 @@ fn words(line: &str) -> impl Iterator<Item = &str> {
     line.split_ascii_whitespace()
 }
 
-/// Cuts a token for a message.
+/// Cuts a token for a message (to 40 characters), with its control characters escaped.
 fn shorten(token: &str) -> String {
-    if token.chars().count() > 40 {
-        let cut: String = token.chars().take(40).collect();
-        format!("{cut}...")
-    } else {
-        token.to_owned()
-    }
+    crate::files::excerpt(token, 40)
 }
 
 /// The longest number token the loader accepts. Real files never come close; the cap keeps
@@ -442,6 +438,17 @@ impl Walker<'_> {
             Some(name) if bvh_tokens(name).next().is_some() => (*name).to_owned(),
             _ => return Err(self.syntax(n, format!("{keyword} has no name"))),
         };
+        if name.chars().any(crate::files::is_unprintable) {
+            // A name is printed in messages, lists and files: one that could retitle or clear a
+            // terminal, or reorder the text around it, is refused rather than carried along.
+            return Err(self.syntax(
+                n,
+                format!(
+                    "the name of {keyword} `{}` has a control or invisible formatting character",
+                    shorten(&name)
+                ),
+            ));
+        }
         if ws.len() > 2 {
             return Err(self.syntax(
                 n,
@@ -801,12 +808,17 @@ fn frames_count(n: usize, l: &str, file: &str) -> Result<u64, BvhError> {
     }
 }
 
-/// Reads the `Frame Time:` line `n`: a positive finite number of seconds.
+/// Reads the `Frame Time:` line `n`: a number of seconds within the loader's bounds.
 fn frame_time(n: usize, l: &str, file: &str) -> Result<f64, BvhError> {
     let toks: Vec<&str> = bvh_tokens(l).take(4).collect();
     match toks.as_slice() {
         ["Frame", "Time", value] => match value.parse::<f64>() {
-            Ok(t) if t.is_finite() && t > 0.0 && value.len() <= MAX_NUMBER_CHARS => Ok(t),
+            Ok(t)
+                if (MIN_FRAME_TIME_SECS..=MAX_FRAME_TIME_SECS).contains(&t)
+                    && is_numeral(value) =>
+            {
+                Ok(t)
+            }
             _ => Err(BvhError::BadFrameTime {
                 file: file.to_owned(),
                 line: n,
@@ -1167,16 +1179,14 @@ fn convert(bvh: &bvh_anim::Bvh, scan: &Scan, text: &str, file: &str) -> Result<M
             ),
         ));
     }
-    let skeleton = Skeleton::new(joints).map_err(|source| BvhError::Motion {
+    let skeleton = Skeleton::new(joints).map_err(|cause| BvhError::Motion {
         file: file.to_owned(),
-        source,
+        cause,
     })?;
     let poses = convert_poses(bvh, &skeleton, &indices, scan, text, file)?;
-    Motion::new(Arc::new(skeleton), scan.frame_time_secs, poses).map_err(|source| {
-        BvhError::Motion {
-            file: file.to_owned(),
-            source,
-        }
+    Motion::new(Arc::new(skeleton), scan.frame_time_secs, poses).map_err(|cause| BvhError::Motion {
+        file: file.to_owned(),
+        cause,
     })
 }
 
@@ -1772,7 +1782,57 @@ mod tests {
         let e = err(with_line(18, "Frame Time: -1"));
         assert_eq!(
             e.to_string(),
-            "t.bvh:18: Frame Time -1 is not a positive finite number of seconds"
+            "t.bvh:18: Frame Time -1 is not a number of seconds from 0.00001 to 60"
+        );
+    }
+
+    #[test]
+    fn frame_times_outside_the_bounds_are_refused_by_line() {
+        for bad in ["1e9", "61", "1e-6", "1e-62", "0.000009999"] {
+            let e = err(with_line(18, &format!("Frame Time: {bad}")));
+            assert!(
+                matches!(e, BvhError::BadFrameTime { line: 18, .. }),
+                "{bad}: {e}"
+            );
+            assert!(e.to_string().contains("from 0.00001 to 60"), "{e}");
+        }
+        for good in ["0.00001", "60", "1", "0.0083333"] {
+            let m = ok(&with_line(18, &format!("Frame Time: {good}"))).motion;
+            assert_eq!(m.frame_time_secs(), good.parse::<f64>().unwrap());
+        }
+    }
+
+    #[test]
+    fn control_characters_in_names_are_refused_and_escaped_in_the_message() {
+        for name in [
+            "Ch\u{1b}]0;pwned\u{7}est",
+            "Ch\0est",
+            "Che\u{202e}ts",
+            "A\u{85}B",
+        ] {
+            let e = err(with_line(6, &format!("\tJOINT {name}")));
+            let shown = e.to_string();
+            assert_eq!(e.line(), Some(6), "{shown}");
+            assert!(
+                !shown.chars().any(crate::files::is_unprintable),
+                "{shown:?} prints a control character"
+            );
+            assert!(shown.contains("\\u{"), "{shown}");
+        }
+        // Tokens quoted from elsewhere in the file are escaped too.
+        let e = err(with_line(19, "1 2 3 \u{1b}[2J 20 30 40 50 60"));
+        assert!(!e.to_string().contains('\u{1b}'), "{e}");
+    }
+
+    #[test]
+    fn an_armature_template_has_a_skeleton_but_no_motion() {
+        let template: String = SMALL.lines().take(18).map(|l| format!("{l}\n")).collect();
+        let template = template.replace("Frames: 2", "Frames: 0");
+        let e = err(&template);
+        assert!(
+            e.to_string()
+                .contains("has a skeleton (2 joints) but no motion"),
+            "{e}"
         );
     }
 }

@@ -4,7 +4,7 @@ use std::fmt::Write as _;
 use std::io::{self, Write};
 use std::path::Path;
 
-use super::{BvhError, bvh_tokens, file_label};
+use super::{BvhError, MAX_FRAME_TIME_SECS, MIN_FRAME_TIME_SECS, bvh_tokens, file_label};
 use crate::motion::rotation;
 use crate::motion::{ChannelKind, Joint, Motion, Pose};
 
@@ -23,7 +23,14 @@ fn invalid(message: String) -> io::Error {
 pub fn write(motion: &Motion, out: &mut impl Write) -> io::Result<()> {
     let joints = motion.skeleton().joints();
     let (children, depth) = tree(joints)?;
-    let (mut text, order) = hierarchy_text(joints, &children, &depth);
+    let ft = motion.frame_time_secs();
+    if !(MIN_FRAME_TIME_SECS..=MAX_FRAME_TIME_SECS).contains(&ft) {
+        return Err(invalid(format!(
+            "the frame time {ft} s is outside {MIN_FRAME_TIME_SECS}..={MAX_FRAME_TIME_SECS} s, \
+             which the reader accepts"
+        )));
+    }
+    let (mut text, order) = hierarchy_text(joints, &children, &depth)?;
     // Rust's `Display` for f64 is the shortest form that parses back to the same number.
     let _ = write!(
         text,
@@ -35,7 +42,7 @@ pub fn write(motion: &Motion, out: &mut impl Write) -> io::Result<()> {
 
     for pose in motion.poses() {
         text.clear();
-        push_row(&mut text, joints, &order, pose);
+        push_row(&mut text, joints, &order, pose)?;
         text.push('\n');
         out.write_all(text.as_bytes())?;
     }
@@ -52,10 +59,13 @@ fn tree(joints: &[Joint]) -> io::Result<(Vec<Vec<usize>>, Vec<usize>)> {
             children[p].push(i);
             depth[i] = depth[p] + 1;
         }
-        if bvh_tokens(&joint.name).next().is_none() || joint.name.chars().any(char::is_whitespace) {
+        if bvh_tokens(&joint.name).next().is_none()
+            || joint.name.chars().any(char::is_whitespace)
+            || joint.name.chars().any(crate::files::is_unprintable)
+        {
             return Err(invalid(format!(
-                "joint {i}: the name `{}` is not a single BVH word",
-                joint.name
+                "joint {i}: the name `{}` is not a single printable BVH word",
+                crate::files::printable(&joint.name)
             )));
         }
         let axes = joint.rotation_axes();
@@ -82,7 +92,7 @@ fn hierarchy_text(
     joints: &[Joint],
     children: &[Vec<usize>],
     depth: &[usize],
-) -> (String, Vec<usize>) {
+) -> io::Result<(String, Vec<usize>)> {
     enum Step {
         Open(usize),
         Close(usize),
@@ -94,7 +104,7 @@ fn hierarchy_text(
         match step {
             Step::Open(i) => {
                 order.push(i);
-                push_joint_head(&mut text, &joints[i], depth[i]);
+                push_joint_head(&mut text, &joints[i], depth[i])?;
                 stack.push(Step::Close(i));
                 stack.extend(children[i].iter().rev().map(|&c| Step::Open(c)));
             }
@@ -106,7 +116,7 @@ fn hierarchy_text(
                     indent(&mut text, d + 1);
                     text.push_str("{\n");
                     indent(&mut text, d + 2);
-                    let _ = writeln!(text, "OFFSET {:.6} {:.6} {:.6}", e.x, e.y, e.z);
+                    push_offset(&mut text, e, &joints[i].name)?;
                     indent(&mut text, d + 1);
                     text.push_str("}\n");
                 }
@@ -115,12 +125,47 @@ fn hierarchy_text(
             }
         }
     }
-    (text, order)
+    Ok((text, order))
+}
+
+/// Appends `OFFSET x y z` and a newline, refusing a value the reader would refuse.
+fn push_offset(text: &mut String, o: glam::DVec3, joint: &str) -> io::Result<()> {
+    text.push_str("OFFSET");
+    for v in o.to_array() {
+        text.push(' ');
+        push_value(text, v).map_err(|()| {
+            invalid(format!(
+                "an OFFSET of {} is {v}, which is outside the f32 range a BVH reader holds",
+                crate::files::printable(joint)
+            ))
+        })?;
+    }
+    text.push('\n');
+    Ok(())
+}
+
+/// The largest magnitude written: `f32::MAX` as the reader widens it (its shortest decimal,
+/// `3.4028235e38`, a little above `f64::from(f32::MAX)`), which reads back as `f32::MAX`.
+const LARGEST: f64 = 3.402_823_5e38;
+
+/// Appends `v` with six decimals (`-0.000000` as `0.000000`), or fails when the reader would
+/// refuse it: not finite, or beyond `f32` (which also keeps it under the reader's 64 characters).
+fn push_value(text: &mut String, v: f64) -> Result<(), ()> {
+    if !(v.is_finite() && v.abs() <= LARGEST) {
+        return Err(());
+    }
+    let start = text.len();
+    let _ = write!(text, "{v:.6}");
+    // A tiny negative value would print as `-0.000000`; write it as plain zero.
+    if &text[start..] == "-0.000000" {
+        text.replace_range(start..start + 1, "");
+    }
+    Ok(())
 }
 
 /// Appends the opening of `joint`'s block at depth `d`: its keyword and name, `{`, `OFFSET` and
 /// `CHANNELS`.
-fn push_joint_head(text: &mut String, joint: &Joint, d: usize) {
+fn push_joint_head(text: &mut String, joint: &Joint, d: usize) -> io::Result<()> {
     indent(text, d);
     let keyword = if joint.parent.is_none() {
         "ROOT"
@@ -131,8 +176,7 @@ fn push_joint_head(text: &mut String, joint: &Joint, d: usize) {
     indent(text, d);
     text.push_str("{\n");
     indent(text, d + 1);
-    let o = joint.offset;
-    let _ = writeln!(text, "OFFSET {:.6} {:.6} {:.6}", o.x, o.y, o.z);
+    push_offset(text, joint.offset, &joint.name)?;
     if !joint.channels.is_empty() {
         indent(text, d + 1);
         let _ = write!(text, "CHANNELS {}", joint.channels.len());
@@ -141,10 +185,11 @@ fn push_joint_head(text: &mut String, joint: &Joint, d: usize) {
         }
         text.push('\n');
     }
+    Ok(())
 }
 
 /// Appends the channel values of `pose`, joints in `order`, separated by single spaces.
-fn push_row(text: &mut String, joints: &[Joint], order: &[usize], pose: &Pose) {
+fn push_row(text: &mut String, joints: &[Joint], order: &[usize], pose: &Pose) -> io::Result<()> {
     let mut first = true;
     for &i in order {
         let joint = &joints[i];
@@ -169,23 +214,25 @@ fn push_row(text: &mut String, joints: &[Joint], order: &[usize], pose: &Pose) {
                 text.push(' ');
             }
             first = false;
-            let start = text.len();
-            let _ = write!(text, "{v:.6}");
-            // A tiny negative value would print as `-0.000000`; write it as plain zero.
-            if &text[start..] == "-0.000000" {
-                text.replace_range(start..start + 1, "");
-            }
+            push_value(text, v).map_err(|()| {
+                invalid(format!(
+                    "a channel value of {} is {v}, which is outside the f32 range a BVH reader \
+                     holds",
+                    crate::files::printable(&joint.name)
+                ))
+            })?;
         }
     }
+    Ok(())
 }
 
 /// Saves `motion` to `path` atomically through [`crate::files::write_atomic`]: the whole file is
 /// made in memory first, so a motion the writer cannot express never touches the disk, and a
 /// failed write never leaves a half-written file nor clobbers an existing one.
 pub fn save(motion: &Motion, path: &Path) -> Result<(), BvhError> {
-    let io_err = |source| BvhError::Io {
+    let io_err = |cause| BvhError::Io {
         file: file_label(path),
-        source,
+        cause,
     };
     let mut bytes = Vec::new();
     write(motion, &mut bytes).map_err(io_err)?;
@@ -264,6 +311,52 @@ mod tests {
         let skeleton = Arc::new(Skeleton::new(joints).unwrap());
         let bad = Motion::new(skeleton, 0.1, m.poses().to_vec()).unwrap();
         let e = write(&bad, &mut Vec::new()).unwrap_err();
+        assert_eq!(e.kind(), io::ErrorKind::InvalidInput);
+    }
+
+    #[test]
+    fn what_the_writer_writes_the_reader_reads_back_at_the_bounds() {
+        let m = ok(SMALL).motion;
+        let below = MIN_FRAME_TIME_SECS * (1.0 - f64::EPSILON);
+        let above = MAX_FRAME_TIME_SECS * (1.0 + f64::EPSILON);
+        for ft in [
+            MIN_FRAME_TIME_SECS,
+            MIN_FRAME_TIME_SECS * (1.0 + 3.0 * f64::EPSILON),
+            1.0 / 7.0,
+            MAX_FRAME_TIME_SECS * (1.0 - f64::EPSILON),
+            MAX_FRAME_TIME_SECS,
+        ] {
+            let at = Motion::new(m.skeleton().clone(), ft, m.poses().to_vec()).unwrap();
+            let mut out = Vec::new();
+            write(&at, &mut out).unwrap();
+            let back = parse(&out, "b.bvh").unwrap().motion;
+            assert_eq!(back.frame_time_secs(), ft);
+        }
+        for ft in [below, above, 1e-62, 1e9] {
+            let at = Motion::new(m.skeleton().clone(), ft, m.poses().to_vec()).unwrap();
+            let e = write(&at, &mut Vec::new()).unwrap_err();
+            assert_eq!(e.kind(), io::ErrorKind::InvalidInput, "{ft}");
+            // And the reader refuses the same times written out by hand.
+            assert!(parse(with_line(18, &format!("Frame Time: {ft}")).as_bytes(), "t").is_err());
+        }
+        // The largest values the reader holds (f32) are written within its limits and read back;
+        // one beyond is refused by the writer, not written unreadable.
+        let big = LARGEST;
+        let mut joints = m.skeleton().joints().to_vec();
+        joints[1].offset = glam::DVec3::new(big, -big, f64::from(f32::MIN_POSITIVE));
+        let mut poses = m.poses().to_vec();
+        poses[0].translations[0].x = -big;
+        let skeleton = Arc::new(Skeleton::new(joints.clone()).unwrap());
+        let at = Motion::new(skeleton, 0.1, poses.clone()).unwrap();
+        let mut out = Vec::new();
+        write(&at, &mut out).unwrap();
+        let back = parse(&out, "b.bvh").unwrap().motion;
+        assert_eq!(back.skeleton().joints()[1].offset.x, big);
+        assert_eq!(back.poses()[0].translations[0].x, -big);
+        poses[0].translations[0].x = 2.0 * big;
+        let skeleton = Arc::new(Skeleton::new(joints).unwrap());
+        let at = Motion::new(skeleton, 0.1, poses).unwrap();
+        let e = write(&at, &mut Vec::new()).unwrap_err();
         assert_eq!(e.kind(), io::ErrorKind::InvalidInput);
     }
 }
