@@ -106,6 +106,35 @@ pub fn read_capped(path: &Path, limit: u64, progress: &dyn Fn(f64)) -> Result<Ve
     Ok(bytes)
 }
 
+/// Whether `a` and `b` name the same file: the same inode when both exist (through symlinks, `..`
+/// or hard links), else the same canonical path (the folder canonicalised, the name compared),
+/// so that a file about to be written can be checked against the files it is made from.
+pub fn same_file(a: &Path, b: &Path) -> bool {
+    #[cfg(unix)]
+    if let (Ok(ma), Ok(mb)) = (std::fs::metadata(a), std::fs::metadata(b)) {
+        use std::os::unix::fs::MetadataExt as _;
+        return (ma.dev(), ma.ino()) == (mb.dev(), mb.ino());
+    }
+    match (canonical(a), canonical(b)) {
+        (Some(ca), Some(cb)) => ca == cb,
+        _ => false,
+    }
+}
+
+/// `path` made absolute without symlinks or `..`: the whole path when it exists, else its folder
+/// and then its file name.
+fn canonical(path: &Path) -> Option<std::path::PathBuf> {
+    if let Ok(c) = std::fs::canonicalize(path) {
+        return Some(c);
+    }
+    let name = path.file_name()?;
+    let dir = path
+        .parent()
+        .filter(|p| !p.as_os_str().is_empty())
+        .unwrap_or(Path::new("."));
+    Some(std::fs::canonicalize(dir).ok()?.join(name))
+}
+
 /// Whether the metadata is a FIFO's (a named pipe, or the `/dev/fd/N` of a shell's `<(…)`).
 #[cfg(unix)]
 fn is_pipe(meta: &std::fs::Metadata) -> bool {
@@ -226,6 +255,24 @@ mod tests {
                 .chars()
                 .any(is_unprintable)
         );
+    }
+
+    #[test]
+    fn same_file_sees_through_symlinks_and_dots() {
+        let scratch = tempfile::tempdir().unwrap();
+        let dir = scratch.path();
+        let a = dir.join("a.bvh");
+        std::fs::write(&a, b"x").unwrap();
+        std::fs::create_dir(dir.join("sub")).unwrap();
+        assert!(same_file(&a, &dir.join("sub/../a.bvh")));
+        assert!(!same_file(&a, &dir.join("b.bvh")));
+        #[cfg(unix)]
+        {
+            std::os::unix::fs::symlink(&a, dir.join("link.bvh")).unwrap();
+            assert!(same_file(&dir.join("link.bvh"), &a));
+        }
+        // A file that does not exist yet is compared by its canonical place.
+        assert!(same_file(&dir.join("new.bvh"), &dir.join("sub/../new.bvh")));
     }
 
     #[test]

@@ -134,6 +134,7 @@ struct SynthArgs {
 }
 
 fn main() -> std::process::ExitCode {
+    refuse_unknown_command();
     let cli = Cli::parse();
     let outcome = match cli.command {
         Some(Command::Classify(args)) => classify(&args),
@@ -166,6 +167,66 @@ fn main() -> std::process::ExitCode {
             std::process::ExitCode::FAILURE
         }
     }
+}
+
+/// Exits with clap's usage error (status 2) when the first argument looks like a mistyped
+/// subcommand: a bare word (no `.`, no path separator, not an option) that is neither a subcommand
+/// nor an existing file. Without this, `repertoire clasify take.bvh` would be taken as a capture
+/// named `clasify` and open the app.
+fn refuse_unknown_command() {
+    use clap::CommandFactory as _;
+    let Some(first) = std::env::args_os().nth(1) else {
+        return;
+    };
+    let Some(word) = first.to_str() else {
+        return;
+    };
+    let bare = !word.is_empty()
+        && !word.starts_with('-')
+        && !word.contains(['.', '/', std::path::MAIN_SEPARATOR]);
+    let mut cmd = Cli::command();
+    let mut names: Vec<String> = cmd
+        .get_subcommands()
+        .map(|c| c.get_name().to_owned())
+        .collect();
+    names.push("help".into());
+    if !bare || names.iter().any(|n| n == word) || Path::new(word).exists() {
+        return;
+    }
+    let mut message = format!("unknown command '{}'", repertoire::files::printable(word));
+    let closest = names
+        .iter()
+        .map(|n| (edit_distance(word, n), n))
+        .min_by_key(|(d, _)| *d);
+    if let Some((d, name)) = closest
+        && d <= name.len().div_ceil(3)
+    {
+        message.push_str(&format!("\n\n  tip: a similar subcommand exists: '{name}'"));
+    }
+    message.push_str(&format!(
+        "\n\n  (a capture is opened by its path: no file '{}' exists)",
+        repertoire::files::printable(word)
+    ));
+    cmd.error(clap::error::ErrorKind::InvalidSubcommand, message)
+        .exit();
+}
+
+/// The Levenshtein distance between `a` and `b`, in characters.
+fn edit_distance(a: &str, b: &str) -> usize {
+    let b: Vec<char> = b.chars().collect();
+    let mut row: Vec<usize> = (0..=b.len()).collect();
+    for (i, ca) in a.chars().enumerate() {
+        let mut diagonal = row[0];
+        row[0] = i + 1;
+        for (j, &cb) in b.iter().enumerate() {
+            let next = (diagonal + usize::from(ca != cb))
+                .min(row[j] + 1)
+                .min(row[j + 1] + 1);
+            diagonal = row[j + 1];
+            row[j + 1] = next;
+        }
+    }
+    row[b.len()]
 }
 
 impl ClassifyArgs {
@@ -393,13 +454,26 @@ fn capture_and_result(capture: &Path, result: &Path) -> Result<(bvh::Loaded, Cla
     Ok((loaded, classification))
 }
 
+/// The longest blend `author --blend-secs` takes: a minute (a junction is capped at half of either
+/// clip anyway).
+const MAX_BLEND_SECS: f64 = 60.0;
+
 fn author_cmd(args: &AuthorArgs) -> Result<()> {
     use repertoire::authoring::{build, medoid_sequence};
-    if !(args.blend_secs.is_finite() && args.blend_secs >= 0.0) {
+    if !(args.blend_secs.is_finite() && (0.0..=MAX_BLEND_SECS).contains(&args.blend_secs)) {
         bail!(
-            "--blend-secs {} must be a number of seconds, at least 0",
+            "--blend-secs {} must be a number of seconds from 0 to {MAX_BLEND_SECS}",
             args.blend_secs
         );
+    }
+    for (what, input) in [("capture", &args.capture), ("--result", &args.result)] {
+        if repertoire::files::same_file(&args.out, input) {
+            bail!(
+                "--out {} is the {what} {}: refusing to overwrite an input",
+                args.out.display(),
+                input.display()
+            );
+        }
     }
     let (loaded, result) = capture_and_result(&args.capture, &args.result)?;
     let timeline = medoid_sequence(&result, &args.sequence, args.blend_secs)

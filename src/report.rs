@@ -180,6 +180,10 @@ pub struct Classification {
     pub history: Vec<HistoryOut>,
 }
 
+/// The largest classification file [`Classification::load`] reads, in bytes (256 MiB): a million
+/// generations of history are about 100 MiB; a larger file is refused by its size, unread.
+pub const MAX_RESULT_BYTES: u64 = 256 * 1024 * 1024;
+
 /// A JSON document that does not parse, or does not have the expected shape, and where.
 #[derive(Debug, Error)]
 #[error("{path}:{line}:{column}: {message}")]
@@ -201,7 +205,8 @@ impl JsonError {
             path: path.to_string(),
             line: e.line(),
             column: e.column(),
-            message: e.to_string(),
+            // serde quotes the text it met (an unknown variant, say): cut and escaped here.
+            message: crate::files::excerpt(&e.to_string(), 200),
         }
     }
 }
@@ -209,13 +214,17 @@ impl JsonError {
 /// Errors reading a classification.
 #[derive(Debug, Error)]
 pub enum ReportError {
-    /// The file could not be read.
-    #[error("{path}: {source}")]
-    Io {
+    /// The file could not be read: a directory, a device, larger than [`MAX_RESULT_BYTES`], or
+    /// an operating-system error.
+    #[error(transparent)]
+    Read(#[from] crate::files::ReadError),
+    /// The file is not UTF-8 text.
+    #[error("{path}: not UTF-8 text (byte {offset})")]
+    NotUtf8 {
         /// The file.
         path: String,
-        /// The cause.
-        source: std::io::Error,
+        /// The 0-based offset of the first bad byte.
+        offset: usize,
     },
     /// The JSON is malformed or not a classification.
     #[error(transparent)]
@@ -354,12 +363,41 @@ impl Classification {
         out
     }
 
+    /// Checks that every score is a finite number, naming the first that is not: a result with a
+    /// NaN or infinite score (an overflow in the distances, say) would be written as `null`,
+    /// which no reader takes, so it is refused before it is written.
+    pub fn check_finite(&self) -> Result<(), String> {
+        let mut scores = vec![
+            ("the fitness F", self.k, self.fitness),
+            ("the compression R", self.k, self.compression),
+            (
+                "the reconstruction error E'",
+                self.k,
+                self.reconstruction_error,
+            ),
+        ];
+        for p in &self.sweep {
+            scores.push(("the best fitness F", p.k, p.best_fitness));
+            scores.push(("the compression R", p.k, p.compression));
+            scores.push(("the reconstruction error E'", p.k, p.reconstruction_error));
+            scores.push(("the silhouette", p.k, p.silhouette));
+        }
+        match scores.iter().find(|(_, _, v)| !v.is_finite()) {
+            None => Ok(()),
+            Some((what, k, v)) => Err(format!(
+                "{what} at K = {k} is {v}, not a finite number: the distances overflowed (huge \
+                 values in the capture, or huge weights), so there is no result to write"
+            )),
+        }
+    }
+
     /// Reads and checks a classification file.
     pub fn load(path: &Path) -> Result<Self, ReportError> {
         let name = path.display().to_string();
-        let text = std::fs::read_to_string(path).map_err(|source| ReportError::Io {
+        let bytes = crate::files::read_capped(path, MAX_RESULT_BYTES, &|_| {})?;
+        let text = String::from_utf8(bytes).map_err(|e| ReportError::NotUtf8 {
             path: name.clone(),
-            source,
+            offset: e.utf8_error().valid_up_to(),
         })?;
         Self::parse(&text, &name)
     }
@@ -372,7 +410,7 @@ impl Classification {
         if found != SCHEMA && found != SCHEMA_V1 {
             return Err(ReportError::Schema {
                 path: source.to_string(),
-                found: found.to_string(),
+                found: crate::files::excerpt(found, 80),
             });
         }
         // A schema 2 file is read from its text, so that a wrong field names its line.

@@ -260,6 +260,7 @@ struct Tally {
 fn kind(e: &BvhError) -> &'static str {
     match e {
         BvhError::Io { .. } => "Io",
+        BvhError::NotAFile { .. } => "NotAFile",
         BvhError::TooLarge { .. } => "TooLarge",
         BvhError::NotUtf8 { .. } => "NotUtf8",
         BvhError::Syntax { .. } => "Syntax",

@@ -41,9 +41,66 @@ pub enum BuildError {
         /// The capture's frames.
         frames: usize,
     },
+    /// The timeline has more plays than [`MAX_PLAYS`].
+    #[error("the timeline plays {plays} clips (repeats unrolled), more than the limit of {limit}")]
+    TooManyPlays {
+        /// Plays, repeats unrolled.
+        plays: usize,
+        /// The limit.
+        limit: usize,
+    },
+    /// The built motion would hold more joint poses than [`MAX_POSE_JOINTS`].
+    #[error(
+        "the built motion would have about {frames} frames of {joints} joints, more than the \
+         limit of {limit} joint poses (about 1 GiB): play fewer or shorter clips"
+    )]
+    TooLong {
+        /// Frames before blending (an upper bound on the result).
+        frames: usize,
+        /// Joints per frame.
+        joints: usize,
+        /// The limit on frames times joints.
+        limit: usize,
+    },
     /// The motion could not be assembled.
     #[error(transparent)]
     Motion(#[from] MotionError),
+}
+
+/// The most plays (repeats unrolled) a timeline may have for [`build`]: a hundred times more
+/// than a screen of clips, and few enough that finding every junction stays quick.
+pub const MAX_PLAYS: usize = 10_000;
+
+/// The most joint poses (frames times joints) [`build`] makes: 20 million, about 1 GiB (56
+/// bytes each), or over three hours of a 31-joint capture at 60 fps. The check comes before
+/// anything is allocated, so an overlong sequence is an error, not an abort.
+pub const MAX_POSE_JOINTS: usize = 20_000_000;
+
+/// Checks the timeline's size against [`MAX_PLAYS`] and [`MAX_POSE_JOINTS`] without unrolling
+/// it.
+pub fn check_size(source: &Motion, timeline: &Timeline) -> Result<(), BuildError> {
+    let plays = timeline
+        .clips
+        .iter()
+        .fold(0usize, |n, c| n.saturating_add(c.repeat.max(1)));
+    if plays > MAX_PLAYS {
+        return Err(BuildError::TooManyPlays {
+            plays,
+            limit: MAX_PLAYS,
+        });
+    }
+    let frames = timeline.clips.iter().fold(0usize, |n, c| {
+        n.saturating_add(c.len_frames().saturating_mul(c.repeat.max(1)))
+    });
+    let joints = source.skeleton().len();
+    if frames.saturating_mul(joints) > MAX_POSE_JOINTS {
+        return Err(BuildError::TooLong {
+            frames,
+            joints,
+            limit: MAX_POSE_JOINTS,
+        });
+    }
+    Ok(())
 }
 
 /// The rigid motion about the vertical axis that places one pose's root where another's is:
@@ -247,6 +304,7 @@ fn peak_angular_speed(poses: &[Pose], fps: f64) -> f64 {
 /// Builds the authored motion of `timeline` from `source`: same skeleton and frame time, the
 /// junctions blended over [`junction_blends`].
 pub fn build(source: &Motion, timeline: &Timeline) -> Result<Motion, BuildError> {
+    check_size(source, timeline)?;
     build_with(source, timeline, &junctions(source, timeline))
 }
 
@@ -256,6 +314,7 @@ pub fn build_with(
     timeline: &Timeline,
     joins: &[Junction],
 ) -> Result<Motion, BuildError> {
+    check_size(source, timeline)?;
     let frames = source.len_frames();
     for (index, c) in timeline.clips.iter().enumerate() {
         if c.len_frames() == 0 || c.end_frame > frames {

@@ -13,13 +13,45 @@ use timeline::{Clip, Timeline};
 
 /// A class id that the classification does not have.
 #[derive(Debug, Error, PartialEq)]
-#[error("class {id} does not exist: the classification has classes 0..{classes}")]
+#[error("class {id} does not exist: the classification has {}", class_span(*.classes))]
 pub struct NoSuchClass {
     /// The id asked for.
     pub id: usize,
     /// How many classes there are.
     pub classes: usize,
 }
+
+/// "8 classes, 0 to 7", "1 class, 0", "no classes".
+fn class_span(classes: usize) -> String {
+    match classes {
+        0 => "no classes".into(),
+        1 => "1 class, 0".into(),
+        n => format!("{n} classes, 0 to {}", n - 1),
+    }
+}
+
+/// A `--sequence` that cannot be built.
+#[derive(Debug, Error, PartialEq)]
+pub enum SequenceError {
+    /// A class id that the classification does not have.
+    #[error(transparent)]
+    NoSuchClass(#[from] NoSuchClass),
+    /// More ids than [`MAX_SEQUENCE`].
+    #[error("the sequence has {len} class ids, more than the limit of {limit}")]
+    TooLong {
+        /// Ids given.
+        len: usize,
+        /// The limit.
+        limit: usize,
+    },
+    /// No ids.
+    #[error("the sequence is empty: give at least one class id")]
+    Empty,
+}
+
+/// The most class ids [`medoid_sequence`] takes: the builder's own limit on plays
+/// ([`build::MAX_PLAYS`]).
+pub const MAX_SEQUENCE: usize = build::MAX_PLAYS;
 
 /// A clip of class `id`'s medoid segment.
 pub fn medoid_clip(c: &Classification, id: usize) -> Result<Clip, NoSuchClass> {
@@ -41,7 +73,16 @@ pub fn medoid_sequence(
     c: &Classification,
     ids: &[usize],
     blend_secs: f64,
-) -> Result<Timeline, NoSuchClass> {
+) -> Result<Timeline, SequenceError> {
+    if ids.len() > MAX_SEQUENCE {
+        return Err(SequenceError::TooLong {
+            len: ids.len(),
+            limit: MAX_SEQUENCE,
+        });
+    }
+    if ids.is_empty() {
+        return Err(SequenceError::Empty);
+    }
     let clips = ids
         .iter()
         .map(|&id| {
@@ -52,4 +93,23 @@ pub fn medoid_sequence(
         })
         .collect::<Result<Vec<_>, _>>()?;
     Ok(Timeline { clips })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_missing_class_says_how_many_there_are() {
+        let e = NoSuchClass { id: 9, classes: 8 };
+        assert_eq!(
+            e.to_string(),
+            "class 9 does not exist: the classification has 8 classes, 0 to 7"
+        );
+        let e = NoSuchClass { id: 1, classes: 1 };
+        assert_eq!(
+            e.to_string(),
+            "class 1 does not exist: the classification has 1 class, 0"
+        );
+    }
 }

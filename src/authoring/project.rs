@@ -15,6 +15,10 @@ use crate::run::RunSettings;
 /// The most times a clip may repeat in a row (the timeline's Repeat box allows as many).
 pub const MAX_REPEAT: usize = 100;
 
+/// The largest project file [`Project::load`] reads, in bytes (256 MiB, as a classification
+/// file, which a project holds): a larger one is refused by its size, unread.
+pub const MAX_PROJECT_BYTES: u64 = 256 * 1024 * 1024;
+
 /// The schema tag of this version.
 pub const PROJECT_SCHEMA: &str = "repertoire.project/1";
 
@@ -37,13 +41,17 @@ pub struct Project {
 #[derive(Debug, Error)]
 pub enum ProjectError {
     /// The file could not be read or written.
-    #[error("{path}: {source}")]
+    #[error("{path}: {cause}")]
     Io {
         /// The project file.
         path: String,
-        /// The cause.
-        source: std::io::Error,
+        /// The cause (in the message, not a `source`: see [`crate::files`]).
+        cause: std::io::Error,
     },
+    /// The project file could not be read: a directory, a device, larger than
+    /// [`MAX_PROJECT_BYTES`], or an operating-system error.
+    #[error(transparent)]
+    Read(#[from] crate::files::ReadError),
     /// Not JSON, or not a project.
     #[error(transparent)]
     Json(#[from] JsonError),
@@ -136,9 +144,9 @@ impl Project {
 
     /// Writes the project atomically.
     pub fn save(&self, path: &Path) -> Result<(), ProjectError> {
-        let io = |source| ProjectError::Io {
+        let io = |cause| ProjectError::Io {
             path: path.display().to_string(),
-            source,
+            cause,
         };
         let text = serde_json::to_string_pretty(self).map_err(|e| io(std::io::Error::other(e)))?;
         crate::files::write_atomic(path, text.as_bytes()).map_err(io)
@@ -148,9 +156,13 @@ impl Project {
     /// project's `capture` is the resolved path.
     pub fn load(path: &Path) -> Result<Self, ProjectError> {
         let shown = path.display().to_string();
-        let text = std::fs::read_to_string(path).map_err(|source| ProjectError::Io {
+        let bytes = crate::files::read_capped(path, MAX_PROJECT_BYTES, &|_| {})?;
+        let text = String::from_utf8(bytes).map_err(|e| ProjectError::Io {
             path: shown.clone(),
-            source,
+            cause: std::io::Error::new(
+                std::io::ErrorKind::InvalidData,
+                format!("not UTF-8 text (byte {})", e.utf8_error().valid_up_to()),
+            ),
         })?;
         let json_err = |e: serde_json::Error| JsonError::new(&shown, &e);
         // The version first, so a future file says so rather than failing on a field.
@@ -162,7 +174,7 @@ impl Project {
         if found != PROJECT_SCHEMA {
             return Err(ProjectError::Version {
                 path: shown,
-                found: found.to_string(),
+                found: crate::files::excerpt(found, 80),
             });
         }
         let mut project: Project = serde_json::from_value(value).map_err(json_err)?;

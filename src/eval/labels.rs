@@ -12,6 +12,10 @@ const HEADER: &str = "start_frame,end_frame,label";
 /// Name used for the source of labels built in memory rather than parsed from a file.
 const IN_MEMORY: &str = "<labels>";
 
+/// The largest label file [`Labels::load`] reads, in bytes (64 MiB, a million spans and more); a
+/// larger one is refused by its size, unread.
+pub const MAX_LABELS_BYTES: u64 = 64 * 1024 * 1024;
+
 /// One labelled run of frames.
 #[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
 pub struct LabelSpan {
@@ -88,13 +92,23 @@ pub enum SpanProblem {
 /// Errors in reading label files and in scoring against them.
 #[derive(Debug, Error)]
 pub enum LabelsError {
-    /// The label file could not be read.
-    #[error("cannot read label file {}: {source}", path.display())]
+    /// The label file could not be read: a directory, a device, larger than
+    /// [`MAX_LABELS_BYTES`], or an operating-system error.
+    #[error("cannot read label file {cause}")]
     Io {
         /// The file's path.
         path: PathBuf,
-        /// The underlying error.
-        source: std::io::Error,
+        /// The cause, which names the path (in the message, not a `source`: see
+        /// [`crate::files`]).
+        cause: crate::files::ReadError,
+    },
+    /// The label file is not UTF-8 text.
+    #[error("{}: not UTF-8 text (byte {offset})", path.display())]
+    NotUtf8 {
+        /// The file's path.
+        path: PathBuf,
+        /// The 0-based offset of the first bad byte.
+        offset: usize,
     },
     /// The first line is not the header `start_frame,end_frame,label`.
     #[error("{file}, line {line}: expected the header `{HEADER}`, found `{found}`")]
@@ -263,7 +277,7 @@ impl Labels {
             return Err(LabelsError::MissingHeader {
                 file: source.to_owned(),
                 line: 1,
-                found: header.to_owned(),
+                found: crate::files::excerpt(header, 80),
             });
         }
 
@@ -286,7 +300,7 @@ impl Labels {
                     file: source.to_owned(),
                     line,
                     field,
-                    text: text.to_owned(),
+                    text: crate::files::excerpt(text, 80),
                 })
             };
             spans.push(LabelSpan {
@@ -313,9 +327,16 @@ impl Labels {
     /// Reads and parses a `*.labels.csv` file; errors name the file by its path.
     pub fn load(path: impl AsRef<Path>) -> Result<Labels, LabelsError> {
         let path = path.as_ref();
-        let text = std::fs::read_to_string(path).map_err(|source| LabelsError::Io {
+        let bytes =
+            crate::files::read_capped(path, MAX_LABELS_BYTES, &|_| {}).map_err(|cause| {
+                LabelsError::Io {
+                    path: path.to_owned(),
+                    cause,
+                }
+            })?;
+        let text = String::from_utf8(bytes).map_err(|e| LabelsError::NotUtf8 {
             path: path.to_owned(),
-            source,
+            offset: e.utf8_error().valid_up_to(),
         })?;
         Labels::parse(&text, &path.display().to_string())
     }

@@ -142,6 +142,14 @@ pub enum RunError {
         /// What is wrong.
         cause: AnalysisError,
     },
+    /// The search ended with a score that is not a finite number.
+    #[error("{path}: {what}")]
+    NotFinite {
+        /// The capture.
+        path: String,
+        /// Which score, at which K, and why there is no result.
+        what: String,
+    },
     /// The search could not start or failed.
     #[error("{path}: {cause}")]
     Search {
@@ -233,6 +241,9 @@ pub fn classify(
         }
         (c, chosen.distinct_evaluations)
     });
+    if let Some(Err(what)) = classification.as_ref().map(|(c, _)| c.check_finite()) {
+        return Err(RunError::NotFinite { path, what });
+    }
     let distinct_evaluations = classification.as_ref().map_or(0, |(_, d)| *d);
     Ok(Outcome {
         classification: classification.map(|(c, _)| c),
