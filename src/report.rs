@@ -686,4 +686,33 @@ mod tests {
             other => panic!("{other:?}"),
         }
     }
+
+    #[test]
+    fn non_finite_scores_are_named_and_long_or_control_text_is_quoted_safely() {
+        let mut c = Classification::parse(&v1("{}", "generations"), "c.json").unwrap();
+        assert_eq!(c.check_finite(), Ok(()));
+        c.fitness = f64::NAN;
+        let e = c.check_finite().unwrap_err();
+        assert!(e.contains("the fitness F") && e.contains("NaN"), "{e}");
+        c.fitness = 1.0;
+        c.reconstruction_error = f64::INFINITY;
+        assert!(
+            c.check_finite()
+                .unwrap_err()
+                .contains("reconstruction error")
+        );
+        let text = serde_json::to_string_pretty(
+            &Classification::parse(&v1("{}", "generations"), "c.json").unwrap(),
+        )
+        .unwrap();
+        let hostile = text.replace(
+            "\"stop_reason\": \"generations\"",
+            &format!("\"stop_reason\": \"\\u001b]0;{}\"", "x".repeat(100_000)),
+        );
+        let e = Classification::parse(&hostile, "h.json")
+            .unwrap_err()
+            .to_string();
+        assert!(e.len() < 400, "{} bytes", e.len());
+        assert!(!e.contains('\u{1b}'), "{e:?}");
+    }
 }

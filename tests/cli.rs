@@ -312,3 +312,87 @@ fn bundled_sample_is_what_synth_makes() {
         std::fs::read(common::root().join("assets/sample.labels.csv")).unwrap()
     );
 }
+
+#[test]
+fn a_mistyped_subcommand_is_an_unknown_command() {
+    let tmp = common::scratch("cli-typo");
+    for args in [&["clasify", "x.bvh"][..], &["clasify"], &["evl"]] {
+        // With no display, the app would fail with a windowing error instead.
+        let out = run(bin()
+            .args(args)
+            .current_dir(tmp.path())
+            .env_remove("DISPLAY")
+            .env_remove("WAYLAND_DISPLAY"));
+        assert_eq!(out.status.code(), Some(2), "{args:?}");
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert!(err.contains("unknown command"), "{err}");
+        assert!(err.contains("similar subcommand"), "{err}");
+    }
+    // The real subcommands and options still parse.
+    let out = run(bin().args(["classify", "--help"]));
+    assert!(out.status.success());
+    let out = run(bin().arg("--help"));
+    assert!(out.status.success());
+}
+
+#[test]
+fn a_directory_or_device_is_refused_with_its_cause_said_once() {
+    let tmp = common::scratch("cli-dir");
+    let out = run(bin().arg("classify").arg(tmp.path()).arg("--quiet"));
+    assert!(!out.status.success());
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.contains("is a directory"), "{err}");
+    assert!(!err.contains("os error"), "{err}");
+    #[cfg(unix)]
+    {
+        let out = run(bin().args(["classify", "/dev/zero", "--quiet"]));
+        assert!(!out.status.success());
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert!(err.contains("is not a regular file"), "{err}");
+    }
+    // A missing file names its cause once.
+    let out = run(bin()
+        .arg("classify")
+        .arg(tmp.path().join("none.bvh"))
+        .arg("--quiet"));
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(err.matches("No such file").count(), 1, "{err}");
+}
+
+/// `classify <(zcat take.bvh.gz)`: the capture arrives through a pipe, which is read like a file.
+#[cfg(unix)]
+#[test]
+fn a_capture_from_a_pipe_loads() {
+    let tmp = common::scratch("cli-fifo");
+    let fifo = tmp.path().join("take.bvh");
+    let made = Command::new("mkfifo").arg(&fifo).status().unwrap();
+    assert!(made.success());
+    let bytes = std::fs::read(common::sample()).unwrap();
+    let writer = {
+        let fifo = fifo.clone();
+        std::thread::Builder::new()
+            .name("fifo-writer".into())
+            .spawn(move || {
+                use std::io::Write as _;
+                let mut f = std::fs::OpenOptions::new().write(true).open(&fifo).unwrap();
+                // The reader may stop early on an error; a broken pipe is not this test's failure.
+                let _ = f.write_all(&bytes);
+            })
+            .unwrap()
+    };
+    let out = run(bin().arg("classify").arg(&fifo).args([
+        "--quiet",
+        "--k",
+        "3",
+        "--generations",
+        "2",
+        "--population",
+        "6",
+        "--elites",
+        "1",
+    ]));
+    writer.join().unwrap();
+    assert!(out.status.success());
+    let text = String::from_utf8_lossy(&out.stdout);
+    assert!(text.contains("2700 frames"), "{text}");
+}

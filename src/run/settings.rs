@@ -336,6 +336,14 @@ impl RunSettings {
                 });
             }
         }
+        if self.elites >= self.population {
+            return Err(SettingsError::CountOutOfRange {
+                name: "--elites",
+                value: self.elites,
+                lo: 0,
+                hi: self.population - 1,
+            });
+        }
         let mut numbers = vec![
             ("--cut-every-secs", self.cut_every_secs()),
             ("--analysis-fps", self.analysis_fps),

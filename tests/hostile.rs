@@ -1,0 +1,211 @@
+//! Hostile numbers and files on the command line (issue 11, section 6): every one a clean error
+//! that names the option, file or line, quickly, and nothing written that cannot be read back.
+
+#![allow(clippy::unwrap_used)] // Integration tests: a failed unwrap is a failed test.
+
+mod common;
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+
+fn bin() -> Command {
+    Command::new(env!("CARGO_BIN_EXE_repertoire"))
+}
+
+fn run(cmd: &mut Command) -> Output {
+    let out = cmd.output().unwrap();
+    eprintln!(
+        "stdout:\n{}\nstderr:\n{}",
+        String::from_utf8_lossy(&out.stdout),
+        String::from_utf8_lossy(&out.stderr)
+    );
+    out
+}
+
+/// Runs `cmd`, which must fail; returns its stderr, checked to hold no raw control character.
+fn fails(cmd: &mut Command) -> String {
+    let out = run(cmd);
+    assert!(!out.status.success(), "exited 0");
+    let err = String::from_utf8_lossy(&out.stderr).into_owned();
+    assert!(
+        !err.chars()
+            .any(|c| c != '\n' && repertoire::files::is_unprintable(c)),
+        "raw control character in {err:?}"
+    );
+    err
+}
+
+/// A small valid capture (two joints, 40 frames at 30 fps) with `frame_time` and `chest` as the
+/// second joint's name.
+fn small_bvh(frame_time: &str, chest: &str) -> String {
+    let mut text = format!(
+        "HIERARCHY\nROOT Hips\n{{\n\tOFFSET 0 0 0\n\tCHANNELS 6 Xposition Yposition Zposition \
+         Zrotation Yrotation Xrotation\n\tJOINT {chest}\n\t{{\n\t\tOFFSET 0 10 0\n\t\tCHANNELS 3 \
+         Zrotation Xrotation Yrotation\n\t\tEnd Site\n\t\t{{\n\t\t\tOFFSET 0 5 0\n\t\t}}\n\t}}\n}}\n\
+         MOTION\nFrames: 40\nFrame Time: {frame_time}\n"
+    );
+    for f in 0..40 {
+        text.push_str(&format!("{f} 0 0 {} 0 0 {} 0 0\n", f * 3, f * 2));
+    }
+    text
+}
+
+/// A classification of the bundled sample, made once per test that needs one.
+fn sample_result(dir: &Path) -> PathBuf {
+    let json = dir.join("r.json");
+    let out = run(bin()
+        .arg("classify")
+        .arg(common::sample())
+        .args([
+            "--quiet",
+            "--k",
+            "4",
+            "--generations",
+            "3",
+            "--population",
+            "8",
+            "--elites",
+            "2",
+        ])
+        .arg("--json")
+        .arg(&json));
+    assert!(out.status.success());
+    json
+}
+
+#[test]
+fn hostile_options_are_refused_by_name() {
+    let capture = common::sample();
+    for (args, name) in [
+        (&["--cut-every-secs", "1e-9"][..], "--cut-every-secs"),
+        (&["--analysis-fps", "1e-300"], "--analysis-fps"),
+        (&["--runs-per-k", "18446744073709551615"], "--runs-per-k"),
+        (&["--min-medoid-secs", "1e308"], "--min-medoid-secs"),
+        (&["--min-medoid-secs", "nan"], "--min-medoid-secs"),
+        (&["--min-medoid-secs=-1"], "--min-medoid-secs"),
+        (&["--joint-weight", "Hips=1e308"], "Hips=1e308"),
+        (&["--height-weight", "inf"], "--height-weight"),
+        (&["--generations", "0"], "--generations"),
+        (&["--population", "1000000000"], "--population"),
+        (&["--k", "100000"], "--k"),
+    ] {
+        let err = fails(
+            bin()
+                .arg("classify")
+                .arg(&capture)
+                .arg("--quiet")
+                .args(args),
+        );
+        assert!(err.contains(name), "{args:?}: {err}");
+    }
+}
+
+#[test]
+fn hostile_frame_times_are_refused_by_line_and_names_are_escaped() {
+    let tmp = common::scratch("hostile-bvh");
+    let dir = tmp.path();
+    for ft in ["1e9", "1e-62", "0"] {
+        let path = dir.join("ft.bvh");
+        std::fs::write(&path, small_bvh(ft, "Chest")).unwrap();
+        let err = fails(bin().arg("classify").arg(&path).arg("--quiet"));
+        assert!(err.contains("ft.bvh:18: Frame Time"), "{ft}: {err}");
+    }
+    for name in [
+        "Ch\u{1b}]0;owned\u{7}est",
+        "Ch\u{1b}[2Jest",
+        "Che\u{202e}st",
+        "C\0x",
+    ] {
+        let path = dir.join("name.bvh");
+        std::fs::write(&path, small_bvh("0.0333333", name)).unwrap();
+        let err = fails(bin().arg("classify").arg(&path).arg("--quiet"));
+        assert!(err.contains("name.bvh:6:"), "{err}");
+        assert!(err.contains("\\u{"), "{err}");
+    }
+}
+
+#[test]
+fn result_and_label_files_are_capped_and_quoted_briefly() {
+    let tmp = common::scratch("hostile-files");
+    let dir = tmp.path();
+    let result = sample_result(dir);
+    // A 3 GiB result (sparse: no disk is used) is refused by its size, not read.
+    let huge = dir.join("huge.json");
+    std::fs::File::create(&huge)
+        .unwrap()
+        .set_len(3 << 30)
+        .unwrap();
+    let labels = common::root().join("assets/sample.labels.csv");
+    let err = fails(bin().arg("eval").arg(&huge).arg(&labels));
+    assert!(
+        err.contains("huge.json") && err.contains("more than the limit"),
+        "{err}"
+    );
+    // A 1 MB header line is quoted cut short.
+    let long = dir.join("long.csv");
+    std::fs::write(&long, "x".repeat(1 << 20) + "\n0,10,a\n").unwrap();
+    let err = fails(bin().arg("eval").arg(&result).arg(&long));
+    assert!(
+        err.contains("long.csv, line 1") && err.contains("..."),
+        "{err}"
+    );
+    assert!(err.len() < 1000, "{} bytes of error", err.len());
+    // A directory given as labels says so, and says its cause once.
+    let err = fails(bin().arg("eval").arg(&result).arg(dir));
+    assert!(err.contains("is a directory"), "{err}");
+    assert!(!err.contains("os error"), "{err}");
+}
+
+#[test]
+fn author_refuses_long_sequences_and_overwriting_its_inputs() {
+    let tmp = common::scratch("hostile-author");
+    let dir = tmp.path();
+    let result = sample_result(dir);
+    let capture = dir.join("c.bvh");
+    std::fs::copy(common::sample(), &capture).unwrap();
+    let before = std::fs::read(&capture).unwrap();
+    let long = vec!["0"; 20_000].join(",");
+    let err = fails(
+        bin()
+            .arg("author")
+            .arg(&capture)
+            .arg("--result")
+            .arg(&result)
+            .args(["--sequence", &long, "--out"])
+            .arg(dir.join("out.bvh")),
+    );
+    assert!(
+        err.contains("20000 class ids, more than the limit"),
+        "{err}"
+    );
+    // The capture named as --out, directly, through `..` or through a symlink.
+    let mut outs = vec![capture.clone(), dir.join(".").join("c.bvh"), result.clone()];
+    #[cfg(unix)]
+    {
+        std::os::unix::fs::symlink(&capture, dir.join("link.bvh")).unwrap();
+        outs.push(dir.join("link.bvh"));
+    }
+    for out in outs {
+        let err = fails(
+            bin()
+                .arg("author")
+                .arg(&capture)
+                .arg("--result")
+                .arg(&result)
+                .args(["--sequence", "0,1", "--out"])
+                .arg(&out),
+        );
+        assert!(err.contains("refusing to overwrite an input"), "{err}");
+    }
+    assert_eq!(std::fs::read(&capture).unwrap(), before);
+    let err = fails(
+        bin()
+            .arg("author")
+            .arg(&capture)
+            .arg("--result")
+            .arg(&result)
+            .args(["--sequence", "9", "--out"])
+            .arg(dir.join("o.bvh")),
+    );
+    assert!(err.contains("has 4 classes, 0 to 3"), "{err}");
+}
