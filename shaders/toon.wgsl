@@ -5,12 +5,24 @@ struct Uniforms {
     clip_from_world: mat4x4<f32>,
     // xyz: direction towards the light, w unused.
     light: vec4<f32>,
-    // x: outline width in world units.
+    // x: outline width in world units; y: 1 when the target is plain (not sRGB) storage, so the
+    // shader must sRGB-encode what it writes (GL, which cannot view a texture as sRGB).
     outline: vec4<f32>,
     outline_color: vec4<f32>,
 };
 
 @group(0) @binding(0) var<uniform> u: Uniforms;
+
+// The colour written to the target: linear, or sRGB-encoded for a plain target.
+fn output(c: vec4<f32>) -> vec4<f32> {
+    if u.outline.y < 0.5 {
+        return c;
+    }
+    let v = clamp(c.rgb, vec3<f32>(0.0), vec3<f32>(1.0));
+    let low = v * 12.92;
+    let high = 1.055 * pow(v, vec3<f32>(1.0 / 2.4)) - 0.055;
+    return vec4<f32>(select(high, low, v <= vec3<f32>(0.0031308)), c.a);
+}
 
 struct MeshIn {
     @location(0) position: vec3<f32>,
@@ -44,7 +56,7 @@ fn fs_toon(in: MeshOut) -> @location(0) vec4<f32> {
     } else if lambert > 0.2 {
         band = 0.8;
     }
-    return vec4<f32>(in.color.rgb * band, in.color.a);
+    return output(vec4<f32>(in.color.rgb * band, in.color.a));
 }
 
 @vertex
@@ -59,7 +71,7 @@ fn vs_outline(v: MeshIn) -> MeshOut {
 
 @fragment
 fn fs_outline(in: MeshOut) -> @location(0) vec4<f32> {
-    return u.outline_color;
+    return output(u.outline_color);
 }
 
 struct LineIn {
@@ -82,5 +94,5 @@ fn vs_line(v: LineIn) -> LineOut {
 
 @fragment
 fn fs_line(in: LineOut) -> @location(0) vec4<f32> {
-    return in.color;
+    return output(in.color);
 }

@@ -356,7 +356,7 @@ fn sheet_cmd(args: &SheetArgs) -> Result<()> {
     use repertoire::render::{gpu, sheet};
     let (loaded, result) = capture_and_result(&args.capture, &args.result)?;
     let (device, queue) = gpu::headless_device()?;
-    let renderer = gpu::Renderer::new(&device);
+    let renderer = gpu::Renderer::new(&device)?;
     let picture = sheet::class_sheet(
         &renderer,
         &device,

@@ -215,19 +215,42 @@ fn with_wgpu_the_gallery_shows_rendered_strips() {
         a.pictures().is_some_and(|p| p.idle())
     });
     harness.run_steps(2);
-    let image = harness.render().unwrap();
-    // The class colours of the strips and the band are on screen.
+    // No strip was refused by the device, and no GPU error reached the banner.
+    assert_eq!(harness.state().pictures().unwrap().failed_strips(), 0);
+    assert!(harness.state().message().is_none_or(|m| !m.error));
+    // Inside each class's medoid strip (not the band, not a placeholder): paper and a figure
+    // in the class colour.
+    let paper = [239, 237, 231];
+    let near = |p: [u8; 4], c: [u8; 3]| (0..3).all(|i| (p[i] as i32 - c[i] as i32).abs() <= 6);
     for class in 0..4 {
-        let [r, g, b] = repertoire::render::geometry::class_color_srgb(class);
-        let found = image
-            .pixels()
-            .filter(|p| {
-                (p[0] as i32 - r as i32).abs() <= 6
-                    && (p[1] as i32 - g as i32).abs() <= 6
-                    && (p[2] as i32 - b as i32).abs() <= 6
-            })
-            .count();
-        assert!(found > 200, "class {class}: {found} pixels of its colour");
+        let label = format!("class {class} medoid ");
+        harness.get_by_label_contains(&label).scroll_to_me();
+        harness.run_steps(2);
+        step_until(&mut harness, "the strips in view", |a| {
+            a.pictures().is_some_and(|p| p.idle())
+        });
+        harness.run_steps(2);
+        let image = harness.render().unwrap();
+        let scale = image.width() as f32 / 1280.0;
+        let colour = repertoire::render::geometry::class_color_srgb(class);
+        let strip = harness.get_by_label_contains(&label).rect();
+        let (mut on_paper, mut in_colour, mut total) = (0, 0, 0);
+        for y in (strip.top() * scale) as u32..(strip.bottom() * scale) as u32 {
+            for x in (strip.left() * scale) as u32..(strip.right() * scale) as u32 {
+                let p = image.get_pixel(x, y).0;
+                total += 1;
+                on_paper += usize::from(near(p, paper));
+                in_colour += usize::from(near(p, colour));
+            }
+        }
+        assert!(
+            on_paper * 2 > total,
+            "class {class}: {on_paper} of {total} strip pixels are paper"
+        );
+        assert!(
+            in_colour > 50,
+            "class {class}: {in_colour} pixels of its colour in its strip"
+        );
     }
     drop(harness);
     tmp.close().unwrap();

@@ -12,7 +12,7 @@ use std::sync::Arc;
 use glam::{DQuat, DVec3, Vec3};
 use repertoire::motion::{Motion, synth};
 use repertoire::render::geometry::{class_color_srgb, strip_scene};
-use repertoire::render::gpu::{self, Picture, Renderer, Target};
+use repertoire::render::gpu::{self, ColorPath, Picture, Renderer, Target};
 use repertoire::render::sheet;
 
 fn device() -> (
@@ -52,10 +52,38 @@ fn ink_bounds(p: &Picture, background: [u8; 4]) -> Option<(u32, u32, u32, u32)> 
     b
 }
 
+/// A device on the GL backend (Mesa's llvmpipe without a GPU), whatever else the machine has.
+fn gl_device() -> (
+    eframe::egui_wgpu::wgpu::Device,
+    eframe::egui_wgpu::wgpu::Queue,
+) {
+    gpu::headless_device_on(eframe::egui_wgpu::wgpu::Backends::GL)
+        .expect("a GL adapter (Mesa's libegl1 and libgl1-mesa-dri)")
+}
+
 #[test]
 fn a_known_pose_strip_lands_where_its_geometry_says_in_its_class_colour() {
     let (device, queue) = device();
-    let renderer = Renderer::new(&device);
+    known_pose_strip(&device, &queue, "known-pose-strip.png");
+}
+
+#[test]
+fn on_gl_the_strip_is_drawn_the_same_way_through_the_shader_encode() {
+    let (device, queue) = gl_device();
+    // GL cannot view a texture as sRGB: the renderer takes the other path instead of failing.
+    let renderer = Renderer::new(&device).unwrap();
+    assert_eq!(renderer.color_path(), ColorPath::ShaderEncode);
+    known_pose_strip(&device, &queue, "known-pose-strip-gl.png");
+}
+
+/// The checks of a strip of the standing pose, on a device.
+fn known_pose_strip(
+    device: &eframe::egui_wgpu::wgpu::Device,
+    queue: &eframe::egui_wgpu::wgpu::Queue,
+    name: &str,
+) {
+    let (device, queue) = (device.clone(), queue.clone());
+    let renderer = Renderer::new(&device).unwrap();
     let motion = standing();
     let (width, height) = (480, 160);
     let class = 2;
@@ -73,11 +101,7 @@ fn a_known_pose_strip_lands_where_its_geometry_says_in_its_class_colour() {
     let picture = gpu::read_back(&device, &queue, &target).unwrap();
     assert_eq!((picture.width, picture.height), (width, height));
     if let Some(out) = std::env::var_os("REPERTOIRE_SAVE_PICTURES") {
-        gpu::save_png(
-            &picture,
-            &std::path::Path::new(&out).join("known-pose-strip.png"),
-        )
-        .unwrap();
+        gpu::save_png(&picture, &std::path::Path::new(&out).join(name)).unwrap();
     }
 
     // Where the capsules must land: every mesh vertex projected by the same camera.
@@ -124,16 +148,8 @@ fn a_known_pose_strip_lands_where_its_geometry_says_in_its_class_colour() {
     assert!(near(background, [239, 237, 231], 3), "{background:?}");
 }
 
-#[test]
-fn the_class_sheet_has_a_row_per_class_with_its_swatch() {
-    let (device, queue) = device();
-    let renderer = Renderer::new(&device);
-    let capture = synth::generate(&synth::SynthParams {
-        seed: 2,
-        fps: 30.0,
-        duration_secs: 30.0,
-    })
-    .unwrap();
+/// A hand-made classification of three classes, each a run of 2-second segments.
+fn three_classes(capture: &synth::SynthCapture) -> repertoire::report::Classification {
     // A hand-made classification of three classes, each a run of 2-second segments.
     let frames = capture.motion.len_frames();
     let mut segments = Vec::new();
@@ -154,7 +170,7 @@ fn the_class_sheet_has_a_row_per_class_with_its_swatch() {
             members: (0..segments.len()).filter(|i| i % 3 == id).collect(),
         })
         .collect();
-    let c = repertoire::report::Classification {
+    repertoire::report::Classification {
         schema: repertoire::report::SCHEMA.into(),
         capture: repertoire::report::CaptureInfo {
             path: "synth".into(),
@@ -171,7 +187,20 @@ fn the_class_sheet_has_a_row_per_class_with_its_swatch() {
         classes,
         sweep: Vec::new(),
         history: Vec::new(),
-    };
+    }
+}
+
+#[test]
+fn the_class_sheet_has_a_row_per_class_with_its_swatch() {
+    let (device, queue) = device();
+    let renderer = Renderer::new(&device).unwrap();
+    let capture = synth::generate(&synth::SynthParams {
+        seed: 2,
+        fps: 30.0,
+        duration_secs: 30.0,
+    })
+    .unwrap();
+    let c = three_classes(&capture);
     let layout = sheet::SheetLayout {
         medoid_width: 200,
         member_width: 120,
@@ -222,8 +251,64 @@ fn the_class_sheet_has_a_row_per_class_with_its_swatch() {
     assert_eq!((info.width, info.height), (picture.width, picture.height));
     assert_eq!(&buf[..info.buffer_size()], &picture.rgba[..]);
     tmp.close().unwrap();
-    let _ = Target::new(&device, 1, 1).unwrap();
-    assert!(Target::new(&device, 0, 10).is_err());
+    let path = renderer.color_path();
+    let _ = Target::new(&device, path, 1, 1).unwrap();
+    assert!(Target::new(&device, path, 0, 10).is_err());
+}
+
+#[test]
+fn the_class_sheet_on_gl_matches_the_default_device() {
+    let capture = synth::generate(&synth::SynthParams {
+        seed: 2,
+        fps: 30.0,
+        duration_secs: 30.0,
+    })
+    .unwrap();
+    let c = three_classes(&capture);
+    let layout = sheet::SheetLayout::default();
+    let mut pictures = Vec::new();
+    for (device, queue) in [device(), gl_device()] {
+        let renderer = Renderer::new(&device).unwrap();
+        pictures.push(
+            sheet::class_sheet(&renderer, &device, &queue, &capture.motion, &c, &layout).unwrap(),
+        );
+    }
+    let (default, gl) = (&pictures[0], &pictures[1]);
+    if let Some(out) = std::env::var_os("REPERTOIRE_SAVE_PICTURES") {
+        gpu::save_png(gl, &std::path::Path::new(&out).join("sheet-gl.png")).unwrap();
+        gpu::save_png(
+            default,
+            &std::path::Path::new(&out).join("sheet-default.png"),
+        )
+        .unwrap();
+    }
+    assert_eq!((gl.width, gl.height), (default.width, default.height));
+    // The same figures in the same places: the shader's encode differs from the hardware's only
+    // where edges blend (and the two rasterisers round edges apart), so compare 8 x 8 blocks.
+    let block_mean = |p: &Picture, bx: u32, by: u32| {
+        let mut sum = [0u32; 3];
+        for y in by * 8..by * 8 + 8 {
+            for x in bx * 8..bx * 8 + 8 {
+                let px = p.pixel(x, y);
+                (0..3).for_each(|i| sum[i] += u32::from(px[i]));
+            }
+        }
+        sum.map(|v| v as f64 / 64.0)
+    };
+    let mut worst = 0.0f64;
+    for by in 0..gl.height / 8 {
+        for bx in 0..gl.width / 8 {
+            let (a, b) = (block_mean(default, bx, by), block_mean(gl, bx, by));
+            worst = (0..3).fold(worst, |w, i| w.max((a[i] - b[i]).abs()));
+        }
+    }
+    let inked = ink_bounds(gl, gl.pixel(0, 0)).expect("an empty sheet on GL");
+    assert!(inked.2 > gl.width / 2, "{inked:?}");
+    // A figure missing or misplaced, or colours left unencoded, moves some blocks by far more.
+    assert!(
+        worst < 32.0,
+        "8 x 8 blocks differ by up to {worst:.1} levels"
+    );
 }
 
 #[test]

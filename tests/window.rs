@@ -18,11 +18,33 @@ use repertoire::render::geometry::class_color_srgb;
 #[test]
 #[ignore = "needs a display: run by .ci/test under Xvfb"]
 fn screenshot_shows_the_classes_in_the_real_window() {
+    let stdout = screenshot_checked("window", &[]);
+    assert!(stdout.contains("graphics: "), "{stdout}");
+}
+
+/// A machine with GL alone (no Vulkan driver, as on many VMs and older GPUs): the window, its
+/// strips and its screenshot work through the GL path.
+#[test]
+#[ignore = "needs a display: run by .ci/test under Xvfb"]
+fn on_gl_alone_the_window_runs_and_shows_the_classes() {
+    let stdout = screenshot_checked(
+        "window-gl",
+        &[
+            ("VK_ICD_FILENAMES", "/nonexistent.json"),
+            ("WGPU_BACKEND", "gl"),
+        ],
+    );
+    assert!(stdout.contains("graphics: gl on"), "{stdout}");
+    assert!(stdout.contains("ShaderEncode"), "{stdout}");
+}
+
+/// Runs `repertoire --screenshot` with `env` set, checks the picture, returns stdout.
+fn screenshot_checked(name: &str, env: &[(&str, &str)]) -> String {
     assert!(
         std::env::var_os("DISPLAY").is_some() || std::env::var_os("WAYLAND_DISPLAY").is_some(),
         "no DISPLAY: start Xvfb (see .ci/test)"
     );
-    let tmp = common::scratch("window");
+    let tmp = common::scratch(name);
     let dir = tmp.path().to_path_buf();
     let path = common::synthetic_capture(dir.join("window.bvh"), 4);
     let out: PathBuf = dir.join("shot.png");
@@ -32,9 +54,10 @@ fn screenshot_shows_the_classes_in_the_real_window() {
         .args(["--after-generations", "40"])
         .arg(&path)
         .env("REPERTOIRE_CONFIG_DIR", dir.join("config"))
+        .envs(env.iter().copied())
         .output()
         .unwrap();
-    let stdout = String::from_utf8_lossy(&output.stdout);
+    let stdout = String::from_utf8_lossy(&output.stdout).into_owned();
     assert!(
         output.status.success(),
         "exit {:?}\nstdout: {stdout}\nstderr: {}",
@@ -83,5 +106,32 @@ fn screenshot_shows_the_classes_in_the_real_window() {
         .filter(|&(x, y)| near(pixel(x, y), [240, 237, 231]))
         .count();
     assert!(paper > 20_000, "only {paper} pixels of strip paper");
+    tmp.close().unwrap();
+    stdout
+}
+
+/// A screenshot that cannot be written is an error: a non-zero exit naming the file.
+#[test]
+#[ignore = "needs a display: run by .ci/test under Xvfb"]
+fn a_screenshot_that_cannot_be_written_exits_non_zero() {
+    let tmp = common::scratch("window-unwritable");
+    let dir = tmp.path().to_path_buf();
+    let path = common::synthetic_capture(dir.join("window.bvh"), 4);
+    let out = dir.join("no-such-folder").join("shot.png");
+    let output = Command::new(env!("CARGO_BIN_EXE_repertoire"))
+        .arg("--screenshot")
+        .arg(&out)
+        .args(["--after-generations", "2"])
+        .arg(&path)
+        .env("REPERTOIRE_CONFIG_DIR", dir.join("config"))
+        .output()
+        .unwrap();
+    let stderr = String::from_utf8_lossy(&output.stderr);
+    assert!(!output.status.success(), "exit 0; stderr: {stderr}");
+    assert!(
+        stderr.contains("writing the screenshot") && stderr.contains("shot.png"),
+        "{stderr}"
+    );
+    assert!(!out.exists());
     tmp.close().unwrap();
 }

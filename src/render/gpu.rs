@@ -11,9 +11,12 @@ use wgpu::util::DeviceExt;
 
 use super::geometry::{Camera, LineVertex, Scene, Vertex};
 
-/// The colour format of every target: sRGB storage, linear colours in the shaders, so egui can
-/// sample it as it samples its own textures.
+/// The colour format of targets where the device can view a texture in a second format (Vulkan,
+/// Metal, DX12): sRGB storage, linear colours in the shaders, the hardware encodes.
 pub const TARGET_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Rgba8UnormSrgb;
+/// The colour format of targets elsewhere (GL, whose textures cannot be viewed in a second
+/// format): plain storage, and the shaders write sRGB-encoded colours themselves.
+pub const PLAIN_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Rgba8Unorm;
 const DEPTH_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Depth32Float;
 const SAMPLES: u32 = 4;
 
@@ -32,6 +35,85 @@ pub enum RenderError {
     /// A target of zero or oversized dimensions.
     #[error("a {0} x {1} picture cannot be rendered (at most {2} pixels a side)")]
     Size(u32, u32, u32),
+    /// The device refused a texture, a pipeline or a draw (an unsupported format or feature,
+    /// memory, a lost device).
+    #[error("the graphics device refused {0}: {1}")]
+    Gpu(&'static str, String),
+}
+
+/// How a target's bytes come to be sRGB-encoded, as egui and PNG files want them.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum ColorPath {
+    /// An sRGB texture ([`TARGET_FORMAT`]) the hardware encodes into, viewed as plain bytes for
+    /// egui: needs `DownlevelFlags::VIEW_FORMATS`.
+    SrgbTexture,
+    /// A plain texture ([`PLAIN_FORMAT`]); the shaders encode (blending and multisample
+    /// resolve then work on encoded values, a slight difference at edges).
+    ShaderEncode,
+}
+
+impl ColorPath {
+    /// The path this device supports: the sRGB texture where it can create one with a plain
+    /// view, the shader's encode where not (GL).
+    pub fn for_device(device: &wgpu::Device) -> Self {
+        let scope = device.push_error_scope(wgpu::ErrorFilter::Validation);
+        let probe = device.create_texture(&wgpu::TextureDescriptor {
+            label: Some("repertoire view-format probe"),
+            size: wgpu::Extent3d {
+                width: 1,
+                height: 1,
+                depth_or_array_layers: 1,
+            },
+            mip_level_count: 1,
+            sample_count: 1,
+            dimension: wgpu::TextureDimension::D2,
+            format: TARGET_FORMAT,
+            usage: wgpu::TextureUsages::RENDER_ATTACHMENT | wgpu::TextureUsages::TEXTURE_BINDING,
+            view_formats: &[PLAIN_FORMAT],
+        });
+        let refused = pollster::block_on(scope.pop()).is_some();
+        probe.destroy();
+        if refused {
+            Self::ShaderEncode
+        } else {
+            Self::SrgbTexture
+        }
+    }
+
+    /// The format targets are stored and rendered in.
+    pub fn format(self) -> wgpu::TextureFormat {
+        match self {
+            Self::SrgbTexture => TARGET_FORMAT,
+            Self::ShaderEncode => PLAIN_FORMAT,
+        }
+    }
+}
+
+/// Runs `f` inside a validation and out-of-memory error scope: what the device refuses becomes
+/// an error instead of the uncaptured-error handler's panic.
+fn guarded<T>(
+    device: &wgpu::Device,
+    what: &'static str,
+    f: impl FnOnce() -> T,
+) -> Result<T, RenderError> {
+    let memory = device.push_error_scope(wgpu::ErrorFilter::OutOfMemory);
+    let validation = device.push_error_scope(wgpu::ErrorFilter::Validation);
+    let value = f();
+    let invalid = pollster::block_on(validation.pop());
+    let oom = pollster::block_on(memory.pop());
+    match invalid.or(oom) {
+        Some(e) => Err(RenderError::Gpu(what, e.to_string())),
+        None => Ok(value),
+    }
+}
+
+/// Encodes a linear colour channel to sRGB.
+pub fn linear_to_srgb(v: f32) -> f32 {
+    if v <= 0.003_130_8 {
+        v * 12.92
+    } else {
+        1.055 * v.powf(1.0 / 2.4) - 0.055
+    }
 }
 
 /// The shader's uniforms; layout matches `Uniforms` in `shaders/toon.wgsl`.
@@ -40,6 +122,7 @@ pub enum RenderError {
 struct Uniforms {
     clip_from_world: [[f32; 4]; 4],
     light: [f32; 4],
+    /// x: outline width; y: 1 when the shader must sRGB-encode its output.
     outline: [f32; 4],
     outline_color: [f32; 4],
 }
@@ -58,12 +141,12 @@ pub struct Look {
 /// A picture to draw into: a multisampled colour and depth buffer resolved into a sampleable,
 /// copyable texture.
 pub struct Target {
-    /// The resolved picture, [`TARGET_FORMAT`].
+    /// The resolved picture, in the [`ColorPath`]'s format.
     pub texture: wgpu::Texture,
-    /// A view of `texture` to render into (sRGB).
+    /// A view of `texture` to render into.
     pub view: wgpu::TextureView,
     /// The same bytes viewed as plain `Rgba8Unorm`, for egui: egui treats the texels of the
-    /// textures it draws as gamma-encoded, which the sRGB bytes are.
+    /// textures it draws as gamma-encoded, which the bytes are on either path.
     pub gamma_view: wgpu::TextureView,
     msaa: wgpu::TextureView,
     depth: wgpu::TextureView,
@@ -74,12 +157,24 @@ pub struct Target {
 }
 
 impl Target {
-    /// A target of `width` by `height` pixels.
-    pub fn new(device: &wgpu::Device, width: u32, height: u32) -> Result<Self, RenderError> {
+    /// A target of `width` by `height` pixels stored as `path` says (see
+    /// [`Renderer::color_path`]).
+    pub fn new(
+        device: &wgpu::Device,
+        path: ColorPath,
+        width: u32,
+        height: u32,
+    ) -> Result<Self, RenderError> {
         let max = device.limits().max_texture_dimension_2d;
         if width == 0 || height == 0 || width > max || height > max {
             return Err(RenderError::Size(width, height, max));
         }
+        guarded(device, "a picture texture", || {
+            Self::create(device, path, width, height)
+        })
+    }
+
+    fn create(device: &wgpu::Device, path: ColorPath, width: u32, height: u32) -> Self {
         let size = wgpu::Extent3d {
             width,
             height,
@@ -97,18 +192,22 @@ impl Target {
                 view_formats,
             })
         };
+        let view_formats: &[wgpu::TextureFormat] = match path {
+            ColorPath::SrgbTexture => &[PLAIN_FORMAT],
+            ColorPath::ShaderEncode => &[],
+        };
         let texture = make(
             "repertoire picture",
-            TARGET_FORMAT,
+            path.format(),
             1,
             wgpu::TextureUsages::RENDER_ATTACHMENT
                 | wgpu::TextureUsages::TEXTURE_BINDING
                 | wgpu::TextureUsages::COPY_SRC,
-            &[wgpu::TextureFormat::Rgba8Unorm],
+            view_formats,
         );
         let msaa = make(
             "repertoire picture msaa",
-            TARGET_FORMAT,
+            path.format(),
             SAMPLES,
             wgpu::TextureUsages::RENDER_ATTACHMENT,
             &[],
@@ -120,11 +219,11 @@ impl Target {
             wgpu::TextureUsages::RENDER_ATTACHMENT,
             &[],
         );
-        Ok(Self {
+        Self {
             view: texture.create_view(&wgpu::TextureViewDescriptor::default()),
             gamma_view: texture.create_view(&wgpu::TextureViewDescriptor {
                 label: Some("repertoire picture for egui"),
-                format: Some(wgpu::TextureFormat::Rgba8Unorm),
+                format: Some(PLAIN_FORMAT),
                 ..Default::default()
             }),
             texture,
@@ -132,7 +231,7 @@ impl Target {
             depth: depth.create_view(&wgpu::TextureViewDescriptor::default()),
             width,
             height,
-        })
+        }
     }
 }
 
@@ -142,11 +241,33 @@ pub struct Renderer {
     outline: wgpu::RenderPipeline,
     lines: wgpu::RenderPipeline,
     layout: wgpu::BindGroupLayout,
+    path: ColorPath,
 }
 
 impl Renderer {
-    /// Compiles `shaders/toon.wgsl` and builds the pipelines.
-    pub fn new(device: &wgpu::Device) -> Self {
+    /// Compiles `shaders/toon.wgsl` and builds the pipelines for the colour path the device
+    /// supports; an error if the device refuses them.
+    pub fn new(device: &wgpu::Device) -> Result<Self, RenderError> {
+        let path = ColorPath::for_device(device);
+        guarded(device, "the figure pipelines", || Self::build(device, path))
+    }
+
+    /// How this renderer's targets store colour.
+    pub fn color_path(&self) -> ColorPath {
+        self.path
+    }
+
+    /// A target of `width` by `height` pixels for this renderer.
+    pub fn target(
+        &self,
+        device: &wgpu::Device,
+        width: u32,
+        height: u32,
+    ) -> Result<Target, RenderError> {
+        Target::new(device, self.path, width, height)
+    }
+
+    fn build(device: &wgpu::Device, path: ColorPath) -> Self {
         let shader = device.create_shader_module(wgpu::ShaderModuleDescriptor {
             label: Some("toon.wgsl"),
             source: wgpu::ShaderSource::Wgsl(include_str!("../../shaders/toon.wgsl").into()),
@@ -220,7 +341,7 @@ impl Renderer {
                     entry_point: Some(fs),
                     compilation_options: Default::default(),
                     targets: &[Some(wgpu::ColorTargetState {
-                        format: TARGET_FORMAT,
+                        format: path.format(),
                         blend: Some(wgpu::BlendState::ALPHA_BLENDING),
                         write_mask: wgpu::ColorWrites::ALL,
                     })],
@@ -260,10 +381,12 @@ impl Renderer {
                 false,
             ),
             layout,
+            path,
         }
     }
 
-    /// Draws `scene` through `camera` into `target`, clearing it first.
+    /// Draws `scene` through `camera` into `target`, clearing it first; an error if the device
+    /// refuses the draw.
     pub fn render(
         &self,
         device: &wgpu::Device,
@@ -272,12 +395,25 @@ impl Renderer {
         scene: &Scene,
         camera: &Camera,
         look: &Look,
-    ) {
+    ) -> Result<(), RenderError> {
+        guarded(device, "a draw", || {
+            self.draw(device, queue, target, scene, camera, look);
+        })
+    }
+
+    /// The bind group of one draw's uniforms.
+    fn uniforms(
+        &self,
+        device: &wgpu::Device,
+        camera: &Camera,
+        look: &Look,
+        encode: bool,
+    ) -> wgpu::BindGroup {
         let light = (camera.eye.normalize_or_zero() + glam::Vec3::new(0.3, 1.0, 0.2)).normalize();
         let uniforms = Uniforms {
             clip_from_world: camera.clip_from_world.to_cols_array_2d(),
             light: [light.x, light.y, light.z, 0.0],
-            outline: [look.outline_width, 0.0, 0.0, 0.0],
+            outline: [look.outline_width, f32::from(u8::from(encode)), 0.0, 0.0],
             outline_color: look.outline_color,
         };
         let uniform_buffer = device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
@@ -285,14 +421,27 @@ impl Renderer {
             contents: bytemuck::bytes_of(&uniforms),
             usage: wgpu::BufferUsages::UNIFORM,
         });
-        let bind_group = device.create_bind_group(&wgpu::BindGroupDescriptor {
+        device.create_bind_group(&wgpu::BindGroupDescriptor {
             label: Some("repertoire uniforms"),
             layout: &self.layout,
             entries: &[wgpu::BindGroupEntry {
                 binding: 0,
                 resource: uniform_buffer.as_entire_binding(),
             }],
-        });
+        })
+    }
+
+    fn draw(
+        &self,
+        device: &wgpu::Device,
+        queue: &wgpu::Queue,
+        target: &Target,
+        scene: &Scene,
+        camera: &Camera,
+        look: &Look,
+    ) {
+        let encode = self.path == ColorPath::ShaderEncode;
+        let bind_group = self.uniforms(device, camera, look, encode);
         let mesh = (!scene.indices.is_empty()).then(|| {
             (
                 device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
@@ -318,7 +467,13 @@ impl Renderer {
             label: Some("repertoire render"),
         });
         {
-            let [r, g, b, a] = look.background.map(f64::from);
+            let mut background = look.background;
+            if encode {
+                for c in &mut background[..3] {
+                    *c = linear_to_srgb(*c);
+                }
+            }
+            let [r, g, b, a] = background.map(f64::from);
             let mut pass = encoder.begin_render_pass(&wgpu::RenderPassDescriptor {
                 label: Some("repertoire pass"),
                 color_attachments: &[Some(wgpu::RenderPassColorAttachment {
@@ -459,37 +614,45 @@ pub fn read_back(
 pub fn headless_device() -> Result<(wgpu::Device, wgpu::Queue), RenderError> {
     // Vulkan (lavapipe without a GPU) first, GL only if that finds nothing: probing GL through
     // EGL with no display prints complaints. `WGPU_BACKEND` overrides both.
-    let from_env = std::env::var_os("WGPU_BACKEND").is_some();
-    let tries: &[wgpu::Backends] = if from_env {
-        &[wgpu::Backends::all()]
-    } else {
-        &[wgpu::Backends::PRIMARY, wgpu::Backends::GL]
-    };
-    let mut last = String::from("no backend tried");
-    for &backends in tries {
-        let mut desc = wgpu::InstanceDescriptor::new_without_display_handle_from_env();
-        if !from_env {
-            desc.backends = backends;
-        }
-        let instance = wgpu::Instance::new(desc);
-        let adapter = pollster::block_on(instance.request_adapter(&wgpu::RequestAdapterOptions {
-            power_preference: wgpu::PowerPreference::default(),
-            force_fallback_adapter: false,
-            compatible_surface: None,
-            apply_limit_buckets: false,
-        }));
-        match adapter {
-            Ok(adapter) => {
-                return pollster::block_on(adapter.request_device(&wgpu::DeviceDescriptor {
-                    label: Some("repertoire offscreen"),
-                    ..Default::default()
-                }))
-                .map_err(|e| RenderError::Device(e.to_string()));
-            }
-            Err(e) => last = e.to_string(),
-        }
+    if std::env::var_os("WGPU_BACKEND").is_some() {
+        return device_on(wgpu::InstanceDescriptor::new_without_display_handle_from_env());
     }
-    Err(RenderError::NoAdapter(last))
+    match headless_device_on(wgpu::Backends::PRIMARY) {
+        Err(RenderError::NoAdapter(_)) => headless_device_on(wgpu::Backends::GL),
+        other => other,
+    }
+}
+
+/// A device of its own on one of `backends` (`Backends::GL` to try the GL path on a machine
+/// that has Vulkan too).
+pub fn headless_device_on(
+    backends: wgpu::Backends,
+) -> Result<(wgpu::Device, wgpu::Queue), RenderError> {
+    let mut desc = wgpu::InstanceDescriptor::new_without_display_handle_from_env();
+    desc.backends = backends;
+    device_on(desc)
+}
+
+fn device_on(desc: wgpu::InstanceDescriptor) -> Result<(wgpu::Device, wgpu::Queue), RenderError> {
+    let instance = wgpu::Instance::new(desc);
+    let adapter = pollster::block_on(instance.request_adapter(&wgpu::RequestAdapterOptions {
+        power_preference: wgpu::PowerPreference::default(),
+        force_fallback_adapter: false,
+        compatible_surface: None,
+        apply_limit_buckets: false,
+    }))
+    .map_err(|e| RenderError::NoAdapter(e.to_string()))?;
+    let (device, queue) = pollster::block_on(adapter.request_device(&wgpu::DeviceDescriptor {
+        label: Some("repertoire offscreen"),
+        ..Default::default()
+    }))
+    .map_err(|e| RenderError::Device(e.to_string()))?;
+    // What no error scope catches is reported, not panicked on; the failing call's own scope
+    // has already turned it into an error.
+    device.on_uncaptured_error(std::sync::Arc::new(|e: wgpu::Error| {
+        eprintln!("graphics error: {e}");
+    }));
+    Ok((device, queue))
 }
 
 /// Writes a picture as a PNG file, through a temporary file and a rename so a failure leaves no

@@ -7,7 +7,7 @@ use eframe::egui_wgpu::wgpu;
 use super::geometry::{
     Camera, Scene, StripStyle, class_color, fit_orthographic, strip_scene, strip_view_direction,
 };
-use super::gpu::{Look, Picture, RenderError, Renderer, Target, read_back};
+use super::gpu::{Look, Picture, RenderError, Renderer, Target, linear_to_srgb, read_back};
 use crate::motion::Motion;
 use crate::report::Classification;
 
@@ -80,9 +80,9 @@ pub fn render_strip(
     width: u32,
     height: u32,
 ) -> Result<(Target, Camera), RenderError> {
-    let target = Target::new(device, width, height)?;
+    let target = renderer.target(device, width, height)?;
     let (scene, camera, look) = strip(motion, start, end, class, width, height);
-    renderer.render(device, queue, &target, &scene, &camera, &look);
+    renderer.render(device, queue, &target, &scene, &camera, &look)?;
     Ok((target, camera))
 }
 
@@ -140,14 +140,7 @@ pub fn class_sheet(
     layout: &SheetLayout,
 ) -> Result<Picture, RenderError> {
     let (width, height) = layout.size(c.classes.len());
-    let to8 = |v: f32| {
-        let s = if v <= 0.003_130_8 {
-            v * 12.92
-        } else {
-            1.055 * v.powf(1.0 / 2.4) - 0.055
-        };
-        (s * 255.0).round().clamp(0.0, 255.0) as u8
-    };
+    let to8 = |v: f32| (linear_to_srgb(v) * 255.0).round().clamp(0.0, 255.0) as u8;
     let paper = [to8(PAPER[0]), to8(PAPER[1]), to8(PAPER[2]), 255];
     let mut sheet = Picture {
         width,

@@ -197,7 +197,18 @@ impl ReApp {
     pub fn new(cc: &eframe::CreationContext<'_>, startup: Startup) -> Self {
         let mut app = Self::headless(startup);
         if let Some(rs) = cc.wgpu_render_state.as_ref() {
-            app.pictures = Some(Pictures::new(rs));
+            match Pictures::new(rs) {
+                Ok(p) => {
+                    if app.screenshot.is_some() {
+                        println!("graphics: {}", p.graphics());
+                    }
+                    app.pictures = Some(p);
+                }
+                Err(e) => {
+                    eprintln!("error: {e}");
+                    app.message = Some(Message::error(format!("{e}; figures are not drawn")));
+                }
+            }
         }
         app
     }
@@ -305,6 +316,13 @@ impl ReApp {
     /// GPU pictures, when the app has a wgpu device.
     pub fn pictures(&self) -> Option<&Pictures> {
         self.pictures.as_ref()
+    }
+
+    /// With `--screenshot`: where a failure to write the picture lands.
+    pub fn report_screenshot_failure_to(&mut self, sink: Arc<std::sync::Mutex<Option<String>>>) {
+        if let Some(s) = &mut self.screenshot {
+            s.report_failure_to(sink);
+        }
     }
 
     /// Queues an action for the next frame, as if a panel had asked for it.
@@ -684,6 +702,9 @@ impl ReApp {
         );
         for a in actions {
             self.apply(a, &ctx);
+        }
+        if let Some(e) = self.pictures.as_ref().and_then(Pictures::take_error) {
+            self.message = Some(Message::error(e));
         }
 
         if self.run.as_ref().is_some_and(Run::is_active) {

@@ -19,6 +19,8 @@ pub mod screenshot;
 pub mod settings;
 pub mod timeline;
 
+use std::sync::{Arc, Mutex};
+
 pub use app::{ReApp, Startup};
 
 /// Opens the window and runs until it is closed.
@@ -31,10 +33,22 @@ pub fn run(startup: Startup) -> anyhow::Result<()> {
         renderer: eframe::Renderer::Wgpu,
         ..Default::default()
     };
+    let failure: Arc<Mutex<Option<String>>> = Arc::default();
+    let sink = failure.clone();
     eframe::run_native(
         "Repertoire",
         options,
-        Box::new(move |cc| Ok(Box::new(ReApp::new(cc, startup)))),
+        Box::new(move |cc| {
+            let mut app = ReApp::new(cc, startup);
+            app.report_screenshot_failure_to(sink);
+            Ok(Box::new(app))
+        }),
     )
-    .map_err(|e| anyhow::anyhow!("the window could not run: {e}"))
+    .map_err(|e| anyhow::anyhow!("the window could not run: {e}"))?;
+    // `--screenshot` fails when the picture could not be written.
+    let failed = failure.lock().ok().and_then(|f| f.clone());
+    match failed {
+        Some(e) => Err(anyhow::anyhow!(e)),
+        None => Ok(()),
+    }
 }

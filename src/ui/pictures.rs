@@ -5,14 +5,14 @@
 
 use std::collections::HashMap;
 use std::path::Path;
-use std::sync::Arc;
+use std::sync::{Arc, Mutex};
 
 use eframe::egui;
 use eframe::egui_wgpu::{self, wgpu};
 
 use crate::motion::Motion;
 use crate::render::geometry::{Camera, Scene};
-use crate::render::gpu::{Look, Renderer, Target, save_png};
+use crate::render::gpu::{Look, RenderError, Renderer, Target, save_png};
 use crate::render::sheet::{SheetLayout, class_sheet, render_strip};
 use crate::report::Classification;
 
@@ -48,13 +48,30 @@ pub struct Pictures {
     frame_started: std::time::Instant,
     rendered: usize,
     missing: usize,
+    /// Strips the device refused, not tried again: they stay placeholders.
+    failed: HashMap<StripKey, String>,
+    /// The first GPU error not shown yet: a refused render, or one the device reported outside
+    /// any error scope (which would otherwise panic in wgpu's default handler).
+    error: Arc<Mutex<Option<String>>>,
+    graphics: String,
 }
 
 impl Pictures {
-    /// Builds the pipelines on eframe's device.
-    pub fn new(rs: &egui_wgpu::RenderState) -> Self {
-        Self {
-            renderer: Renderer::new(&rs.device),
+    /// Builds the pipelines on eframe's device, and routes the device's uncaptured errors to
+    /// [`Pictures::take_error`] and stderr instead of a panic.
+    pub fn new(rs: &egui_wgpu::RenderState) -> Result<Self, RenderError> {
+        let error: Arc<Mutex<Option<String>>> = Arc::default();
+        let sink = error.clone();
+        rs.device
+            .on_uncaptured_error(Arc::new(move |e: wgpu::Error| {
+                let message = format!("graphics error: {e}");
+                eprintln!("{message}");
+                if let Ok(mut slot) = sink.lock() {
+                    slot.get_or_insert(message);
+                }
+            }));
+        Ok(Self {
+            renderer: Renderer::new(&rs.device)?,
             device: rs.device.clone(),
             queue: rs.queue.clone(),
             egui_renderer: rs.renderer.clone(),
@@ -63,11 +80,48 @@ impl Pictures {
             frame_started: std::time::Instant::now(),
             rendered: 0,
             missing: 0,
+            failed: HashMap::new(),
+            error,
+            graphics: String::new(),
         }
+        .described(rs))
+    }
+
+    fn described(mut self, rs: &egui_wgpu::RenderState) -> Self {
+        let info = rs.adapter.get_info();
+        self.graphics = format!(
+            "{} on {} ({:?} colour path)",
+            info.backend,
+            info.name,
+            self.renderer.color_path()
+        );
+        self
+    }
+
+    /// The backend, adapter and colour path, as "gl on llvmpipe (...) (ShaderEncode colour path)".
+    pub fn graphics(&self) -> &str {
+        &self.graphics
+    }
+
+    /// The first GPU error since the last call, to show in the window.
+    pub fn take_error(&self) -> Option<String> {
+        self.error.lock().ok().and_then(|mut e| e.take())
+    }
+
+    fn report(&self, e: &RenderError) {
+        if let Ok(mut slot) = self.error.lock() {
+            slot.get_or_insert_with(|| e.to_string());
+        }
+    }
+
+    /// How many strips the device refused (they show as placeholders).
+    pub fn failed_strips(&self) -> usize {
+        self.failed.len()
     }
 
     /// Forgets every cached strip (a new capture).
     pub fn clear(&mut self) {
+        self.failed.clear();
         let mut r = self.egui_renderer.write();
         for (_, (_, id)) in self.strips.drain() {
             r.free_texture(&id);
@@ -91,17 +145,26 @@ impl Pictures {
         self.missing == 0
     }
 
-    /// The texture of a strip, rendering it if this frame's budget allows; `None` until then.
+    /// Whether a strip is rendered already.
+    pub fn has_strip(&self, key: &StripKey) -> bool {
+        self.strips.contains_key(key)
+    }
+
+    /// The texture of a strip, rendering it if this frame's budget allows; `None` until then,
+    /// and for good if the device refused it (the error goes to [`Pictures::take_error`]).
     pub fn strip(&mut self, motion: &Motion, key: StripKey) -> Option<egui::TextureId> {
         if let Some((_, id)) = self.strips.get(&key) {
             return Some(*id);
+        }
+        if self.failed.contains_key(&key) {
+            return None;
         }
         if self.rendered > 0 && self.frame_started.elapsed() > STRIP_BUDGET {
             self.missing += 1;
             return None;
         }
         self.rendered += 1;
-        let (target, _) = render_strip(
+        let rendered = render_strip(
             &self.renderer,
             &self.device,
             &self.queue,
@@ -110,8 +173,15 @@ impl Pictures {
             key.class,
             key.width,
             key.height,
-        )
-        .ok()?;
+        );
+        let (target, _) = match rendered {
+            Ok(r) => r,
+            Err(e) => {
+                self.report(&e);
+                self.failed.insert(key, e.to_string());
+                return None;
+            }
+        };
         let id = self.egui_renderer.write().register_native_texture(
             &self.device,
             &target.gamma_view,
@@ -135,7 +205,13 @@ impl Pictures {
             .as_ref()
             .is_none_or(|(t, _)| (t.width, t.height) != (width, height));
         if resize {
-            let target = Target::new(&self.device, width, height).ok()?;
+            let target = match self.renderer.target(&self.device, width, height) {
+                Ok(t) => t,
+                Err(e) => {
+                    self.report(&e);
+                    return None;
+                }
+            };
             let mut r = self.egui_renderer.write();
             let id = match self.viewport.take() {
                 Some((_, id)) => {
@@ -156,9 +232,16 @@ impl Pictures {
             self.viewport = Some((target, id));
         }
         let (target, id) = self.viewport.as_ref()?;
-        self.renderer
-            .render(&self.device, &self.queue, target, scene, camera, look);
-        Some(*id)
+        match self
+            .renderer
+            .render(&self.device, &self.queue, target, scene, camera, look)
+        {
+            Ok(()) => Some(*id),
+            Err(e) => {
+                self.report(&e);
+                None
+            }
+        }
     }
 
     /// Renders the class sheet of `c` and writes it as a PNG.

@@ -4,6 +4,7 @@
 
 use std::path::PathBuf;
 use std::sync::mpsc::{self, Receiver};
+use std::sync::{Arc, Mutex};
 use std::time::Duration;
 
 use eframe::egui;
@@ -67,6 +68,7 @@ pub struct Screenshot {
     requested: bool,
     frames_waited: usize,
     done: Option<Receiver<Result<(), String>>>,
+    failure: Arc<Mutex<Option<String>>>,
 }
 
 impl Screenshot {
@@ -78,7 +80,14 @@ impl Screenshot {
             requested: false,
             frames_waited: 0,
             done: None,
+            failure: Arc::default(),
         }
+    }
+
+    /// Where the screenshot's failure lands, if writing the PNG fails: read it once the window
+    /// has closed, to exit non-zero.
+    pub fn report_failure_to(&mut self, sink: Arc<Mutex<Option<String>>>) {
+        self.failure = sink;
     }
 
     /// One frame's step; returns true when the search should be paused now.
@@ -140,7 +149,14 @@ impl Screenshot {
     fn finish(&self, result: Result<(), String>, times: &FrameTimes) {
         match result {
             Ok(()) => println!("wrote {}", self.out.display()),
-            Err(e) => eprintln!("error: {}: {e}", self.out.display()),
+            Err(e) => {
+                if let Ok(mut f) = self.failure.lock() {
+                    *f = Some(format!(
+                        "writing the screenshot {}: {e}",
+                        self.out.display()
+                    ));
+                }
+            }
         }
         if let Some((median, p95, max)) = times.summary() {
             println!(
