@@ -400,3 +400,91 @@ fn classes_drag_onto_the_timeline_reorder_undo_export_and_save_as_a_project() {
     drop(missing);
     tmp.close().unwrap();
 }
+
+/// Without a native file dialog (no portal, no zenity) the app's own opens instead: a capture
+/// opened from its folder listing, the classification saved and the class sheet exported
+/// through its prefilled path, and Cancel writes nothing.
+#[test]
+fn without_a_native_dialog_the_apps_own_opens_saves_and_exports() {
+    let tmp = common::scratch("app-path-dialog");
+    let dir = tmp.path().to_path_buf();
+    let first = capture(&dir);
+    std::fs::create_dir(dir.join("other")).unwrap();
+    let second = common::synthetic_capture(dir.join("other").join("second.bvh"), 7);
+    let s = startup(&dir, first);
+    let mut harness = Harness::builder()
+        .with_size(egui::vec2(1280.0, 800.0))
+        .wgpu()
+        .build_eframe(move |cc| {
+            let mut app = ReApp::new(cc, s);
+            app.use_app_dialogs();
+            app.settings_mut().k = Some(3);
+            app.settings_mut().generations = 20;
+            app.settings_mut().population = 20;
+            app.settings_mut().elites = 2;
+            app
+        });
+    step_until(&mut harness, "the capture", |a| a.capture().is_some());
+
+    // Open: the dialog starts in the capture's folder; go into `other/`, pick the file.
+    harness.state_mut().queue(Action::OpenDialog);
+    harness.run_steps(2);
+    let shown = harness.state().path_dialog().unwrap().path().to_string();
+    assert_eq!(PathBuf::from(&shown), dir.join(""), "{shown}");
+    harness.get_by_label("other/").click();
+    harness.run_steps(2);
+    harness.get_by_label("second.bvh").click();
+    harness.run_steps(2);
+    harness.get_by_label("Open").click();
+    harness.run_steps(2);
+    assert!(
+        harness.state().path_dialog().is_none(),
+        "{:?}",
+        harness.state().path_dialog().map(|d| d.path())
+    );
+    step_until(&mut harness, "the second capture", |a| {
+        a.capture().is_some_and(|c| c.path == second)
+    });
+
+    harness.get_by_label("Run").click();
+    step_until(&mut harness, "the run's end", |a| {
+        a.run().is_some_and(|r| *r.status() == RunStatus::Finished)
+    });
+
+    // Save: prefilled beside the capture.
+    harness.state_mut().queue(Action::SaveResultDialog);
+    harness.run_steps(2);
+    let json = dir.join("other").join("second-classes.json");
+    assert_eq!(
+        PathBuf::from(harness.state().path_dialog().unwrap().path()),
+        json
+    );
+    harness.get_by_label("Save").click();
+    step_until(&mut harness, "the saved result", |_| json.exists());
+    let saved = repertoire::report::Classification::load(&json).unwrap();
+    assert_eq!(saved.k, 3);
+
+    // Export: the class sheet, a row per class.
+    harness.state_mut().queue(Action::ExportSheetDialog);
+    harness.run_steps(2);
+    harness.get_by_label("Export").click();
+    let png = dir.join("other").join("second-classes.png");
+    step_until(&mut harness, "the sheet", |_| png.exists());
+    let decoder = png::Decoder::new(std::io::BufReader::new(std::fs::File::open(&png).unwrap()));
+    let info = decoder.read_info().unwrap().info().clone();
+    assert_eq!(
+        (info.width, info.height),
+        repertoire::render::sheet::SheetLayout::default().size(3)
+    );
+
+    // Cancel closes it and writes nothing.
+    harness.state_mut().queue(Action::ExportBvhDialog);
+    harness.run_steps(2);
+    assert!(harness.state().path_dialog().is_some());
+    harness.get_by_label("Cancel").click();
+    harness.run_steps(2);
+    assert!(harness.state().path_dialog().is_none());
+    assert!(!dir.join("other").join("second-authored.bvh").exists());
+    drop(harness);
+    tmp.close().unwrap();
+}

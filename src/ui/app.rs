@@ -10,7 +10,7 @@ use std::time::{Duration, Instant};
 use eframe::egui;
 
 use super::commands::{self, Loading};
-use super::dialogs::{Answer, Dialog, DialogPurpose};
+use super::dialogs::{Answer, Dialog, DialogPurpose, PathAnswer, PathDialog};
 use super::panels::{self, View};
 use super::pictures::Pictures;
 use super::screenshot::{self, Screenshot};
@@ -170,6 +170,10 @@ pub struct ReApp {
     loading: Option<Loading>,
     /// The file dialog open on its own thread.
     dialog: Option<Dialog>,
+    /// The app's own file dialog, where no native one can be shown.
+    path_dialog: Option<PathDialog>,
+    /// Whether native dialogs are tried (false once one could not be shown).
+    native_dialogs: bool,
     run: Option<Run>,
     /// The run's worker, while it runs.
     worker: Option<Worker>,
@@ -240,6 +244,8 @@ impl ReApp {
             capture: None,
             loading: None,
             dialog: None,
+            path_dialog: None,
+            native_dialogs: true,
             run: None,
             worker: None,
             persisted,
@@ -403,8 +409,49 @@ impl ReApp {
                 self.pending.extend(action);
             }
             Answer::Unavailable(message) => {
+                // No native dialog on this desktop: the app's own from now on.
+                let purpose = dialog.purpose();
                 self.dialog = None;
-                self.message = Some(message);
+                self.native_dialogs = false;
+                eprintln!("{}; using the app's own file dialog", message.text);
+                self.open_path_dialog(purpose);
+            }
+        }
+    }
+
+    /// Uses the app's own file dialog from now on, as when no native one can be shown.
+    pub fn use_app_dialogs(&mut self) {
+        self.native_dialogs = false;
+    }
+
+    /// The app's own file dialog, while it is open.
+    pub fn path_dialog(&self) -> Option<&PathDialog> {
+        self.path_dialog.as_ref()
+    }
+
+    fn open_path_dialog(&mut self, purpose: DialogPurpose) {
+        let folder = self
+            .capture
+            .as_ref()
+            .and_then(|c| c.path.parent().map(Path::to_path_buf))
+            .filter(|p| !p.as_os_str().is_empty())
+            .or_else(|| std::env::current_dir().ok())
+            .unwrap_or_default();
+        self.path_dialog = Some(PathDialog::new(purpose, &folder, &self.stem()));
+    }
+
+    /// The app's own file dialog's step for this frame.
+    fn show_path_dialog(&mut self, ctx: &egui::Context) {
+        let Some(d) = &mut self.path_dialog else {
+            return;
+        };
+        match d.show(ctx) {
+            None => {}
+            Some(PathAnswer::Cancelled) => self.path_dialog = None,
+            Some(PathAnswer::Chosen(action)) => {
+                self.path_dialog = None;
+                self.pending.push(action);
+                ctx.request_repaint();
             }
         }
     }
@@ -527,15 +574,23 @@ impl ReApp {
 
     /// Opens a file dialog, unless one is open already.
     fn ask(&mut self, purpose: DialogPurpose) {
-        if self.dialog.is_some() {
+        if self.dialog.is_some() || self.path_dialog.is_some() {
             return;
         }
-        let stem = self
-            .capture
+        if self.native_dialogs {
+            self.dialog = Dialog::open(purpose, self.stem());
+        }
+        if self.dialog.is_none() {
+            self.open_path_dialog(purpose);
+        }
+    }
+
+    /// The name files written for the capture are named after.
+    fn stem(&self) -> String {
+        self.capture
             .as_ref()
             .and_then(Capture::stem)
-            .unwrap_or_else(|| "capture".into());
-        self.dialog = Dialog::open(purpose, stem);
+            .unwrap_or_else(|| "capture".into())
     }
 
     /// Applies an action.
@@ -706,6 +761,7 @@ impl ReApp {
         if let Some(e) = self.pictures.as_ref().and_then(Pictures::take_error) {
             self.message = Some(Message::error(e));
         }
+        self.show_path_dialog(&ctx);
 
         if self.run.as_ref().is_some_and(Run::is_active) {
             self.frame_times.push(begun.elapsed().as_secs_f64() * 1e3);

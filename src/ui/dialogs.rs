@@ -1,11 +1,18 @@
 //! File dialogs: rfd's blocking dialog on a `file-dialog` thread, polled each frame, so the UI
-//! never waits on it. A dialog that answers at once found no desktop to show it on, and says so.
+//! never waits on it. A dialog that answers at once found no desktop to show it on (no portal,
+//! no zenity); the app then uses its own, [`PathDialog`]: a path field prefilled beside the
+//! capture and a listing of the folder.
 
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 use std::sync::mpsc::{self, Receiver};
 use std::time::{Duration, Instant};
 
+use eframe::egui;
+
 use super::commands::{Action, Message};
+
+/// Entries listed of a folder, at most.
+const LISTED: usize = 400;
 
 /// What a file dialog was opened for.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -48,34 +55,67 @@ impl DialogPurpose {
         }
     }
 
+    /// The dialog's title.
+    pub fn title(self) -> &'static str {
+        match self {
+            Self::Open => "Open a capture",
+            Self::Sheet => "Export the class sheet",
+            Self::Result => "Save the classification",
+            Self::Bvh => "Export the authored BVH",
+            Self::SaveProject => "Save the project",
+            Self::OpenProject => "Open a project",
+        }
+    }
+
+    /// The word on the button that takes the file.
+    pub fn verb(self) -> &'static str {
+        match self {
+            Self::Open | Self::OpenProject => "Open",
+            Self::Sheet | Self::Bvh => "Export",
+            Self::Result | Self::SaveProject => "Save",
+        }
+    }
+
+    /// Whether the file is written (else read).
+    pub fn writes(self) -> bool {
+        !matches!(self, Self::Open | Self::OpenProject)
+    }
+
+    /// The filter: its name and the extensions it lets through (lower case).
+    fn filter(self) -> (&'static str, &'static [&'static str]) {
+        match self {
+            Self::Open => ("BVH capture", &["bvh"]),
+            Self::Sheet => ("PNG image", &["png"]),
+            Self::Result => ("JSON", &["json"]),
+            Self::Bvh => ("BVH", &["bvh"]),
+            Self::SaveProject | Self::OpenProject => ("Repertoire project", &["json"]),
+        }
+    }
+
+    /// The file name suggested for a capture named `stem`, when one is written.
+    fn suggested(self, stem: &str) -> Option<String> {
+        match self {
+            Self::Open | Self::OpenProject => None,
+            Self::Sheet => Some(format!("{stem}-classes.png")),
+            Self::Result => Some(format!("{stem}-classes.json")),
+            Self::Bvh => Some(format!("{stem}-authored.bvh")),
+            Self::SaveProject => Some(format!("{stem}.repertoire.json")),
+        }
+    }
+
     /// Shows the dialog (blocking); `stem` names the files it suggests.
     fn show(self, stem: &str) -> Option<PathBuf> {
-        let d = rfd::FileDialog::new();
-        match self {
-            Self::Open => d
-                .add_filter("BVH capture", &["bvh", "BVH"])
-                .set_title("Open a capture")
-                .pick_file(),
-            Self::Sheet => d
-                .add_filter("PNG image", &["png"])
-                .set_file_name(format!("{stem}-classes.png"))
-                .save_file(),
-            Self::Result => d
-                .add_filter("JSON", &["json"])
-                .set_file_name(format!("{stem}-classes.json"))
-                .save_file(),
-            Self::Bvh => d
-                .add_filter("BVH", &["bvh"])
-                .set_file_name(format!("{stem}-authored.bvh"))
-                .save_file(),
-            Self::SaveProject => d
-                .add_filter("Repertoire project", &["json"])
-                .set_file_name(format!("{stem}.repertoire.json"))
-                .save_file(),
-            Self::OpenProject => d
-                .add_filter("Repertoire project", &["json"])
-                .set_title("Open a project")
-                .pick_file(),
+        let (name, extensions) = self.filter();
+        let mut d = rfd::FileDialog::new()
+            .add_filter(name, extensions)
+            .set_title(self.title());
+        if let Some(file) = self.suggested(stem) {
+            d = d.set_file_name(file);
+        }
+        if self.writes() {
+            d.save_file()
+        } else {
+            d.pick_file()
         }
     }
 }
@@ -115,6 +155,11 @@ impl Dialog {
         })
     }
 
+    /// What it is for.
+    pub fn purpose(&self) -> DialogPurpose {
+        self.purpose
+    }
+
     /// What the dialog has answered so far. Never blocks.
     pub fn poll(&self) -> Answer {
         let Ok(choice) = self.rx.try_recv() else {
@@ -130,5 +175,284 @@ impl Dialog {
             )));
         }
         Answer::Chosen(choice.map(|path| self.purpose.action(path)))
+    }
+}
+
+/// What the app's own dialog came back with.
+#[derive(Debug)]
+pub enum PathAnswer {
+    /// A file was chosen: the action that uses it.
+    Chosen(Action),
+    /// Closed without a file.
+    Cancelled,
+}
+
+/// One entry of a folder's listing.
+#[derive(Clone, Debug)]
+struct Entry {
+    name: String,
+    dir: bool,
+}
+
+/// The app's own file dialog, for desktops where rfd can show none: a path field, prefilled
+/// beside the capture, and a listing of the path's folder (folders and the files that fit).
+pub struct PathDialog {
+    purpose: DialogPurpose,
+    path: String,
+    listing: Option<(PathBuf, Vec<Entry>)>,
+    problem: Option<String>,
+}
+
+impl PathDialog {
+    /// A dialog for `purpose`, in `folder` (the capture's), suggesting a file named after
+    /// `stem` when it writes one.
+    pub fn new(purpose: DialogPurpose, folder: &Path, stem: &str) -> Self {
+        let path = match purpose.suggested(stem) {
+            Some(file) => folder.join(file).display().to_string(),
+            None => format!("{}{}", folder.display(), std::path::MAIN_SEPARATOR),
+        };
+        Self {
+            purpose,
+            path,
+            listing: None,
+            problem: None,
+        }
+    }
+
+    /// What it is for.
+    pub fn purpose(&self) -> DialogPurpose {
+        self.purpose
+    }
+
+    /// The path in the field.
+    pub fn path(&self) -> &str {
+        &self.path
+    }
+
+    /// Draws the dialog over the window; `Some` once it is closed.
+    pub fn show(&mut self, ctx: &egui::Context) -> Option<PathAnswer> {
+        let mut answer = None;
+        let modal = egui::Modal::new(egui::Id::unique("repertoire path dialog")).show(ctx, |ui| {
+            ui.set_width(620.0);
+            ui.heading(self.purpose.title());
+            ui.label(
+                "No file dialog is available on this desktop (it needs xdg-desktop-portal or \
+                 zenity): type a path, or pick one below.",
+            );
+            ui.horizontal(|ui| {
+                let label = ui.label("Path");
+                let edit = ui
+                    .add(egui::TextEdit::singleline(&mut self.path).desired_width(560.0))
+                    .labelled_by(label.id);
+                if edit.lost_focus() && ui.input(|i| i.key_pressed(egui::Key::Enter)) {
+                    answer = self.confirm();
+                }
+            });
+            if let Some(p) = &self.problem {
+                ui.colored_label(egui::Color32::from_rgb(230, 90, 80), p);
+            }
+            if let Some(a) = self.listing_ui(ui) {
+                answer = Some(a);
+            }
+            ui.horizontal(|ui| {
+                if ui.button(self.purpose.verb()).clicked() {
+                    answer = self.confirm();
+                }
+                if ui.button("Cancel").clicked() {
+                    answer = Some(PathAnswer::Cancelled);
+                }
+            });
+        });
+        if answer.is_none() && modal.should_close() {
+            answer = Some(PathAnswer::Cancelled);
+        }
+        answer
+    }
+
+    /// The chosen file, if it can be used; else the problem is shown and the dialog stays.
+    fn confirm(&mut self) -> Option<PathAnswer> {
+        let path = PathBuf::from(self.path.trim());
+        match self.check(&path) {
+            Ok(()) => Some(PathAnswer::Chosen(self.purpose.action(path))),
+            Err(problem) => {
+                self.problem = Some(problem);
+                None
+            }
+        }
+    }
+
+    fn check(&self, path: &Path) -> Result<(), String> {
+        if path.as_os_str().is_empty() || path.is_dir() {
+            return Err(format!("{} is a folder: add a file name", path.display()));
+        }
+        if !self.purpose.writes() {
+            return if path.is_file() {
+                Ok(())
+            } else {
+                Err(format!("there is no file {}", path.display()))
+            };
+        }
+        match path.parent() {
+            Some(p) if p.as_os_str().is_empty() || p.is_dir() => Ok(()),
+            Some(p) => Err(format!("there is no folder {}", p.display())),
+            None => Err(format!("{} is not a file path", path.display())),
+        }
+    }
+
+    /// The folder the path is in (the path itself when it names a folder).
+    fn folder(&self) -> PathBuf {
+        let path = PathBuf::from(self.path.trim());
+        if self.path.ends_with(std::path::MAIN_SEPARATOR) || path.is_dir() {
+            path
+        } else {
+            path.parent().map(Path::to_path_buf).unwrap_or_default()
+        }
+    }
+
+    /// The folder's listing: click a folder to go in, a file to take its name, double-click a
+    /// file to take it.
+    fn listing_ui(&mut self, ui: &mut egui::Ui) -> Option<PathAnswer> {
+        let folder = self.folder();
+        if self.listing.as_ref().is_none_or(|(f, _)| *f != folder) {
+            let entries = list(&folder, self.purpose.filter().1);
+            self.listing = Some((folder.clone(), entries));
+        }
+        let entries = self
+            .listing
+            .as_ref()
+            .map(|(_, e)| e.clone())
+            .unwrap_or_default();
+        let mut answer = None;
+        ui.label(format!("In {}:", folder.display()));
+        // A fixed height, so the dialog keeps its place as folders change.
+        egui::ScrollArea::vertical()
+            .max_height(220.0)
+            .min_scrolled_height(220.0)
+            .auto_shrink([false, false])
+            .show(ui, |ui| {
+                if let Some(parent) = folder.parent()
+                    && ui.selectable_label(false, "../").clicked()
+                {
+                    self.go_to(parent);
+                }
+                for e in &entries {
+                    let text = if e.dir {
+                        format!("{}/", e.name)
+                    } else {
+                        e.name.clone()
+                    };
+                    let chosen = !e.dir && Path::new(self.path.trim()).ends_with(&e.name);
+                    let response = ui.selectable_label(chosen, text);
+                    if e.dir && response.clicked() {
+                        self.go_to(&folder.join(&e.name));
+                    } else if !e.dir && response.double_clicked() {
+                        self.path = folder.join(&e.name).display().to_string();
+                        answer = self.confirm();
+                    } else if !e.dir && response.clicked() {
+                        self.path = folder.join(&e.name).display().to_string();
+                    }
+                }
+            });
+        answer
+    }
+
+    /// Moves the path into `folder`, keeping the file name of a file to write.
+    fn go_to(&mut self, folder: &Path) {
+        let path = PathBuf::from(self.path.trim());
+        let keep = self.purpose.writes() && !self.path.ends_with(std::path::MAIN_SEPARATOR);
+        self.path = match path.file_name().filter(|_| keep) {
+            Some(name) => folder.join(name).display().to_string(),
+            None => format!("{}{}", folder.display(), std::path::MAIN_SEPARATOR),
+        };
+        self.problem = None;
+    }
+}
+
+/// A folder's sub-folders and the files with one of `extensions`, folders first, by name;
+/// hidden entries left out; empty when the folder cannot be read.
+fn list(folder: &Path, extensions: &[&str]) -> Vec<Entry> {
+    let Ok(read) = std::fs::read_dir(folder) else {
+        return Vec::new();
+    };
+    let mut entries: Vec<Entry> = read
+        .filter_map(Result::ok)
+        .filter_map(|e| {
+            let name = e.file_name().to_string_lossy().into_owned();
+            let dir = e.file_type().ok()?.is_dir() || e.path().is_dir();
+            let fits = Path::new(&name)
+                .extension()
+                .is_some_and(|x| extensions.contains(&x.to_string_lossy().to_lowercase().as_str()));
+            (!name.starts_with('.') && (dir || fits)).then_some(Entry { name, dir })
+        })
+        .take(LISTED)
+        .collect();
+    entries.sort_by(|a, b| b.dir.cmp(&a.dir).then_with(|| a.name.cmp(&b.name)));
+    entries
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_listing_holds_folders_and_the_files_that_fit_folders_first() {
+        let dir = tempfile::tempdir().unwrap();
+        for f in ["b.bvh", "a.BVH", "c.json", ".hidden.bvh"] {
+            std::fs::write(dir.path().join(f), "").unwrap();
+        }
+        std::fs::create_dir(dir.path().join("z")).unwrap();
+        let names: Vec<_> = list(dir.path(), &["bvh"])
+            .into_iter()
+            .map(|e| e.name)
+            .collect();
+        assert_eq!(names, ["z", "a.BVH", "b.bvh"]);
+    }
+
+    #[test]
+    fn a_save_is_prefilled_beside_the_capture_and_checks_its_folder() {
+        let dir = tempfile::tempdir().unwrap();
+        let mut d = PathDialog::new(DialogPurpose::Result, dir.path(), "walk");
+        assert_eq!(
+            PathBuf::from(d.path()),
+            dir.path().join("walk-classes.json")
+        );
+        assert!(matches!(
+            d.confirm(),
+            Some(PathAnswer::Chosen(Action::SaveResult(p))) if p == dir.path().join("walk-classes.json")
+        ));
+        d.path = dir
+            .path()
+            .join("missing")
+            .join("x.json")
+            .display()
+            .to_string();
+        assert!(d.confirm().is_none());
+        assert!(
+            d.problem
+                .as_deref()
+                .is_some_and(|p| p.contains("no folder"))
+        );
+        // Going into a sub-folder keeps the file name.
+        std::fs::create_dir(dir.path().join("sub")).unwrap();
+        d.go_to(&dir.path().join("sub"));
+        assert_eq!(
+            PathBuf::from(d.path()),
+            dir.path().join("sub").join("x.json")
+        );
+    }
+
+    #[test]
+    fn an_open_needs_an_existing_file() {
+        let dir = tempfile::tempdir().unwrap();
+        let mut d = PathDialog::new(DialogPurpose::Open, dir.path(), "walk");
+        assert!(d.confirm().is_none(), "a folder is not a capture");
+        d.path = dir.path().join("none.bvh").display().to_string();
+        assert!(d.confirm().is_none());
+        std::fs::write(dir.path().join("take.bvh"), "").unwrap();
+        d.path = dir.path().join("take.bvh").display().to_string();
+        assert!(matches!(
+            d.confirm(),
+            Some(PathAnswer::Chosen(Action::Open(_)))
+        ));
     }
 }
