@@ -215,19 +215,42 @@ fn with_wgpu_the_gallery_shows_rendered_strips() {
         a.pictures().is_some_and(|p| p.idle())
     });
     harness.run_steps(2);
-    let image = harness.render().unwrap();
-    // The class colours of the strips and the band are on screen.
+    // No strip was refused by the device, and no GPU error reached the banner.
+    assert_eq!(harness.state().pictures().unwrap().failed_strips(), 0);
+    assert!(harness.state().message().is_none_or(|m| !m.error));
+    // Inside each class's medoid strip (not the band, not a placeholder): paper and a figure
+    // in the class colour.
+    let paper = [239, 237, 231];
+    let near = |p: [u8; 4], c: [u8; 3]| (0..3).all(|i| (p[i] as i32 - c[i] as i32).abs() <= 6);
     for class in 0..4 {
-        let [r, g, b] = repertoire::render::geometry::class_color_srgb(class);
-        let found = image
-            .pixels()
-            .filter(|p| {
-                (p[0] as i32 - r as i32).abs() <= 6
-                    && (p[1] as i32 - g as i32).abs() <= 6
-                    && (p[2] as i32 - b as i32).abs() <= 6
-            })
-            .count();
-        assert!(found > 200, "class {class}: {found} pixels of its colour");
+        let label = format!("class {class} medoid ");
+        harness.get_by_label_contains(&label).scroll_to_me();
+        harness.run_steps(2);
+        step_until(&mut harness, "the strips in view", |a| {
+            a.pictures().is_some_and(|p| p.idle())
+        });
+        harness.run_steps(2);
+        let image = harness.render().unwrap();
+        let scale = image.width() as f32 / 1280.0;
+        let colour = repertoire::render::geometry::class_color_srgb(class);
+        let strip = harness.get_by_label_contains(&label).rect();
+        let (mut on_paper, mut in_colour, mut total) = (0, 0, 0);
+        for y in (strip.top() * scale) as u32..(strip.bottom() * scale) as u32 {
+            for x in (strip.left() * scale) as u32..(strip.right() * scale) as u32 {
+                let p = image.get_pixel(x, y).0;
+                total += 1;
+                on_paper += usize::from(near(p, paper));
+                in_colour += usize::from(near(p, colour));
+            }
+        }
+        assert!(
+            on_paper * 2 > total,
+            "class {class}: {on_paper} of {total} strip pixels are paper"
+        );
+        assert!(
+            in_colour > 50,
+            "class {class}: {in_colour} pixels of its colour in its strip"
+        );
     }
     drop(harness);
     tmp.close().unwrap();
@@ -375,5 +398,93 @@ fn classes_drag_onto_the_timeline_reorder_undo_export_and_save_as_a_project() {
     );
     assert!(missing.state().capture().is_none());
     drop(missing);
+    tmp.close().unwrap();
+}
+
+/// Without a native file dialog (no portal, no zenity) the app's own opens instead: a capture
+/// opened from its folder listing, the classification saved and the class sheet exported
+/// through its prefilled path, and Cancel writes nothing.
+#[test]
+fn without_a_native_dialog_the_apps_own_opens_saves_and_exports() {
+    let tmp = common::scratch("app-path-dialog");
+    let dir = tmp.path().to_path_buf();
+    let first = capture(&dir);
+    std::fs::create_dir(dir.join("other")).unwrap();
+    let second = common::synthetic_capture(dir.join("other").join("second.bvh"), 7);
+    let s = startup(&dir, first);
+    let mut harness = Harness::builder()
+        .with_size(egui::vec2(1280.0, 800.0))
+        .wgpu()
+        .build_eframe(move |cc| {
+            let mut app = ReApp::new(cc, s);
+            app.use_app_dialogs();
+            app.settings_mut().k = Some(3);
+            app.settings_mut().generations = 20;
+            app.settings_mut().population = 20;
+            app.settings_mut().elites = 2;
+            app
+        });
+    step_until(&mut harness, "the capture", |a| a.capture().is_some());
+
+    // Open: the dialog starts in the capture's folder; go into `other/`, pick the file.
+    harness.state_mut().queue(Action::OpenDialog);
+    harness.run_steps(2);
+    let shown = harness.state().path_dialog().unwrap().path().to_string();
+    assert_eq!(PathBuf::from(&shown), dir.join(""), "{shown}");
+    harness.get_by_label("other/").click();
+    harness.run_steps(2);
+    harness.get_by_label("second.bvh").click();
+    harness.run_steps(2);
+    harness.get_by_label("Open").click();
+    harness.run_steps(2);
+    assert!(
+        harness.state().path_dialog().is_none(),
+        "{:?}",
+        harness.state().path_dialog().map(|d| d.path())
+    );
+    step_until(&mut harness, "the second capture", |a| {
+        a.capture().is_some_and(|c| c.path == second)
+    });
+
+    harness.get_by_label("Run").click();
+    step_until(&mut harness, "the run's end", |a| {
+        a.run().is_some_and(|r| *r.status() == RunStatus::Finished)
+    });
+
+    // Save: prefilled beside the capture.
+    harness.state_mut().queue(Action::SaveResultDialog);
+    harness.run_steps(2);
+    let json = dir.join("other").join("second-classes.json");
+    assert_eq!(
+        PathBuf::from(harness.state().path_dialog().unwrap().path()),
+        json
+    );
+    harness.get_by_label("Save").click();
+    step_until(&mut harness, "the saved result", |_| json.exists());
+    let saved = repertoire::report::Classification::load(&json).unwrap();
+    assert_eq!(saved.k, 3);
+
+    // Export: the class sheet, a row per class.
+    harness.state_mut().queue(Action::ExportSheetDialog);
+    harness.run_steps(2);
+    harness.get_by_label("Export").click();
+    let png = dir.join("other").join("second-classes.png");
+    step_until(&mut harness, "the sheet", |_| png.exists());
+    let decoder = png::Decoder::new(std::io::BufReader::new(std::fs::File::open(&png).unwrap()));
+    let info = decoder.read_info().unwrap().info().clone();
+    assert_eq!(
+        (info.width, info.height),
+        repertoire::render::sheet::SheetLayout::default().size(3)
+    );
+
+    // Cancel closes it and writes nothing.
+    harness.state_mut().queue(Action::ExportBvhDialog);
+    harness.run_steps(2);
+    assert!(harness.state().path_dialog().is_some());
+    harness.get_by_label("Cancel").click();
+    harness.run_steps(2);
+    assert!(harness.state().path_dialog().is_none());
+    assert!(!dir.join("other").join("second-authored.bvh").exists());
+    drop(harness);
     tmp.close().unwrap();
 }
