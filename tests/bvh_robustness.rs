@@ -499,4 +499,31 @@ fn a_capture_without_frames_is_an_error_naming_its_line() {
     let e = expect_err(text.as_bytes());
     assert_eq!(e.line(), Some(n + 1), "{e}");
     assert!(e.to_string().contains("no complete frame"), "{e}");
+    assert!(e.to_string().contains("has a skeleton"), "{e}");
+    assert!(e.to_string().contains("but no motion"), "{e}");
+}
+
+#[test]
+fn a_one_frame_capture_is_too_short_to_classify() {
+    use repertoire::run::{self, Capture, Control, RunSettings};
+    let text = cut(common::CMU_86_01, 1);
+    let motion = bvh::parse(text.as_bytes(), "one.bvh").unwrap().motion;
+    assert_eq!(motion.len_frames(), 1);
+    let captures = [Capture {
+        path: "one.bvh".into(),
+        motion: std::sync::Arc::new(motion),
+    }];
+    for settings in [
+        RunSettings::default(),
+        RunSettings {
+            k: Some(3),
+            ..RunSettings::default()
+        },
+    ] {
+        let e = run::classify(&captures, &settings, &mut |_| Control::Continue).unwrap_err();
+        let shown = e.to_string();
+        assert!(shown.contains("too short to classify"), "{shown}");
+        assert!(shown.contains("1 analysis frame(s)"), "{shown}");
+        assert!(!shown.contains("closer cuts"), "{shown}");
+    }
 }

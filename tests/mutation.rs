@@ -372,7 +372,7 @@ fn run_case(bytes: &[u8]) -> Result<Outcome, String> {
     let loaded = match bvh::parse(bytes, "m.bvh") {
         Err(e) => {
             let shown = e.to_string();
-            if shown.chars().any(|c| repertoire::files::is_unprintable(c)) {
+            if shown.chars().any(repertoire::files::is_unprintable) {
                 return Err(format!("the error prints a control character: {shown:?}"));
             }
             return Ok(Outcome::Refused);

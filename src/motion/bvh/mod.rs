@@ -17,7 +17,11 @@
 //!    only checked to be spelled as one.
 //! 2. It hands `bvh_anim` a copy in which the `Frames:` count is the number of complete rows
 //!    actually present (so its up-front reservation is bounded by the file's real size) and a
-//!    truncated final row is blanked out. Line numbers are unchanged.
+//!    truncated final row is blanked out. An `End Site` beside child joints (Xsens MVN writes one
+//!    for a held prop) is blanked out too, and its `OFFSET` read by us as `bvh_anim` would (an
+//!    `f32`, widened the same way); a leaf joint without an `End Site` gets `End Site { OFFSET 0 0
+//!    0 }` inserted before its `}`: `bvh_anim` misplaces the joints after either shape. Line
+//!    numbers in messages are the file's own (the inserted lines are mapped back).
 //! 3. The call runs inside [`std::panic::catch_unwind`] as a last defence.
 //! 4. The skeleton is built from our own hierarchy walk (names, parents, channels), with the
 //!    offsets and every motion value as `bvh_anim` read them. A cheap structural invariant (the same
@@ -33,6 +37,10 @@
 //!
 //! # Policy: warnings and errors
 //! - A `Frames:` count that disagrees with the rows present loads the rows present, with a warning.
+//! - An `End Site` beside child joints is an extra leaf offset of its joint: it is kept as the
+//!   joint's `end_site` and the children are kept too; the writer writes it back after them. A
+//!   leaf joint without an `End Site` loads with a zero tip (`end_site` of zero), which the writer
+//!   writes as an `End Site`. An `End Site` directly under the `ROOT` stays an error.
 //! - A final row with too few values (a file cut short) is dropped with a warning; a short row
 //!   anywhere else is an error.
 //! - Non-numeric, NaN or infinite values, rows with too many values, a frame time outside
@@ -92,11 +100,14 @@ pub struct Loaded {
     pub warnings: Vec<String>,
 }
 
-/// The name used for `path` in messages: its file name, or the whole path when it has none.
+/// The name used for `path` in messages: its file name, or the whole path when it has none, with
+/// control characters escaped ([`crate::files::printable`]).
 fn file_label(path: &Path) -> String {
-    path.file_name()
+    let name = path
+        .file_name()
         .map(|n| n.to_string_lossy().into_owned())
-        .unwrap_or_else(|| path.display().to_string())
+        .unwrap_or_else(|| path.display().to_string());
+    crate::files::printable(&name).into_owned()
 }
 
 /// Tokens as `bvh_anim` splits hierarchy and `Frames:` lines: on ASCII whitespace and `:`.

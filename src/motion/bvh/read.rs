@@ -88,7 +88,7 @@ pub fn parse_reporting(
     }
     progress(0.2);
     let sanitised = sanitise(text, &scan);
-    let bvh = run_bvh_anim(&sanitised, source)?;
+    let bvh = run_bvh_anim(&sanitised, &scan, source)?;
     progress(0.8);
     let motion = convert(&bvh, &scan, text, source)?;
     progress(1.0);
@@ -133,7 +133,38 @@ struct ScanJoint {
     channels: Option<Vec<Channel>>,
     /// The line of the `OFFSET` in the joint's `End Site`, when it has one.
     end_site_line: Option<usize>,
+    /// The lines of the `End Site` keyword and of the `}` closing its block.
+    end_site_block: Option<(usize, Option<usize>)>,
+    /// The line of the `}` closing the joint's block.
+    close_line: Option<usize>,
     has_children: bool,
+}
+
+/// How a joint's `End Site` reaches the runtime skeleton.
+#[derive(Clone, Copy, Debug, PartialEq)]
+enum EndSiteForm {
+    /// No End Site: the joint has children.
+    None,
+    /// The joint's only child, as bvh_anim expects it: bvh_anim reads the offset.
+    Standard(usize),
+    /// Beside child joints (Xsens MVN writes this for a held prop): hidden from bvh_anim, which
+    /// would misplace the joints after it, and read by us from this `OFFSET` line.
+    BesideChildren(usize),
+    /// A leaf joint without one: bvh_anim is handed `End Site { OFFSET 0 0 0 }`, which it needs
+    /// to place the joint, and the tip is zero.
+    Missing,
+}
+
+impl ScanJoint {
+    /// How this joint's End Site, if any, is read.
+    fn end_site_form(&self) -> EndSiteForm {
+        match (self.end_site_line, self.has_children) {
+            (Some(line), false) => EndSiteForm::Standard(line),
+            (Some(line), true) => EndSiteForm::BesideChildren(line),
+            (None, true) => EndSiteForm::None,
+            (None, false) => EndSiteForm::Missing,
+        }
+    }
 }
 
 /// A replacement for one line of the text handed to `bvh_anim`.
@@ -466,15 +497,6 @@ impl Walker<'_> {
             });
         }
         if let Some(p) = parent {
-            if self.joints[p].end_site_line.is_some() {
-                return Err(self.syntax(
-                    n,
-                    format!(
-                        "JOINT {name} follows the End Site of {}: an End Site must be a joint's only child",
-                        self.joints[p].name
-                    ),
-                ));
-            }
             self.joints[p].has_children = true;
         }
         self.joints.push(ScanJoint {
@@ -484,6 +506,8 @@ impl Walker<'_> {
             offset_line: None,
             channels: None,
             end_site_line: None,
+            end_site_block: None,
+            close_line: None,
             has_children: false,
         });
         self.pending = Some(Pending {
@@ -527,15 +551,16 @@ impl Walker<'_> {
                 "End Site directly under ROOT is not supported (bvh_anim misreads it)".into(),
             ));
         }
-        if joint.has_children || joint.end_site_line.is_some() {
+        if let Some((first, _)) = joint.end_site_block {
             return Err(self.syntax(
                 n,
                 format!(
-                    "{} has another child: an End Site must be a joint's only child",
+                    "a second End Site for {} (the first is on line {first})",
                     joint.name
                 ),
             ));
         }
+        self.joints[owner].end_site_block = Some((n, None));
         self.pending = Some(Pending {
             block: Block::EndSite(owner),
             line: n,
@@ -570,6 +595,7 @@ impl Walker<'_> {
         match self.stack.pop() {
             None => return Err(self.syntax(n, "`}` without a matching `{`".into())),
             Some(Block::Joint(j)) => {
+                self.joints[j].close_line = Some(n);
                 let joint = &self.joints[j];
                 if joint.offset_line.is_none() {
                     return Err(self.syntax(
@@ -577,9 +603,10 @@ impl Walker<'_> {
                         format!("{} (line {}) has no OFFSET", joint.name, joint.line),
                     ));
                 }
-                if !joint.has_children && joint.end_site_line.is_none() {
-                    // bvh_anim misplaces such a joint's parent, so it is refused here
-                    // with a clear message rather than by the structural invariant.
+                if joint.parent.is_none() && !joint.has_children && joint.end_site_line.is_none() {
+                    // A skeleton of one joint: bvh_anim never stores such a root, so it is
+                    // refused here with a clear message rather than by the structural invariant.
+                    // (A leaf JOINT without an End Site is accepted: see `EndSiteForm::Missing`.)
                     return Err(self.syntax(
                         n,
                         format!(
@@ -590,6 +617,9 @@ impl Walker<'_> {
                 }
             }
             Some(Block::EndSite(j)) => {
+                if let Some((_, close)) = self.joints[j].end_site_block.as_mut() {
+                    *close = Some(n);
+                }
                 if self.joints[j].end_site_line.is_none() {
                     return Err(self.syntax(
                         n,
@@ -682,6 +712,7 @@ fn finish_scan(
             seen.insert(joint.name.as_str(), first);
         }
     }
+    end_site_edits(&joints, &mut edits);
     if let Some((line, got)) = short_row {
         warnings.push(format!(
             "{file}:{line}: the last row has only {got} of {channel_count} values (the file was \
@@ -718,6 +749,58 @@ fn finish_scan(
         rows,
         edits,
         warnings,
+    }
+}
+
+/// The edits that give bvh_anim the End Sites it reads correctly: one beside child joints is
+/// blanked out (its offset is ours to read), and a leaf joint without one gets a zero one inserted
+/// before its `}` (the only edit that adds lines: see [`Scan::original_line`]).
+fn end_site_edits(joints: &[ScanJoint], edits: &mut Vec<LineEdit>) {
+    for joint in joints {
+        match (
+            joint.end_site_form(),
+            joint.end_site_block,
+            joint.close_line,
+        ) {
+            (EndSiteForm::BesideChildren(_), Some((first, Some(last))), _) => {
+                edits.extend((first..=last).map(|line| LineEdit {
+                    index: line - 1,
+                    text: String::new(),
+                }));
+            }
+            (EndSiteForm::Missing, _, Some(close)) => edits.push(LineEdit {
+                index: close - 1,
+                text: format!("{INSERTED_END_SITE}}}"),
+            }),
+            _ => {}
+        }
+    }
+}
+
+/// The End Site handed to bvh_anim for a leaf joint without one, before the joint's `}`.
+const INSERTED_END_SITE: &str = "End Site\n{\nOFFSET 0 0 0\n}\n";
+
+impl Scan {
+    /// The line of the original text that line `line` (1-based) of the text handed to bvh_anim
+    /// comes from: only inserted End Sites add lines, and the lines of one count as the `}` they
+    /// were put before.
+    fn original_line(&self, line: usize) -> usize {
+        let mut added = 0;
+        for e in &self.edits {
+            let extra = e.text.matches('\n').count();
+            if extra == 0 {
+                continue;
+            }
+            let start = e.index + 1 + added;
+            if line < start {
+                break;
+            }
+            if line <= start + extra {
+                return e.index + 1;
+            }
+            added += extra;
+        }
+        line - added
     }
 }
 
@@ -1013,7 +1096,7 @@ fn row_line(text: &str, scan: &Scan, frame: usize) -> usize {
 
 /// Runs bvh_anim on the validated text (original line numbers), turning its errors and panics into
 /// [`BvhError`]s.
-fn run_bvh_anim(text: &str, file: &str) -> Result<bvh_anim::Bvh, BvhError> {
+fn run_bvh_anim(text: &str, scan: &Scan, file: &str) -> Result<bvh_anim::Bvh, BvhError> {
     use bvh_anim::errors::{LoadErrorKind, LoadJointsError, LoadMotionError};
     /// A bvh_anim error in our terms: a number it could not read, or its own message.
     enum Refusal {
@@ -1060,16 +1143,16 @@ fn run_bvh_anim(text: &str, file: &str) -> Result<bvh_anim::Bvh, BvhError> {
         // grammar accepts; the message is the same as for any other bad number.
         Ok(Err(Refusal::Offset { line, axis })) => {
             let token = words(line_text(text, line)).nth(axis + 1).unwrap_or("");
-            Err(bad_offset(file, line, token))
+            Err(bad_offset(file, scan.original_line(line), token))
         }
         Ok(Err(Refusal::Value { line, index })) => {
             let token = words(line_text(text, line)).nth(index).unwrap_or("");
-            Err(bad_value(file, line, index, token))
+            Err(bad_value(file, scan.original_line(line), index, token))
         }
         Ok(Err(Refusal::Other { line, message })) => Err(BvhError::Library {
             file: file.to_owned(),
-            line,
-            message,
+            line: line.map(|l| scan.original_line(l)),
+            message: shorten_message(&message),
         }),
         Err(payload) => {
             let message = payload
@@ -1083,6 +1166,11 @@ fn run_bvh_anim(text: &str, file: &str) -> Result<bvh_anim::Bvh, BvhError> {
             })
         }
     }
+}
+
+/// bvh_anim's message for ours: cut, with its control characters escaped (it may quote the file).
+fn shorten_message(message: &str) -> String {
+    crate::files::excerpt(message, 200)
 }
 
 /// Widens an `f32` through its shortest decimal form, recovering the file's decimal whenever it
@@ -1138,6 +1226,20 @@ fn offset(
             message: "bvh_anim read an OFFSET the hierarchy walk did not see".into(),
         }),
     }
+}
+
+/// Reads the `OFFSET` on line `line` ourselves, for an End Site bvh_anim is not shown: each value
+/// as an `f32`, as bvh_anim would store it, then widened the same way ([`widen`]).
+fn own_offset(line: usize, text: &str, file: &str) -> Result<DVec3, BvhError> {
+    let mut buf = String::new();
+    let mut v = [0f64; 3];
+    for (slot, tok) in v.iter_mut().zip(words(line_text(text, line)).skip(1)) {
+        match tok.parse::<f32>() {
+            Ok(x) if x.is_finite() => *slot = widen(x, &mut buf),
+            _ => return Err(bad_offset(file, line, tok)),
+        }
+    }
+    Ok(DVec3::from_array(v))
 }
 
 /// A `Mismatch` error: bvh_anim and the validator disagree on the structure.
@@ -1204,11 +1306,13 @@ fn convert_joints(
     let mut next_index = 0usize;
     for (i, (ours, data)) in scan.joints.iter().zip(theirs).enumerate() {
         indices.push(check_joint(i, ours, data, &mut next_index, file)?);
-        let end_site = match (data.end_site(), ours.end_site_line) {
-            (None, None) => None,
-            (Some(e), Some(line)) => {
+        let end_site = match (data.end_site(), ours.end_site_form()) {
+            (None, EndSiteForm::None) => None,
+            (Some(e), EndSiteForm::Standard(line)) => {
                 Some(offset([e.x, e.y, e.z], Some(line), text, file, &mut buf)?)
             }
+            (None, EndSiteForm::BesideChildren(line)) => Some(own_offset(line, text, file)?),
+            (Some(e), EndSiteForm::Missing) if [e.x, e.y, e.z] == [0.0; 3] => Some(DVec3::ZERO),
             _ => {
                 return Err(mismatch(
                     file,
@@ -1620,18 +1724,12 @@ mod tests {
             (with_line(16, "\t}"), 16),
             (with_line(16, "HIERARCHY"), 16),
             (SMALL.replace("MOTION", "}\nMOTION"), 16),
-            (with_line(14, "\tJOINT Other"), 14),
+            // An End Site beside a child is fine; the JOINT without its `{` is not.
+            (with_line(14, "\tJOINT Other"), 15),
             (with_line(1, "HIERARCH"), 1),
             (
                 SMALL.replace("ROOT Hips", "ROOT Hips\n{\nOFFSET 0 0 0\n}\nROOT Two"),
                 5,
-            ),
-            (
-                with_line(
-                    10,
-                    "\t\tJOINT Leaf\n\t\t{\n\t\tOFFSET 0 1 0\n\t\t}\n\t\tJOINT Leaf2",
-                ),
-                13,
             ),
             (
                 SMALL.replace("\tOFFSET 0 0 0\n", "\tOFFSET 0 0 0\n\tOFFSET 0 0 0\n"),
@@ -1834,5 +1932,105 @@ mod tests {
                 .contains("has a skeleton (2 joints) but no motion"),
             "{e}"
         );
+    }
+
+    /// A wrist with a prop beside its End Site, as Xsens MVN writes it, End Site first or last.
+    fn prop_file(end_site_first: bool) -> String {
+        let end_site = "\t\tEnd Site\n\t\t{\n\t\t\tOFFSET 0 4 0.5\n\t\t}\n";
+        let prop = "\t\tJOINT Prop\n\t\t{\n\t\t\tOFFSET 1 2 3\n\t\t\tCHANNELS 3 \
+                    Zrotation Xrotation Yrotation\n\t\t\tEnd Site\n\t\t\t{\n\t\t\t\tOFFSET 0 \
+                    1 0\n\t\t\t}\n\t\t}\n";
+        let (a, b) = if end_site_first {
+            (end_site, prop)
+        } else {
+            (prop, end_site)
+        };
+        format!(
+            "HIERARCHY\nROOT Hips\n{{\n\tOFFSET 0 0 0\n\tCHANNELS 6 Xposition Yposition \
+             Zposition Zrotation Yrotation Xrotation\n\tJOINT Wrist\n\t{{\n\t\tOFFSET 0 10 \
+             0\n\t\tCHANNELS 3 Zrotation Xrotation Yrotation\n{a}{b}\t}}\n\tJOINT Head\n\t{{\n\
+             \t\tOFFSET 0 -3 0\n\t\tCHANNELS 3 Zrotation Xrotation Yrotation\n\t\tEnd Site\n\
+             \t\t{{\n\t\t\tOFFSET 0 2 0\n\t\t}}\n\t}}\n}}\nMOTION\nFrames: 2\nFrame Time: \
+             0.01\n1 2 3 0 0 0 10 20 30 40 50 60 1 2 3\n4 5 6 0 0 0 0 0 90 0 0 0 7 8 9\n"
+        )
+    }
+
+    #[test]
+    fn an_end_site_beside_a_child_joint_is_kept_with_the_child() {
+        for first in [true, false] {
+            let m = ok(&prop_file(first)).motion;
+            let s = m.skeleton();
+            let names: Vec<&str> = s.joints().iter().map(|j| j.name.as_str()).collect();
+            assert_eq!(names, ["Hips", "Wrist", "Prop", "Head"], "{first}");
+            let parents: Vec<_> = s.joints().iter().map(|j| j.parent).collect();
+            assert_eq!(parents, [None, Some(0), Some(1), Some(0)]);
+            assert_eq!(s.joints()[1].end_site, Some(DVec3::new(0.0, 4.0, 0.5)));
+            assert_eq!(s.joints()[2].offset, DVec3::new(1.0, 2.0, 3.0));
+            assert_eq!(s.joints()[2].end_site, Some(DVec3::new(0.0, 1.0, 0.0)));
+            assert_eq!(s.joints()[3].offset, DVec3::new(0.0, -3.0, 0.0));
+            // The values after the prop belong to the head, not to a misplaced joint.
+            assert!(close(
+                m.poses()[1].rotations[3],
+                deg(&[Axis::Z, Axis::X, Axis::Y], &[7.0, 8.0, 9.0])
+            ));
+            // A round trip keeps the End Site and the child.
+            let mut out = Vec::new();
+            super::super::write(&m, &mut out).unwrap();
+            let back = parse(&out, "back.bvh").unwrap().motion;
+            assert_eq!(back.skeleton().joints(), s.joints());
+        }
+        // A bad number in the hidden End Site is still named by its line.
+        let bad = prop_file(true).replace("OFFSET 0 4 0.5", "OFFSET 0 4e39 0.5");
+        let e = err(&bad);
+        assert_eq!(e.line(), Some(12), "{e}");
+        let twice = prop_file(true).replace(
+            "\t\tJOINT Prop",
+            "\t\tEnd Site\n\t\t{\n\t\t\tOFFSET 0 0 0\n\t\t}\n\t\tJOINT Prop",
+        );
+        assert!(err(&twice).to_string().contains("a second End Site"));
+    }
+
+    #[test]
+    fn a_leaf_joint_without_an_end_site_gets_a_zero_tip() {
+        // The chest's End Site removed: lines 10 to 13.
+        let text: String = SMALL
+            .lines()
+            .enumerate()
+            .filter(|(i, _)| !(9..13).contains(i))
+            .map(|(_, l)| format!("{l}\n"))
+            .collect();
+        let m = ok(&text).motion;
+        let chest = &m.skeleton().joints()[1];
+        assert_eq!(chest.end_site, Some(DVec3::ZERO));
+        assert_eq!(chest.offset, DVec3::new(0.0, 10.0, 0.0));
+        assert!(close(
+            m.poses()[0].rotations[1],
+            deg(&[Axis::Z, Axis::X, Axis::Y], &[40.0, 50.0, 60.0])
+        ));
+        let mut out = Vec::new();
+        super::super::write(&m, &mut out).unwrap();
+        let back = parse(&out, "back.bvh").unwrap().motion;
+        assert_eq!(back.skeleton().joints(), m.skeleton().joints());
+        // Lines after the inserted End Site are still named as in the file: the second row is
+        // line 16 of this text.
+        let bad = text.replace("4 5 6 0 0 0 0 0 90", "4 5 6 0 0 0 0 3.5e38 90");
+        let e = err(&bad);
+        assert_eq!(e.line(), Some(16), "{e}");
+        // Two leaves in a row, and a leaf before a sibling with children.
+        let two = SMALL.replace(
+            "\t\tEnd Site\n\t\t{\n\t\t\tOFFSET 0 5 0\n\t\t}\n",
+            "\t\tJOINT A\n\t\t{\n\t\t\tOFFSET 0 1 0\n\t\t}\n\t\tJOINT B\n\t\t{\n\t\t\tOFFSET 0 2 0\n\t\t}\n",
+        );
+        let m = ok(&two).motion;
+        let parents: Vec<_> = m.skeleton().joints().iter().map(|j| j.parent).collect();
+        assert_eq!(parents, [None, Some(0), Some(1), Some(1)]);
+        assert_eq!(m.skeleton().joints()[3].offset, DVec3::new(0.0, 2.0, 0.0));
+    }
+
+    #[test]
+    fn a_one_frame_file_loads() {
+        let one: String = SMALL.lines().take(19).map(|l| format!("{l}\n")).collect();
+        let loaded = ok(&one);
+        assert_eq!(loaded.motion.len_frames(), 1);
     }
 }
