@@ -209,6 +209,21 @@ pub fn write_atomic(path: &Path, bytes: &[u8]) -> std::io::Result<()> {
         .parent()
         .filter(|p| !p.as_os_str().is_empty())
         .unwrap_or(Path::new("."));
+    // A device or pipe at the target would be replaced by the rename (as root, `/dev/null`
+    // itself): only a regular file, or nothing, may be there.
+    if let Ok(meta) = std::fs::metadata(path)
+        && !meta.is_file()
+    {
+        let what = if meta.is_dir() {
+            "is a directory"
+        } else {
+            "is not a regular file"
+        };
+        return Err(std::io::Error::new(
+            std::io::ErrorKind::InvalidInput,
+            format!("{what}, so it is not replaced"),
+        ));
+    }
     let Some(name) = path.file_name() else {
         return Err(std::io::Error::new(
             std::io::ErrorKind::InvalidInput,
@@ -329,7 +344,13 @@ mod tests {
         // A directory where the file should go makes the rename fail.
         let blocked = dir.join("blocked");
         std::fs::create_dir_all(blocked.join("inner")).unwrap();
-        assert!(write_atomic(&blocked, b"x").is_err());
+        let e = write_atomic(&blocked, b"x").unwrap_err();
+        assert!(e.to_string().contains("is a directory"), "{e}");
+        #[cfg(unix)]
+        {
+            let e = write_atomic(Path::new("/dev/null"), b"x").unwrap_err();
+            assert!(e.to_string().contains("not a regular file"), "{e}");
+        }
         assert!(blocked.join("inner").is_dir());
         let leftovers: Vec<_> = std::fs::read_dir(dir)
             .unwrap()

@@ -262,6 +262,7 @@ fn kind(e: &BvhError) -> &'static str {
         BvhError::Io { .. } => "Io",
         BvhError::NotAFile { .. } => "NotAFile",
         BvhError::TooLarge { .. } => "TooLarge",
+        BvhError::TooManyFrames { .. } => "TooManyFrames",
         BvhError::NotUtf8 { .. } => "NotUtf8",
         BvhError::Syntax { .. } => "Syntax",
         BvhError::ChannelCount { .. } => "ChannelCount",

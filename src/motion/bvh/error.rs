@@ -36,6 +36,23 @@ pub enum BvhError {
         /// The limit.
         limit: u64,
     },
+    /// The poses would take more memory than [`MAX_POSE_BYTES`](super::MAX_POSE_BYTES).
+    #[error(
+        "{file}: {frames} frames of {joints} joints would take {gib:.1} GiB, more than the \
+         loader's limit of {limit_gib} GiB"
+    )]
+    TooManyFrames {
+        /// The file name.
+        file: String,
+        /// The complete rows.
+        frames: usize,
+        /// The joints.
+        joints: usize,
+        /// The memory they would take.
+        gib: f64,
+        /// The limit.
+        limit_gib: u64,
+    },
     /// A byte sequence is not valid UTF-8.
     #[error("{file}:{line}: not UTF-8 text (byte 0x{byte:02X} at column {column})")]
     NotUtf8 {
@@ -191,6 +208,7 @@ impl BvhError {
             BvhError::Io { file, .. }
             | BvhError::NotAFile { file, .. }
             | BvhError::TooLarge { file, .. }
+            | BvhError::TooManyFrames { file, .. }
             | BvhError::NotUtf8 { file, .. }
             | BvhError::Syntax { file, .. }
             | BvhError::ChannelCount { file, .. }
@@ -223,6 +241,7 @@ impl BvhError {
             BvhError::Io { .. }
             | BvhError::NotAFile { .. }
             | BvhError::TooLarge { .. }
+            | BvhError::TooManyFrames { .. }
             | BvhError::LibraryPanic { .. }
             | BvhError::Motion { .. } => None,
         }

@@ -86,6 +86,11 @@ pub const MIN_FRAME_TIME_SECS: f64 = 1e-5;
 /// The longest `Frame Time:` the loader accepts, in seconds: one frame a minute. A pose file
 /// with one frame often says 1 s; a capture with frames more than a minute apart is no capture.
 pub const MAX_FRAME_TIME_SECS: f64 = 60.0;
+/// The most memory the poses of a loaded motion may take, in bytes (4 GiB): a 512 MiB file of
+/// short rows of a tiny skeleton would otherwise unpack to many times its size. A real capture of
+/// 31 joints takes about 1.8 kB a frame, so this is some 2.3 million frames, over five hours at
+/// 120 fps.
+pub const MAX_POSE_BYTES: u64 = 4 * 1024 * 1024 * 1024;
 /// The deepest nesting of `{` blocks the loader accepts.
 pub const MAX_DEPTH: usize = 256;
 /// The most joints (`ROOT` and `JOINT`, not `End Site`) the loader accepts.

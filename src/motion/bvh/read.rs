@@ -12,7 +12,7 @@ use std::sync::Arc;
 use glam::DVec3;
 
 use super::{
-    BvhError, Loaded, MAX_DEPTH, MAX_FILE_BYTES, MAX_FRAME_TIME_SECS, MAX_JOINTS,
+    BvhError, Loaded, MAX_DEPTH, MAX_FILE_BYTES, MAX_FRAME_TIME_SECS, MAX_JOINTS, MAX_POSE_BYTES,
     MIN_FRAME_TIME_SECS, bvh_tokens, file_label,
 };
 use crate::motion::rotation;
@@ -86,6 +86,7 @@ pub fn parse_reporting(
             ),
         });
     }
+    check_pose_memory(scan.rows, scan.joints.len(), MAX_POSE_BYTES, source)?;
     progress(0.2);
     let sanitised = sanitise(text, &scan);
     let bvh = run_bvh_anim(&sanitised, &scan, source)?;
@@ -96,6 +97,22 @@ pub fn parse_reporting(
         motion,
         warnings: scan.warnings,
     })
+}
+
+/// Refuses a motion whose `rows` poses of `joints` joints would take more than `limit` bytes.
+fn check_pose_memory(rows: usize, joints: usize, limit: u64, file: &str) -> Result<(), BvhError> {
+    // A pose is two vectors (48 bytes of headers, 16 of allocator slack) and 56 bytes a joint.
+    let pose_bytes = (rows as u64).saturating_mul((joints as u64).saturating_mul(56) + 64);
+    if pose_bytes > limit {
+        return Err(BvhError::TooManyFrames {
+            file: file.to_owned(),
+            frames: rows,
+            joints,
+            gib: pose_bytes as f64 / f64::from(1u32 << 30),
+            limit_gib: limit >> 30,
+        });
+    }
+    Ok(())
 }
 
 /// Checks UTF-8, naming the line and column of the first bad byte.
@@ -2032,5 +2049,19 @@ mod tests {
         let one: String = SMALL.lines().take(19).map(|l| format!("{l}\n")).collect();
         let loaded = ok(&one);
         assert_eq!(loaded.motion.len_frames(), 1);
+    }
+
+    #[test]
+    fn poses_that_would_not_fit_in_memory_are_refused() {
+        // 24 million rows of a two-joint skeleton (a 150 MB file) would take 4 GiB.
+        let e = check_pose_memory(24_500_000, 2, MAX_POSE_BYTES, "t.bvh").unwrap_err();
+        assert!(matches!(e, BvhError::TooManyFrames { .. }), "{e}");
+        assert!(
+            e.to_string()
+                .starts_with("t.bvh: 24500000 frames of 2 joints"),
+            "{e}"
+        );
+        // An hour of a 31-joint capture at 120 fps fits.
+        assert!(check_pose_memory(432_000, 31, MAX_POSE_BYTES, "t.bvh").is_ok());
     }
 }
