@@ -163,10 +163,19 @@ fn main() -> std::process::ExitCode {
     match outcome {
         Ok(()) => std::process::ExitCode::SUCCESS,
         Err(e) => {
-            eprintln!("error: {e:#}");
+            eprintln!("error: {}", shown(&format!("{e:#}")));
             std::process::ExitCode::FAILURE
         }
     }
+}
+
+/// `text` with every control character but the line breaks escaped: the last line of defence
+/// before an error or warning reaches the terminal (the messages escape what they quote already).
+fn shown(text: &str) -> String {
+    text.split('\n')
+        .map(repertoire::files::printable)
+        .collect::<Vec<_>>()
+        .join("\n")
 }
 
 /// Exits with clap's usage error (status 2) when the first argument looks like a mistyped
@@ -248,7 +257,7 @@ fn classify(args: &ClassifyArgs) -> Result<()> {
     let loaded = bvh::load(&args.capture)?;
     let parse_time = started.elapsed();
     for w in &loaded.warnings {
-        eprintln!("warning: {w}");
+        eprintln!("warning: {}", shown(w));
     }
     let settings = &args.settings;
     let bar = progress_bar(args.quiet || settings.baseline != run::Baseline::None, 0);
@@ -256,7 +265,10 @@ fn classify(args: &ClassifyArgs) -> Result<()> {
         match report {
             Report::Prepared(ready) => {
                 if let Some(w) = ready.warning {
-                    eprintln!("warning: {}: {w}", args.capture.display());
+                    eprintln!(
+                        "warning: {}",
+                        shown(&format!("{}: {w}", args.capture.display()))
+                    );
                 }
             }
             // Each run owns G generations of the bar, whether or not it stops early.

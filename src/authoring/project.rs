@@ -190,7 +190,7 @@ impl Project {
         if !project.capture.is_file() {
             return Err(ProjectError::MissingCapture {
                 path: shown,
-                capture: project.capture.display().to_string(),
+                capture: crate::files::excerpt(&project.capture.display().to_string(), 200),
             });
         }
         Ok(project)
