@@ -505,6 +505,37 @@ fn a_capture_without_frames_is_an_error_naming_its_line() {
 }
 
 #[test]
+fn shapes_other_tools_write_load_and_classify_or_fail_cleanly() {
+    use repertoire::run::{self, Capture, Control, RunSettings};
+    let rows: String = (0..90)
+        .map(|f| format!("0 {} 0 {} {} 0\n", f % 7, f * 2, f % 11))
+        .collect();
+    let lone = format!(
+        "HIERARCHY\nROOT Prop\n{{\n\tOFFSET 0 0 0\n\tCHANNELS 6 Xposition Yposition Zposition \
+         Zrotation Xrotation Yrotation\n\tEnd Site\n\t{{\n\t\tOFFSET 0 0 10\n\t}}\n}}\nMOTION\n\
+         Frames: 90\nFrame Time: 0.0333333\n{rows}"
+    );
+    let motion = bvh::parse(lone.as_bytes(), "prop.bvh").unwrap().motion;
+    assert_eq!(motion.skeleton().len(), 1);
+    let captures = [Capture {
+        path: "prop.bvh".into(),
+        motion: std::sync::Arc::new(motion),
+    }];
+    let settings = RunSettings {
+        k: Some(2),
+        population: 6,
+        elites: 1,
+        generations: 3,
+        ..RunSettings::default()
+    };
+    // A prop alone has no legs to measure: a clean error or a result, never a panic.
+    let outcome = catch_unwind(AssertUnwindSafe(|| {
+        run::classify(&captures, &settings, &mut |_| Control::Continue).map(|_| ())
+    }));
+    assert!(outcome.is_ok(), "classify panicked on a one-joint skeleton");
+}
+
+#[test]
 fn a_one_frame_capture_is_too_short_to_classify() {
     use repertoire::run::{self, Capture, Control, RunSettings};
     let text = cut(common::CMU_86_01, 1);

@@ -19,8 +19,10 @@
 //!    actually present (so its up-front reservation is bounded by the file's real size) and a
 //!    truncated final row is blanked out. An `End Site` beside child joints (Xsens MVN writes one
 //!    for a held prop) is blanked out too, and its `OFFSET` read by us as `bvh_anim` would (an
-//!    `f32`, widened the same way); a leaf joint without an `End Site` gets `End Site { OFFSET 0 0
-//!    0 }` inserted before its `}`: `bvh_anim` misplaces the joints after either shape. Line
+//!    `f32`, widened the same way); so is one under the `ROOT`, which `bvh_anim` would write over
+//!    the root's offset. A leaf joint without an `End Site`, and the root of a one-joint
+//!    skeleton, get `End Site { OFFSET 0 0 0 }` inserted before their `}`: `bvh_anim` misplaces
+//!    the joints after the first and drops the second (whose offset is then read by us). Line
 //!    numbers in messages are the file's own (the inserted lines are mapped back).
 //! 3. The call runs inside [`std::panic::catch_unwind`] as a last defence.
 //! 4. The skeleton is built from our own hierarchy walk (names, parents, channels), with the
@@ -40,7 +42,8 @@
 //! - An `End Site` beside child joints is an extra leaf offset of its joint: it is kept as the
 //!   joint's `end_site` and the children are kept too; the writer writes it back after them. A
 //!   leaf joint without an `End Site` loads with a zero tip (`end_site` of zero), which the writer
-//!   writes as an `End Site`. An `End Site` directly under the `ROOT` stays an error.
+//!   writes as an `End Site`. An `End Site` under the `ROOT` is the root's tip the same way, and a
+//!   skeleton of one joint (a prop, a camera) loads too.
 //! - A final row with too few values (a file cut short) is dropped with a warning; a short row
 //!   anywhere else is an error.
 //! - Non-numeric, NaN or infinite values, rows with too many values, a frame time outside

@@ -164,9 +164,10 @@ enum EndSiteForm {
     None,
     /// The joint's only child, as bvh_anim expects it: bvh_anim reads the offset.
     Standard(usize),
-    /// Beside child joints (Xsens MVN writes this for a held prop): hidden from bvh_anim, which
-    /// would misplace the joints after it, and read by us from this `OFFSET` line.
-    BesideChildren(usize),
+    /// Beside child joints (Xsens MVN writes this for a held prop), or under the root: hidden
+    /// from bvh_anim, which would misplace the joints after the first or write the second over the
+    /// root's offset, and read by us from this `OFFSET` line.
+    Hidden(usize),
     /// A leaf joint without one: bvh_anim is handed `End Site { OFFSET 0 0 0 }`, which it needs
     /// to place the joint, and the tip is zero.
     Missing,
@@ -175,12 +176,19 @@ enum EndSiteForm {
 impl ScanJoint {
     /// How this joint's End Site, if any, is read.
     fn end_site_form(&self) -> EndSiteForm {
-        match (self.end_site_line, self.has_children) {
-            (Some(line), false) => EndSiteForm::Standard(line),
-            (Some(line), true) => EndSiteForm::BesideChildren(line),
-            (None, true) => EndSiteForm::None,
-            (None, false) => EndSiteForm::Missing,
+        match (self.end_site_line, self.has_children, self.parent) {
+            (Some(line), false, Some(_)) => EndSiteForm::Standard(line),
+            (Some(line), _, _) => EndSiteForm::Hidden(line),
+            (None, true, _) => EndSiteForm::None,
+            (None, false, _) => EndSiteForm::Missing,
         }
+    }
+
+    /// Whether this is the root of a one-joint skeleton (a prop or a camera). bvh_anim stores a
+    /// root only when a JOINT or an End Site follows it, so it is handed a zero End Site, which it
+    /// writes over the root's offset: that offset is then ours to read.
+    fn is_lone_root(&self) -> bool {
+        self.parent.is_none() && !self.has_children
     }
 }
 
@@ -562,12 +570,6 @@ impl Walker<'_> {
             _ => return Err(self.syntax(n, "End Site outside a JOINT block".into())),
         };
         let joint = &self.joints[owner];
-        if joint.parent.is_none() {
-            return Err(self.syntax(
-                n,
-                "End Site directly under ROOT is not supported (bvh_anim misreads it)".into(),
-            ));
-        }
         if let Some((first, _)) = joint.end_site_block {
             return Err(self.syntax(
                 n,
@@ -618,18 +620,6 @@ impl Walker<'_> {
                     return Err(self.syntax(
                         n,
                         format!("{} (line {}) has no OFFSET", joint.name, joint.line),
-                    ));
-                }
-                if joint.parent.is_none() && !joint.has_children && joint.end_site_line.is_none() {
-                    // A skeleton of one joint: bvh_anim never stores such a root, so it is
-                    // refused here with a clear message rather than by the structural invariant.
-                    // (A leaf JOINT without an End Site is accepted: see `EndSiteForm::Missing`.)
-                    return Err(self.syntax(
-                        n,
-                        format!(
-                            "{} (line {}) has neither a JOINT nor an End Site inside it",
-                            joint.name, joint.line
-                        ),
                     ));
                 }
             }
@@ -774,22 +764,20 @@ fn finish_scan(
 /// before its `}` (the only edit that adds lines: see [`Scan::original_line`]).
 fn end_site_edits(joints: &[ScanJoint], edits: &mut Vec<LineEdit>) {
     for joint in joints {
-        match (
-            joint.end_site_form(),
-            joint.end_site_block,
-            joint.close_line,
-        ) {
-            (EndSiteForm::BesideChildren(_), Some((first, Some(last))), _) => {
-                edits.extend((first..=last).map(|line| LineEdit {
-                    index: line - 1,
-                    text: String::new(),
-                }));
-            }
-            (EndSiteForm::Missing, _, Some(close)) => edits.push(LineEdit {
+        if let (EndSiteForm::Hidden(_), Some((first, Some(last)))) =
+            (joint.end_site_form(), joint.end_site_block)
+        {
+            edits.extend((first..=last).map(|line| LineEdit {
+                index: line - 1,
+                text: String::new(),
+            }));
+        }
+        let insert = joint.end_site_form() == EndSiteForm::Missing || joint.is_lone_root();
+        if let (true, Some(close)) = (insert, joint.close_line) {
+            edits.push(LineEdit {
                 index: close - 1,
                 text: format!("{INSERTED_END_SITE}}}"),
-            }),
-            _ => {}
+            });
         }
     }
 }
@@ -1328,8 +1316,10 @@ fn convert_joints(
             (Some(e), EndSiteForm::Standard(line)) => {
                 Some(offset([e.x, e.y, e.z], Some(line), text, file, &mut buf)?)
             }
-            (None, EndSiteForm::BesideChildren(line)) => Some(own_offset(line, text, file)?),
+            (None, EndSiteForm::Hidden(line)) => Some(own_offset(line, text, file)?),
             (Some(e), EndSiteForm::Missing) if [e.x, e.y, e.z] == [0.0; 3] => Some(DVec3::ZERO),
+            // bvh_anim keeps no End Site for a root: the one it was handed went into the offset.
+            (None, EndSiteForm::Missing) if ours.is_lone_root() => Some(DVec3::ZERO),
             _ => {
                 return Err(mismatch(
                     file,
@@ -1341,9 +1331,12 @@ fn convert_joints(
         joints.push(Joint {
             name: ours.name.clone(),
             parent: ours.parent,
-            offset: {
-                let o = data.offset();
-                offset([o.x, o.y, o.z], ours.offset_line, text, file, &mut buf)?
+            offset: match ours.offset_line {
+                Some(line) if ours.is_lone_root() => own_offset(line, text, file)?,
+                _ => {
+                    let o = data.offset();
+                    offset([o.x, o.y, o.z], ours.offset_line, text, file, &mut buf)?
+                }
             },
             channels: ours.channels.clone().unwrap_or_default(),
             end_site,
@@ -1746,20 +1739,13 @@ mod tests {
             (with_line(1, "HIERARCH"), 1),
             (
                 SMALL.replace("ROOT Hips", "ROOT Hips\n{\nOFFSET 0 0 0\n}\nROOT Two"),
-                5,
+                6,
             ),
             (
                 SMALL.replace("\tOFFSET 0 0 0\n", "\tOFFSET 0 0 0\n\tOFFSET 0 0 0\n"),
                 5,
             ),
             (SMALL.replace("\t\tOFFSET 0 10 0\n", ""), 13),
-            (
-                SMALL.replace(
-                    "\tJOINT Chest",
-                    "\tEnd Site\n\t{\n\tOFFSET 0 0 0\n\t}\n\tJOINT Chest",
-                ),
-                6,
-            ),
         ];
         for (text, line) in cases {
             let e = err(&text);
@@ -1875,11 +1861,38 @@ mod tests {
     }
 
     #[test]
-    fn end_site_under_root_and_no_channels_are_errors() {
-        let e = err(
-            "HIERARCHY\nROOT r\n{\nOFFSET 0 0 0\nCHANNELS 3 Xrotation Yrotation Zrotation\nEnd Site\n{\nOFFSET 0 1 0\n}\n}\nMOTION\nFrames: 1\nFrame Time: 0.1\n1 2 3\n",
+    fn an_end_site_under_the_root_is_its_tip_and_a_lone_root_loads() {
+        // A one-joint skeleton (a prop, a camera), with and without an End Site: bvh_anim would
+        // write the End Site over the root's offset, or drop the root.
+        let lone = "HIERARCHY\nROOT r\n{\nOFFSET 1 2 3\nCHANNELS 3 Xrotation Yrotation Zrotation\nEnd Site\n{\nOFFSET 0 1 0\n}\n}\nMOTION\nFrames: 1\nFrame Time: 0.1\n10 20 30\n";
+        let bare = lone.replace("End Site\n{\nOFFSET 0 1 0\n}\n", "");
+        for (text, tip) in [(lone, DVec3::new(0.0, 1.0, 0.0)), (&bare, DVec3::ZERO)] {
+            let m = ok(text).motion;
+            let root = &m.skeleton().joints()[0];
+            assert_eq!(
+                (root.offset, root.end_site),
+                (DVec3::new(1.0, 2.0, 3.0), Some(tip))
+            );
+            assert!(close(
+                m.poses()[0].rotations[0],
+                deg(&[Axis::X, Axis::Y, Axis::Z], &[10.0, 20.0, 30.0])
+            ));
+            let mut out = Vec::new();
+            super::super::write(&m, &mut out).unwrap();
+            let back = parse(&out, "back.bvh").unwrap().motion;
+            assert_eq!(back.skeleton().joints(), m.skeleton().joints());
+        }
+        // An End Site under a root with children is the root's tip; the children are kept.
+        let text = SMALL.replace(
+            "\tJOINT Chest",
+            "\tEnd Site\n\t{\n\tOFFSET 0 -2 0\n\t}\n\tJOINT Chest",
         );
-        assert_eq!(line_of(&e), Some(6), "{e}");
+        let m = ok(&text).motion;
+        let joints = m.skeleton().joints();
+        assert_eq!(joints[0].offset, DVec3::ZERO);
+        assert_eq!(joints[0].end_site, Some(DVec3::new(0.0, -2.0, 0.0)));
+        assert_eq!(joints[1].end_site, Some(DVec3::new(0.0, 5.0, 0.0)));
+        // A hierarchy without channels has nothing to read.
         let e = err(
             "HIERARCHY\nROOT r\n{\nOFFSET 0 0 0\nJOINT a\n{\nOFFSET 0 1 0\nEnd Site\n{\nOFFSET 0 1 0\n}\n}\n}\nMOTION\nFrames: 1\nFrame Time: 0.1\n\n",
         );
