@@ -262,6 +262,7 @@ fn kind(e: &BvhError) -> &'static str {
         BvhError::Io { .. } => "Io",
         BvhError::NotAFile { .. } => "NotAFile",
         BvhError::TooLarge { .. } => "TooLarge",
+        BvhError::TooManyFrames { .. } => "TooManyFrames",
         BvhError::NotUtf8 { .. } => "NotUtf8",
         BvhError::Syntax { .. } => "Syntax",
         BvhError::ChannelCount { .. } => "ChannelCount",
@@ -499,4 +500,62 @@ fn a_capture_without_frames_is_an_error_naming_its_line() {
     let e = expect_err(text.as_bytes());
     assert_eq!(e.line(), Some(n + 1), "{e}");
     assert!(e.to_string().contains("no complete frame"), "{e}");
+    assert!(e.to_string().contains("has a skeleton"), "{e}");
+    assert!(e.to_string().contains("but no motion"), "{e}");
+}
+
+#[test]
+fn shapes_other_tools_write_load_and_classify_or_fail_cleanly() {
+    use repertoire::run::{self, Capture, Control, RunSettings};
+    let rows: String = (0..90)
+        .map(|f| format!("0 {} 0 {} {} 0\n", f % 7, f * 2, f % 11))
+        .collect();
+    let lone = format!(
+        "HIERARCHY\nROOT Prop\n{{\n\tOFFSET 0 0 0\n\tCHANNELS 6 Xposition Yposition Zposition \
+         Zrotation Xrotation Yrotation\n\tEnd Site\n\t{{\n\t\tOFFSET 0 0 10\n\t}}\n}}\nMOTION\n\
+         Frames: 90\nFrame Time: 0.0333333\n{rows}"
+    );
+    let motion = bvh::parse(lone.as_bytes(), "prop.bvh").unwrap().motion;
+    assert_eq!(motion.skeleton().len(), 1);
+    let captures = [Capture {
+        path: "prop.bvh".into(),
+        motion: std::sync::Arc::new(motion),
+    }];
+    let settings = RunSettings {
+        k: Some(2),
+        population: 6,
+        elites: 1,
+        generations: 3,
+        ..RunSettings::default()
+    };
+    // A prop alone has no legs to measure: a clean error or a result, never a panic.
+    let outcome = catch_unwind(AssertUnwindSafe(|| {
+        run::classify(&captures, &settings, &mut |_| Control::Continue).map(|_| ())
+    }));
+    assert!(outcome.is_ok(), "classify panicked on a one-joint skeleton");
+}
+
+#[test]
+fn a_one_frame_capture_is_too_short_to_classify() {
+    use repertoire::run::{self, Capture, Control, RunSettings};
+    let text = cut(common::CMU_86_01, 1);
+    let motion = bvh::parse(text.as_bytes(), "one.bvh").unwrap().motion;
+    assert_eq!(motion.len_frames(), 1);
+    let captures = [Capture {
+        path: "one.bvh".into(),
+        motion: std::sync::Arc::new(motion),
+    }];
+    for settings in [
+        RunSettings::default(),
+        RunSettings {
+            k: Some(3),
+            ..RunSettings::default()
+        },
+    ] {
+        let e = run::classify(&captures, &settings, &mut |_| Control::Continue).unwrap_err();
+        let shown = e.to_string();
+        assert!(shown.contains("too short to classify"), "{shown}");
+        assert!(shown.contains("1 analysis frame(s)"), "{shown}");
+        assert!(!shown.contains("closer cuts"), "{shown}");
+    }
 }
