@@ -1,5 +1,6 @@
 //! BVH files written by other programs (`tests/data/real/`, see its README): each loads, its
-//! numbers are the file's, and its export loads again with the same skeleton, frames and poses.
+//! joints and frames are the ones its header states, and its export loads again with the same
+//! skeleton, frames and poses.
 
 #![allow(clippy::unwrap_used)] // Integration tests: a failed unwrap is a failed test.
 
