@@ -76,15 +76,11 @@ pub fn parse_reporting(
     let scan = validate(text, source)?;
     if scan.rows == 0 {
         // A capture with no poses has nothing to classify, play or draw.
-        return Err(BvhError::Syntax {
-            file: source.to_owned(),
-            line: scan.frame_time_line + 1,
-            message: format!(
-                "the file has a skeleton ({} joints) but no motion: the MOTION section has no \
-                 complete frame",
-                scan.joints.len()
-            ),
-        });
+        return Err(no_motion(
+            source,
+            scan.frame_time_line + 1,
+            scan.joints.len(),
+        ));
     }
     check_pose_memory(scan.rows, scan.joints.len(), MAX_POSE_BYTES, source)?;
     progress(0.2);
@@ -113,6 +109,18 @@ fn check_pose_memory(rows: usize, joints: usize, limit: u64, file: &str) -> Resu
         });
     }
     Ok(())
+}
+
+/// The error for a file with a hierarchy of `joints` joints but no frame, at `line`.
+fn no_motion(file: &str, line: usize, joints: usize) -> BvhError {
+    syntax(
+        file,
+        line,
+        format!(
+            "the file has a skeleton ({joints} joints) but no motion: the MOTION section has no \
+             complete frame"
+        ),
+    )
 }
 
 /// Checks UTF-8, naming the line and column of the first bad byte.
@@ -846,8 +854,17 @@ fn motion_header<'a>(
     }
     let (frames_line, l) = header("the Frames: line")?;
     let declared_frames = frames_count(frames_line, l, file)?;
-    let (frame_time_line, l) = header("the Frame Time: line")?;
-    let frame_time_secs = frame_time(frame_time_line, l, file)?;
+    // An armature template says `Frames: 0` and may stop there or give no usable frame time:
+    // that is a skeleton without motion, whatever follows.
+    let template = |e: BvhError| {
+        if declared_frames == 0 {
+            no_motion(file, frames_line, joints.len())
+        } else {
+            e
+        }
+    };
+    let (frame_time_line, l) = header("the Frame Time: line").map_err(template)?;
+    let frame_time_secs = frame_time(frame_time_line, l, file).map_err(template)?;
     Ok(Header {
         frames_line,
         declared_frames,
