@@ -182,8 +182,17 @@ fn words(bytes: &[u8]) -> Vec<(usize, usize)> {
 
 /// Applies one random mutation to `bytes`, returning its name.
 fn mutate(bytes: &mut Vec<u8>, rng: &mut ChaCha8Rng) -> String {
+    match rng.random_range(0..4) {
+        0 => mutate_bytes(bytes, rng),
+        1 => mutate_lines(bytes, rng),
+        _ => mutate_words(bytes, rng),
+    }
+}
+
+/// Byte-level damage: a flipped bit, deleted or inserted bytes, a cut, CRLF, tabs.
+fn mutate_bytes(bytes: &mut Vec<u8>, rng: &mut ChaCha8Rng) -> String {
     let len = bytes.len().max(1);
-    match rng.random_range(0..16) {
+    match rng.random_range(0..6) {
         0 => {
             let at = rng.random_range(0..len).min(bytes.len().saturating_sub(1));
             if let Some(b) = bytes.get_mut(at) {
@@ -203,7 +212,93 @@ fn mutate(bytes: &mut Vec<u8>, rng: &mut ChaCha8Rng) -> String {
             bytes.splice(at..at, ins.iter().copied());
             format!("insert {ins:?} at {at}")
         }
-        3..=5 => {
+        3 => {
+            let at = rng.random_range(0..=bytes.len());
+            bytes.truncate(at);
+            format!("truncate at {at}")
+        }
+        4 => {
+            let crlf: Vec<u8> = bytes
+                .iter()
+                .flat_map(|&b| {
+                    if b == b'\n' {
+                        vec![b'\r', b'\n']
+                    } else {
+                        vec![b]
+                    }
+                })
+                .collect();
+            *bytes = crlf;
+            "CRLF".into()
+        }
+        _ => {
+            for b in bytes.iter_mut() {
+                if *b == b' ' && rng.random_bool(0.5) {
+                    *b = b'\t';
+                }
+            }
+            "tabs for spaces".into()
+        }
+    }
+}
+
+/// Line-level damage: a line deleted, duplicated or swapped, a block moved.
+fn mutate_lines(bytes: &mut Vec<u8>, rng: &mut ChaCha8Rng) -> String {
+    match rng.random_range(0..4) {
+        0 => {
+            let mut ls = lines(bytes);
+            if ls.is_empty() {
+                return "no line".into();
+            }
+            let i = rng.random_range(0..ls.len());
+            ls.remove(i);
+            *bytes = ls.concat();
+            format!("delete line {}", i + 1)
+        }
+        1 => {
+            let mut ls = lines(bytes);
+            if ls.is_empty() {
+                return "no line".into();
+            }
+            let i = rng.random_range(0..ls.len());
+            let times = if rng.random_bool(0.2) { 50 } else { 1 };
+            for _ in 0..times {
+                ls.insert(i, ls[i].clone());
+            }
+            *bytes = ls.concat();
+            format!("duplicate line {} x{times}", i + 1)
+        }
+        2 => {
+            let mut ls = lines(bytes);
+            if ls.len() < 2 {
+                return "no lines".into();
+            }
+            let (a, b) = (rng.random_range(0..ls.len()), rng.random_range(0..ls.len()));
+            ls.swap(a, b);
+            *bytes = ls.concat();
+            format!("swap lines {} and {}", a + 1, b + 1)
+        }
+        _ => {
+            // Splice: a run of lines moved elsewhere (a block out of place).
+            let mut ls = lines(bytes);
+            if ls.len() < 4 {
+                return "no lines".into();
+            }
+            let from = rng.random_range(0..ls.len() - 1);
+            let n = rng.random_range(1..=8).min(ls.len() - from);
+            let run: Vec<_> = ls.drain(from..from + n).collect();
+            let to = rng.random_range(0..=ls.len());
+            ls.splice(to..to, run);
+            *bytes = ls.concat();
+            format!("move lines {}..{} to {}", from + 1, from + n, to + 1)
+        }
+    }
+}
+
+/// Word-level damage: numbers, keywords, joint names, the MOTION header.
+fn mutate_words(bytes: &mut Vec<u8>, rng: &mut ChaCha8Rng) -> String {
+    match rng.random_range(0..4) {
+        0 => {
             let ws = words(bytes);
             let numeric: Vec<_> = ws
                 .into_iter()
@@ -221,54 +316,7 @@ fn mutate(bytes: &mut Vec<u8>, rng: &mut ChaCha8Rng) -> String {
             bytes.splice(s..e, with.bytes());
             format!("number at {s} -> {with:?}")
         }
-        6 => {
-            let mut ls = lines(bytes);
-            if ls.is_empty() {
-                return "no line".into();
-            }
-            let i = rng.random_range(0..ls.len());
-            ls.remove(i);
-            *bytes = ls.concat();
-            format!("delete line {}", i + 1)
-        }
-        7 => {
-            let mut ls = lines(bytes);
-            if ls.is_empty() {
-                return "no line".into();
-            }
-            let i = rng.random_range(0..ls.len());
-            let times = if rng.random_bool(0.2) { 50 } else { 1 };
-            for _ in 0..times {
-                ls.insert(i, ls[i].clone());
-            }
-            *bytes = ls.concat();
-            format!("duplicate line {} x{times}", i + 1)
-        }
-        8 => {
-            let mut ls = lines(bytes);
-            if ls.len() < 2 {
-                return "no lines".into();
-            }
-            let (a, b) = (rng.random_range(0..ls.len()), rng.random_range(0..ls.len()));
-            ls.swap(a, b);
-            *bytes = ls.concat();
-            format!("swap lines {} and {}", a + 1, b + 1)
-        }
-        9 => {
-            // Splice: a run of lines moved elsewhere (a block out of place).
-            let mut ls = lines(bytes);
-            if ls.len() < 4 {
-                return "no lines".into();
-            }
-            let from = rng.random_range(0..ls.len() - 1);
-            let n = rng.random_range(1..=8).min(ls.len() - from);
-            let run: Vec<_> = ls.drain(from..from + n).collect();
-            let to = rng.random_range(0..=ls.len());
-            ls.splice(to..to, run);
-            *bytes = ls.concat();
-            format!("move lines {}..{} to {}", from + 1, from + n, to + 1)
-        }
-        10 => {
+        1 => {
             let ws = words(bytes);
             let kw = KEYWORDS[rng.random_range(0..KEYWORDS.len())];
             let hits: Vec<_> = ws
@@ -288,34 +336,7 @@ fn mutate(bytes: &mut Vec<u8>, rng: &mut ChaCha8Rng) -> String {
                 format!("double {kw} at {s}")
             }
         }
-        11 => {
-            let at = rng.random_range(0..=bytes.len());
-            bytes.truncate(at);
-            format!("truncate at {at}")
-        }
-        12 => {
-            let crlf: Vec<u8> = bytes
-                .iter()
-                .flat_map(|&b| {
-                    if b == b'\n' {
-                        vec![b'\r', b'\n']
-                    } else {
-                        vec![b]
-                    }
-                })
-                .collect();
-            *bytes = crlf;
-            "CRLF".into()
-        }
-        13 => {
-            for b in bytes.iter_mut() {
-                if *b == b' ' && rng.random_bool(0.5) {
-                    *b = b'\t';
-                }
-            }
-            "tabs for spaces".into()
-        }
-        14 => {
+        2 => {
             // A control or formatting character inside a joint name.
             let text = String::from_utf8_lossy(bytes).into_owned();
             let Some(at) = text.find("JOINT ") else {

@@ -697,171 +697,53 @@ mod tests {
 
     #[test]
     fn every_number_is_bounded_and_nan_is_refused() {
-        let ok = RunSettings::default();
-        assert_eq!(ok.check(), Ok(()));
-        let hostile: Vec<(&str, RunSettings)> = vec![
-            (
-                "--cut-every-secs",
-                RunSettings {
-                    cut_every_secs: Some(1e-9),
-                    ..ok.clone()
-                },
-            ),
-            (
-                "--cut-every-secs",
-                RunSettings {
-                    cut_every_secs: Some(f64::NAN),
-                    ..ok.clone()
-                },
-            ),
-            (
-                "--analysis-fps",
-                RunSettings {
-                    analysis_fps: 1e-300,
-                    ..ok.clone()
-                },
-            ),
-            (
-                "--analysis-fps",
-                RunSettings {
-                    analysis_fps: f64::INFINITY,
-                    ..ok.clone()
-                },
-            ),
-            (
-                "--min-medoid-secs",
-                RunSettings {
-                    min_medoid_secs: 1e308,
-                    ..ok.clone()
-                },
-            ),
-            (
-                "--min-medoid-secs",
-                RunSettings {
-                    min_medoid_secs: f64::NAN,
-                    ..ok.clone()
-                },
-            ),
-            (
-                "--min-medoid-secs",
-                RunSettings {
-                    min_medoid_secs: -1.0,
-                    ..ok.clone()
-                },
-            ),
-            (
-                "--height-weight",
-                RunSettings {
-                    height_weight: -0.5,
-                    ..ok.clone()
-                },
-            ),
-            (
-                "--velocity-weight",
-                RunSettings {
-                    velocity_weight: Some(1e7),
-                    ..ok.clone()
-                },
-            ),
-            (
-                "--root-velocity-weight",
-                RunSettings {
-                    root_velocity_weight: f64::NAN,
-                    ..ok.clone()
-                },
-            ),
-            (
-                "--joint-weight",
-                RunSettings {
-                    joint_weights: vec![("Hips".into(), 1e308)],
-                    ..ok.clone()
-                },
-            ),
-            (
-                "--runs-per-k",
-                RunSettings {
-                    runs_per_k: usize::MAX,
-                    ..ok.clone()
-                },
-            ),
-            (
-                "--runs-per-k",
-                RunSettings {
-                    runs_per_k: 0,
-                    ..ok.clone()
-                },
-            ),
-            (
-                "--population",
-                RunSettings {
-                    population: usize::MAX,
-                    ..ok.clone()
-                },
-            ),
-            (
-                "--generations",
-                RunSettings {
-                    generations: 0,
-                    ..ok.clone()
-                },
-            ),
-            (
-                "--generations",
-                RunSettings {
-                    generations: usize::MAX,
-                    ..ok.clone()
-                },
-            ),
-            (
-                "--elites",
-                RunSettings {
-                    elites: usize::MAX,
-                    ..ok.clone()
-                },
-            ),
-            (
-                "--patience",
-                RunSettings {
-                    patience: usize::MAX,
-                    ..ok.clone()
-                },
-            ),
-            (
-                "--k",
-                RunSettings {
-                    k: Some(usize::MAX),
-                    ..ok.clone()
-                },
-            ),
-            (
-                "--k-range end",
-                RunSettings {
-                    k_range: Some((2, usize::MAX)),
-                    ..ok.clone()
-                },
-            ),
+        type Edit = fn(&mut RunSettings);
+        let with = |edit: Edit| {
+            let mut s = RunSettings::default();
+            edit(&mut s);
+            s
+        };
+        assert_eq!(RunSettings::default().check(), Ok(()));
+        let hostile: [(&str, Edit); 21] = [
+            ("--cut-every-secs", |s| s.cut_every_secs = Some(1e-9)),
+            ("--cut-every-secs", |s| s.cut_every_secs = Some(f64::NAN)),
+            ("--analysis-fps", |s| s.analysis_fps = 1e-300),
+            ("--analysis-fps", |s| s.analysis_fps = f64::INFINITY),
+            ("--min-medoid-secs", |s| s.min_medoid_secs = 1e308),
+            ("--min-medoid-secs", |s| s.min_medoid_secs = f64::NAN),
+            ("--min-medoid-secs", |s| s.min_medoid_secs = -1.0),
+            ("--height-weight", |s| s.height_weight = -0.5),
+            ("--velocity-weight", |s| s.velocity_weight = Some(1e7)),
+            ("--root-velocity-weight", |s| {
+                s.root_velocity_weight = f64::NAN
+            }),
+            ("--joint-weight", |s| {
+                s.joint_weights = vec![("Hips".into(), 1e308)]
+            }),
+            ("--runs-per-k", |s| s.runs_per_k = usize::MAX),
+            ("--runs-per-k", |s| s.runs_per_k = 0),
+            ("--population", |s| s.population = usize::MAX),
+            ("--generations", |s| s.generations = 0),
+            ("--generations", |s| s.generations = usize::MAX),
+            ("--elites", |s| s.elites = usize::MAX),
+            ("--elites", |s| s.elites = s.population),
+            ("--patience", |s| s.patience = usize::MAX),
+            ("--k", |s| s.k = Some(usize::MAX)),
+            ("--k-range end", |s| s.k_range = Some((2, usize::MAX))),
         ];
-        for (name, s) in hostile {
-            let e = s.check().unwrap_err();
+        for (name, edit) in hostile {
+            let e = with(edit).check().unwrap_err();
             assert!(e.to_string().starts_with(name), "{name}: {e}");
         }
         // The seed is free, and each bound is itself accepted.
-        assert_eq!(
-            RunSettings {
-                seed: u64::MAX,
-                ..ok.clone()
-            }
-            .check(),
-            Ok(())
-        );
-        let at_bounds = RunSettings {
-            cut_every_secs: Some(1e-3),
-            analysis_fps: 10_000.0,
-            min_medoid_secs: 0.0,
-            runs_per_k: 1000,
-            joint_weights: vec![("Hips".into(), 1e6)],
-            ..ok.clone()
-        };
+        assert_eq!(with(|s| s.seed = u64::MAX).check(), Ok(()));
+        let at_bounds = with(|s| {
+            s.cut_every_secs = Some(1e-3);
+            s.analysis_fps = 10_000.0;
+            s.min_medoid_secs = 0.0;
+            s.runs_per_k = 1000;
+            s.joint_weights = vec![("Hips".into(), 1e6)];
+        });
         assert_eq!(at_bounds.check(), Ok(()));
         assert!(parse_joint_weight("Hips=1e308").is_err());
         assert!(parse_joint_weight("Hips=nan").is_err());
