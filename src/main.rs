@@ -253,6 +253,9 @@ impl ClassifyArgs {
 }
 
 fn classify(args: &ClassifyArgs) -> Result<()> {
+    if let Some(json) = &args.json {
+        refuse_overwrite("--json", json, &[("capture", &args.capture)])?;
+    }
     let started = Instant::now();
     let loaded = bvh::load(&args.capture)?;
     let parse_time = started.elapsed();
@@ -427,6 +430,11 @@ fn print_scores(result: &Path, s: &Scores) {
 #[cfg(feature = "gui")]
 fn sheet_cmd(args: &SheetArgs) -> Result<()> {
     use repertoire::render::{gpu, sheet};
+    refuse_overwrite(
+        "--out",
+        &args.out,
+        &[("capture", &args.capture), ("--result", &args.result)],
+    )?;
     let (loaded, result) = capture_and_result(&args.capture, &args.result)?;
     let (device, queue) = gpu::headless_device()?;
     let renderer = gpu::Renderer::new(&device);
@@ -466,6 +474,21 @@ fn capture_and_result(capture: &Path, result: &Path) -> Result<(bvh::Loaded, Cla
     Ok((loaded, classification))
 }
 
+/// Refuses an output `out` (the option `option`) that is one of the named `inputs`, compared as
+/// files (through symlinks and `..`): writing it would destroy what the command reads.
+fn refuse_overwrite(option: &str, out: &Path, inputs: &[(&str, &Path)]) -> Result<()> {
+    for (what, input) in inputs {
+        if repertoire::files::same_file(out, input) {
+            bail!(
+                "{option} {} is the {what} {}: refusing to overwrite an input",
+                out.display(),
+                input.display()
+            );
+        }
+    }
+    Ok(())
+}
+
 /// The longest blend `author --blend-secs` takes: a minute (a junction is capped at half of either
 /// clip anyway).
 const MAX_BLEND_SECS: f64 = 60.0;
@@ -478,15 +501,11 @@ fn author_cmd(args: &AuthorArgs) -> Result<()> {
             args.blend_secs
         );
     }
-    for (what, input) in [("capture", &args.capture), ("--result", &args.result)] {
-        if repertoire::files::same_file(&args.out, input) {
-            bail!(
-                "--out {} is the {what} {}: refusing to overwrite an input",
-                args.out.display(),
-                input.display()
-            );
-        }
-    }
+    refuse_overwrite(
+        "--out",
+        &args.out,
+        &[("capture", &args.capture), ("--result", &args.result)],
+    )?;
     let (loaded, result) = capture_and_result(&args.capture, &args.result)?;
     let timeline = medoid_sequence(&result, &args.sequence, args.blend_secs)
         .with_context(|| args.result.display().to_string())?;

@@ -197,6 +197,15 @@ fn author_refuses_long_sequences_and_overwriting_its_inputs() {
         );
         assert!(err.contains("refusing to overwrite an input"), "{err}");
     }
+    // `classify --json` over its own capture is refused the same way.
+    let err = fails(
+        bin()
+            .arg("classify")
+            .arg(&capture)
+            .args(["--quiet", "--json"])
+            .arg(dir.join(".").join("c.bvh")),
+    );
+    assert!(err.contains("refusing to overwrite an input"), "{err}");
     assert_eq!(std::fs::read(&capture).unwrap(), before);
     let err = fails(
         bin()
