@@ -184,6 +184,11 @@ pub struct Classification {
 /// generations of history are about 100 MiB; a larger file is refused by its size, unread.
 pub const MAX_RESULT_BYTES: u64 = 256 * 1024 * 1024;
 
+/// The most capture frames a classification file may claim: far beyond what the loader holds
+/// (its [`MAX_POSE_BYTES`](crate::motion::bvh::MAX_POSE_BYTES) is a few million frames), and few
+/// enough that the per-frame classes of [`Classification::frame_classes`] fit in memory.
+pub const MAX_RESULT_FRAMES: usize = 100_000_000;
+
 /// A JSON document that does not parse, or does not have the expected shape, and where.
 #[derive(Debug, Error)]
 #[error("{path}:{line}:{column}: {message}")]
@@ -421,6 +426,10 @@ impl Classification {
             serde_json::from_value(value)
         }
         .map_err(|e| JsonError::new(source, &e))?;
+        c.check_capture().map_err(|message| ReportError::Classes {
+            path: source.to_string(),
+            message,
+        })?;
         c.check_segments().map_err(|index| ReportError::Gap {
             path: source.to_string(),
             index,
@@ -430,6 +439,25 @@ impl Classification {
             message,
         })?;
         Ok(c)
+    }
+
+    /// Checks the capture's numbers: at most [`MAX_RESULT_FRAMES`] frames (a result is expanded
+    /// to one class per frame), and a positive finite frame time.
+    pub fn check_capture(&self) -> Result<(), String> {
+        let c = &self.capture;
+        if c.frames > MAX_RESULT_FRAMES {
+            return Err(format!(
+                "the capture has {} frames, more than the limit of {MAX_RESULT_FRAMES}",
+                c.frames
+            ));
+        }
+        if !(c.frame_time_secs.is_finite() && c.frame_time_secs > 0.0) {
+            return Err(format!(
+                "the capture's frame time {} s is not a positive number",
+                c.frame_time_secs
+            ));
+        }
+        Ok(())
     }
 
     /// Checks that the segments tile the capture, each non-empty and continuing the one before;
@@ -714,5 +742,28 @@ mod tests {
             .to_string();
         assert!(e.len() < 400, "{} bytes", e.len());
         assert!(!e.contains('\u{1b}'), "{e:?}");
+    }
+
+    #[test]
+    fn a_result_claiming_a_huge_capture_is_refused_before_it_is_expanded() {
+        let c = Classification::parse(&v1("{}", "generations"), "c.json").unwrap();
+        let text = serde_json::to_string(&c).unwrap();
+        let frames = format!("\"frames\":{}", c.capture.frames);
+        assert!(text.contains(&frames));
+        let huge = text.replacen(&frames, "\"frames\":1000000000000", 1);
+        let e = Classification::parse(&huge, "h.json")
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("more than the limit"), "{e}");
+        let zero = text.replacen(
+            &format!("\"frame_time_secs\":{}", c.capture.frame_time_secs),
+            "\"frame_time_secs\":0.0",
+            1,
+        );
+        assert_ne!(zero, text);
+        let e = Classification::parse(&zero, "z.json")
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("frame time"), "{e}");
     }
 }

@@ -103,11 +103,15 @@ impl Project {
         }
     }
 
-    /// Checks the classification (segments tile its capture, classes point at them) and every
-    /// clip (a non-empty range inside its segment, at most [`MAX_REPEAT`] repeats, a finite blend
-    /// of at least 0).
+    /// Checks the run settings (their bounds), the classification (its capture's numbers,
+    /// segments tile its capture, classes point at them) and every clip (a non-empty range inside
+    /// its segment, at most [`MAX_REPEAT`] repeats, a finite blend of at least 0).
     pub fn check(&self) -> Result<(), String> {
+        self.settings
+            .check()
+            .map_err(|e| format!("the run settings: {e}"))?;
         if let Some(c) = &self.classification {
+            c.check_capture()?;
             c.check_segments().map_err(|index| {
                 format!(
                     "segment {index} does not continue the previous one or the capture's frames"
