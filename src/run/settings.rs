@@ -170,7 +170,7 @@ pub enum SettingsError {
         rule: &'static str,
     },
     /// A number is NaN, infinite or outside its bounds.
-    #[error("{name} {value} must be a number from {lo} to {hi}")]
+    #[error("{name} {} must be a number from {lo} to {hi}", short_number(*.value))]
     NumberOutOfRange {
         /// The option.
         name: &'static str,
@@ -533,6 +533,16 @@ pub fn clip_ks(
     Ok(((from..=to).collect(), None))
 }
 
+/// `v` for a message: plain decimals for ordinary magnitudes, exponent form for tiny and huge
+/// ones (`1e-300`, not three hundred zeros).
+fn short_number(v: f64) -> String {
+    if v != 0.0 && v.is_finite() && !(1e-4..1e15).contains(&v.abs()) {
+        format!("{v:e}")
+    } else {
+        v.to_string()
+    }
+}
+
 /// Checks that `value` is a finite number within `(lo, hi)`, both included.
 fn check_number(name: &'static str, value: f64, (lo, hi): (f64, f64)) -> Result<(), SettingsError> {
     if value.is_finite() && (lo..=hi).contains(&value) {
@@ -745,6 +755,11 @@ mod tests {
             s.joint_weights = vec![("Hips".into(), 1e6)];
         });
         assert_eq!(at_bounds.check(), Ok(()));
+        let e = with(|s| s.analysis_fps = 1e-300).check().unwrap_err();
+        assert_eq!(
+            e.to_string(),
+            "--analysis-fps 1e-300 must be a number from 0.1 to 10000"
+        );
         assert!(parse_joint_weight("Hips=1e308").is_err());
         assert!(parse_joint_weight("Hips=nan").is_err());
         assert!(parse_joint_weight("Hips=-1").is_err());
