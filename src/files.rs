@@ -272,6 +272,56 @@ mod tests {
         );
     }
 
+    /// A FIFO at `path` fed `bytes` by a writer thread, read with `limit`.
+    #[cfg(unix)]
+    fn through_fifo(dir: &Path, bytes: Vec<u8>, limit: u64) -> Result<Vec<u8>, ReadError> {
+        let fifo = dir.join("pipe");
+        let made = std::process::Command::new("mkfifo")
+            .arg(&fifo)
+            .status()
+            .unwrap();
+        assert!(made.success());
+        let writer = {
+            let fifo = fifo.clone();
+            std::thread::Builder::new()
+                .name("fifo-writer".into())
+                .spawn(move || {
+                    let mut f = std::fs::OpenOptions::new().write(true).open(&fifo).unwrap();
+                    // The reader stops at the cap, so the rest may meet a closed pipe.
+                    let _ = f.write_all(&bytes);
+                })
+                .unwrap()
+        };
+        let got = read_capped(&fifo, limit, &|_| {});
+        writer.join().unwrap();
+        std::fs::remove_file(&fifo).unwrap();
+        got
+    }
+
+    #[cfg(unix)]
+    #[test]
+    fn a_pipe_is_read_under_the_same_cap() {
+        let scratch = tempfile::tempdir().unwrap();
+        let data: Vec<u8> = (0..100u8).collect();
+        assert_eq!(
+            through_fifo(scratch.path(), data.clone(), 100).unwrap(),
+            data
+        );
+        let e = through_fifo(scratch.path(), data, 10).unwrap_err();
+        // One byte past the cap is enough to know, and no more is read.
+        assert!(
+            matches!(
+                e,
+                ReadError::TooLarge {
+                    bytes: 11,
+                    limit: 10,
+                    ..
+                }
+            ),
+            "{e}"
+        );
+    }
+
     #[test]
     fn same_file_sees_through_symlinks_and_dots() {
         let scratch = tempfile::tempdir().unwrap();
