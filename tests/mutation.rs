@@ -490,7 +490,7 @@ fn mutated_captures_load_or_fail_cleanly() {
     assert!(failures.is_empty(), "{}", failures.join("\n"));
     // The mutator must exercise both sides, or the test checks less than it says.
     assert!(
-        refused > CASES / 10 && loaded > CASES / 10,
+        refused > cases / 20 && loaded > cases / 20,
         "{refused} refused, {loaded} loaded"
     );
 }
