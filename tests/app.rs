@@ -385,6 +385,9 @@ fn classes_drag_onto_the_timeline_reorder_undo_export_and_save_as_a_project() {
     assert!(!app.has_worker());
     assert_eq!(run.result().unwrap().segments, result.segments);
     again.get_by_label("Class 2");
+    // Its search did not happen in this session: no "Finished in 0.0 s".
+    again.get_by_label("Loaded from the project");
+    assert!(again.query_by_label_contains("Finished in").is_none());
     drop(again);
 
     // A project whose capture is gone says so and keeps the app as it was.

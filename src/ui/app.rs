@@ -59,6 +59,8 @@ pub struct Authoring {
     built: Option<Result<Arc<Motion>, String>>,
     /// The junction blends the builder used, in frames, one per play.
     blends: Vec<usize>,
+    /// The field whose drag made the newest undo step, while the drag goes on.
+    dragging: Option<egui::Id>,
 }
 
 impl Default for Authoring {
@@ -71,6 +73,7 @@ impl Default for Authoring {
             built_from: None,
             built: None,
             blends: Vec::new(),
+            dragging: None,
         }
     }
 }
@@ -146,6 +149,31 @@ impl Authoring {
 
     /// Applies an edit as one undo step; the selection is dropped if its clip is gone.
     fn edit(&mut self, edit: &Edit) -> Result<(), String> {
+        self.dragging = None;
+        self.apply_edit(edit)
+    }
+
+    /// An edit from dragging `field`: while the same drag continues, it replaces the drag's
+    /// last edit, so the whole drag is one undo step.
+    pub fn drag_edit(
+        &mut self,
+        edit: &Edit,
+        field: egui::Id,
+        continues: bool,
+    ) -> Result<(), String> {
+        let merge = continues && self.dragging == Some(field) && self.history.can_undo();
+        if merge {
+            self.history.undo();
+        }
+        let outcome = self.apply_edit(edit);
+        if outcome.is_err() && merge {
+            self.history.redo();
+        }
+        self.dragging = Some(field);
+        outcome
+    }
+
+    fn apply_edit(&mut self, edit: &Edit) -> Result<(), String> {
         let outcome = self.history.apply(edit).map_err(|e| e.to_string());
         let len = self.history.current.clips.len();
         self.selected = self.selected.filter(|&i| i < len);
@@ -153,11 +181,13 @@ impl Authoring {
     }
 
     fn undo(&mut self) {
+        self.dragging = None;
         self.history.undo();
         self.selected = None;
     }
 
     fn redo(&mut self) {
+        self.dragging = None;
         self.history.redo();
         self.selected = None;
     }
@@ -622,6 +652,7 @@ impl ReApp {
             Action::SaveResult(path) => self.save_result(&path),
             Action::DismissMessage => self.message = None,
             Action::Edit(_)
+            | Action::DragEdit { .. }
             | Action::Undo
             | Action::Redo
             | Action::TimelineView { .. }
@@ -640,6 +671,15 @@ impl ReApp {
         match action {
             Action::Edit(edit) => {
                 if let Err(text) = self.authoring.edit(&edit) {
+                    self.message = Some(Message::error(text));
+                }
+            }
+            Action::DragEdit {
+                edit,
+                field,
+                continues,
+            } => {
+                if let Err(text) = self.authoring.drag_edit(&edit, field, continues) {
                     self.message = Some(Message::error(text));
                 }
             }
@@ -730,6 +770,14 @@ impl ReApp {
         let begun = Instant::now();
         let ctx = ui.ctx().clone();
         self.poll();
+        // A drag that has ended ends its undo step: the next drag of the same field is another.
+        if self
+            .authoring
+            .dragging
+            .is_some_and(|id| !ctx.is_being_dragged(id))
+        {
+            self.authoring.dragging = None;
+        }
         let mut actions = std::mem::take(&mut self.pending);
         actions.extend(dropped_file(&ctx));
         actions.extend(self.key_actions(&ctx));
@@ -764,7 +812,10 @@ impl ReApp {
         self.show_path_dialog(&ctx);
 
         if self.run.as_ref().is_some_and(Run::is_active) {
-            self.frame_times.push(begun.elapsed().as_secs_f64() * 1e3);
+            self.frame_times
+                .push(begun, begun.elapsed().as_secs_f64() * 1e3);
+        } else {
+            self.frame_times.pause();
         }
         if self.loading.is_some() || self.dialog.is_some() {
             ctx.request_repaint_after(Duration::from_millis(100));
@@ -876,5 +927,67 @@ fn same_file(a: &Path, b: &Path) -> bool {
     match (std::fs::canonicalize(a), std::fs::canonicalize(b)) {
         (Ok(a), Ok(b)) => a == b,
         _ => a == b,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::authoring::timeline::Clip;
+
+    fn one_clip() -> Authoring {
+        let mut a = Authoring::default();
+        a.edit(&Edit::Insert {
+            at: 0,
+            clip: Clip::of_segment(1, 0, 10, 40),
+        })
+        .unwrap();
+        a
+    }
+
+    fn repeat(a: &Authoring) -> usize {
+        a.timeline().clips[0].repeat
+    }
+
+    #[test]
+    fn one_drag_of_a_field_is_one_undo_step() {
+        let mut a = one_clip();
+        let field = egui::Id::unique("repeat field");
+        for (times, continues) in [(2, false), (3, true), (4, true)] {
+            a.drag_edit(&Edit::Repeat { index: 0, times }, field, continues)
+                .unwrap();
+        }
+        assert_eq!(repeat(&a), 4);
+        a.undo();
+        assert_eq!(repeat(&a), 1, "one undo takes the whole drag back");
+        a.redo();
+        assert_eq!(repeat(&a), 4);
+        // A second drag of the same field is a step of its own; so is a typed value.
+        a.drag_edit(&Edit::Repeat { index: 0, times: 6 }, field, false)
+            .unwrap();
+        a.drag_edit(&Edit::Repeat { index: 0, times: 7 }, field, true)
+            .unwrap();
+        a.drag_edit(&Edit::Repeat { index: 0, times: 9 }, field, false)
+            .unwrap();
+        a.undo();
+        assert_eq!(repeat(&a), 7);
+        a.undo();
+        assert_eq!(repeat(&a), 4);
+    }
+
+    #[test]
+    fn a_refused_drag_edit_keeps_the_drag_so_far() {
+        let mut a = one_clip();
+        let field = egui::Id::unique("trim field");
+        a.drag_edit(&Edit::Repeat { index: 0, times: 3 }, field, false)
+            .unwrap();
+        // An edit of a clip that is not there fails and leaves the timeline as it was.
+        assert!(
+            a.drag_edit(&Edit::Repeat { index: 5, times: 4 }, field, true)
+                .is_err()
+        );
+        assert_eq!(repeat(&a), 3);
+        a.undo();
+        assert_eq!(repeat(&a), 1);
     }
 }

@@ -52,6 +52,17 @@ pub enum Action {
     DismissMessage,
     /// Edit the timeline (one undo step).
     Edit(Edit),
+    /// An edit from dragging a field: the edits of one drag, while `continues`, make one undo
+    /// step (each replaces the last, from the timeline as it was before the drag).
+    DragEdit {
+        /// The edit, with the value the field has now.
+        edit: Edit,
+        /// The dragged field.
+        field: eframe::egui::Id,
+        /// Whether the drag was already under way (false for its first edit, a typed value or
+        /// a key press).
+        continues: bool,
+    },
     /// Undo the last timeline edit.
     Undo,
     /// Redo the last undone timeline edit.

@@ -245,9 +245,14 @@ fn parameters_ui(v: &View<'_>, s: &mut RunSettings, ui: &mut egui::Ui, actions: 
     }
     if let Some((median, p95, _)) = v.frame_times.summary() {
         ui.separator();
+        let shown = v
+            .frame_times
+            .frames_per_sec()
+            .map(|f| format!("{f:.0} frames a second, "))
+            .unwrap_or_default();
         ui.label(
             RichText::new(format!(
-                "UI frame during runs: median {median:.1} ms, p95 {p95:.1} ms"
+                "UI during runs: {shown}UI pass median {median:.1} ms, p95 {p95:.1} ms"
             ))
             .small(),
         );
@@ -438,10 +443,10 @@ fn progress_ui(run: &Run, ui: &mut egui::Ui) {
             }
         }
         RunStatus::Finished => {
-            ui.label(format!(
-                "Finished in {}",
-                fmt_secs(run.search_secs().unwrap_or(0.0))
-            ));
+            ui.label(match run.search_secs() {
+                Some(s) if !run.loaded() => format!("Finished in {}", fmt_secs(s)),
+                _ => "Loaded from the project".to_string(),
+            });
         }
         RunStatus::Stopped => {
             ui.label("Stopped: showing the best so far");

@@ -46,6 +46,8 @@ pub struct Run {
     warning: Option<String>,
     search_secs: Option<f64>,
     select: KSelection,
+    /// Whether the classification was loaded (a project), not searched for in this session.
+    loaded: bool,
 }
 
 impl Run {
@@ -66,6 +68,7 @@ impl Run {
             warning: None,
             search_secs: None,
             select,
+            loaded: false,
         }
     }
 
@@ -78,7 +81,8 @@ impl Run {
         run.ks = c.sweep.iter().map(|p| p.k).collect();
         run.sweep = c.sweep.clone();
         run.per_k.insert(c.k, c.clone());
-        run.search_secs = Some(0.0);
+        // The file does not say how long its search took.
+        run.loaded = true;
         run.result = Some(c);
         run
     }
@@ -249,7 +253,12 @@ impl Run {
         self.warning.as_deref()
     }
 
-    /// Seconds the search took, once finished.
+    /// Whether the classification was loaded from a file rather than searched for here.
+    pub fn loaded(&self) -> bool {
+        self.loaded
+    }
+
+    /// Seconds the search took, once finished (`None` for a loaded classification).
     pub fn search_secs(&self) -> Option<f64> {
         self.search_secs
     }

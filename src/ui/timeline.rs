@@ -532,6 +532,15 @@ fn timeline_play_index(t: &Timeline, i: usize) -> usize {
     t.clips[..i].iter().map(|c| c.repeat.max(1)).sum()
 }
 
+/// The edit of a field that may be dragged: one drag, one undo step.
+fn drag_edit(r: &egui::Response, edit: Edit) -> Action {
+    Action::DragEdit {
+        edit,
+        field: r.id,
+        continues: r.dragged() && !r.drag_started(),
+    }
+}
+
 fn clip_menu(
     response: &egui::Response,
     i: usize,
@@ -555,7 +564,7 @@ fn clip_menu(
                 .add(egui::DragValue::new(&mut times).range(1..=100).suffix(" ×"))
                 .labelled_by(label.id);
             if r.changed() {
-                actions.push(Action::Edit(Edit::Repeat { index: i, times }));
+                actions.push(drag_edit(&r, Edit::Repeat { index: i, times }));
             }
         });
         if i > 0 {
@@ -571,7 +580,7 @@ fn clip_menu(
                     )
                     .labelled_by(label.id);
                 if r.changed() {
-                    actions.push(Action::Edit(Edit::Blend { index: i, secs }));
+                    actions.push(drag_edit(&r, Edit::Blend { index: i, secs }));
                 }
             });
         }
@@ -586,11 +595,12 @@ fn clip_menu(
                 .add(egui::DragValue::new(&mut e).range(s + 1..=hi))
                 .labelled_by(label.id);
             if a.changed() || b.changed() {
-                actions.push(Action::Edit(Edit::Trim {
+                let edit = Edit::Trim {
                     index: i,
                     start_frame: s,
                     end_frame: e,
-                }));
+                };
+                actions.push(drag_edit(if a.changed() { &a } else { &b }, edit));
             }
             ui.label(format!("({:.2} s)", (e - s) as f64 / fps));
         });
