@@ -322,6 +322,194 @@ pub fn run_to_end(job: Job, timeout: Duration) -> Vec<Event> {
     events
 }
 
+/// What the app's gallery shows during a search: the best answer so far under the run's own K
+/// rule, its class ids matched to the picture before so that a class keeps its colour and its
+/// place while its members change. Pure: feed it the run's reports (or the worker's events) in
+/// order, for the app or for a bench.
+pub mod gallery {
+    use std::sync::Arc;
+
+    use pathfinding::kuhn_munkres::kuhn_munkres;
+    use pathfinding::matrix::Matrix;
+
+    use crate::analysis::sweep::{KSelection, SweepPoint, l_method_knee, log_chord_knee};
+    use crate::report::{ClassOut, Classification};
+    use crate::run::Report;
+
+    /// The best classification so far under a K rule, ids matched across updates.
+    #[derive(Clone, Debug, Default)]
+    pub struct BestSoFar {
+        select: KSelection,
+        /// The finished K: their curve points and best classifications, in the order they came.
+        finished: Vec<(SweepPoint, Arc<Classification>)>,
+        /// The newest best of the K running now.
+        live: Option<Arc<Classification>>,
+        /// The final result, once the search ended.
+        result: Option<Arc<Classification>>,
+        /// What is shown, ids matched.
+        shown: Option<Arc<Classification>>,
+    }
+
+    impl BestSoFar {
+        /// Nothing yet, for a run that chooses K by `select`.
+        pub fn new(select: KSelection) -> Self {
+            Self {
+                select,
+                ..Self::default()
+            }
+        }
+
+        /// Takes in one of the run's reports.
+        pub fn observe(&mut self, report: &Report) {
+            match report {
+                Report::Best(c) => self.best(c.clone()),
+                Report::KFinished(point, c) => self.k_finished(*point, c.clone()),
+                Report::Preparing(_) | Report::Prepared(_) | Report::Generation(_) => {}
+            }
+        }
+
+        /// A new best of the K running now.
+        pub fn best(&mut self, c: Arc<Classification>) {
+            self.live = Some(c);
+            self.update();
+        }
+
+        /// A K finished, with its curve point and its best classification.
+        pub fn k_finished(&mut self, point: SweepPoint, c: Arc<Classification>) {
+            self.finished.retain(|(p, _)| p.k != point.k);
+            self.finished.push((point, c));
+            self.live = None;
+            self.update();
+        }
+
+        /// The search's own answer at its end.
+        pub fn finished(&mut self, result: Arc<Classification>) {
+            self.result = Some(result);
+            self.update();
+        }
+
+        /// The classification to show, ids matched to the one shown before.
+        pub fn shown(&self) -> Option<&Arc<Classification>> {
+            self.shown.as_ref()
+        }
+
+        /// The best so far, ids as the search numbered them: the result once there is one,
+        /// else the finished K the rule picks, else the running K's newest best.
+        pub fn best_unmatched(&self) -> Option<&Arc<Classification>> {
+            if let Some(r) = &self.result {
+                return Some(r);
+            }
+            let points: Vec<SweepPoint> = self.finished.iter().map(|(p, _)| *p).collect();
+            match choose(&points, self.select) {
+                Some(i) => Some(&self.finished[i].1),
+                None => self.live.as_ref(),
+            }
+        }
+
+        fn update(&mut self) {
+            let Some(best) = self.best_unmatched().cloned() else {
+                return;
+            };
+            // The same answer again keeps its ids: matching a partition to itself is the
+            // identity.
+            let matched = match self.shown.as_deref() {
+                Some(before) => match_ids(before, &best),
+                None => (*best).clone(),
+            };
+            self.shown = Some(Arc::new(matched));
+        }
+    }
+
+    /// The index of the point `select` picks among finished K, as the sweep itself picks (the
+    /// knee rules on `E'` against K, falling back to the highest fitness; or the highest
+    /// silhouette); `None` for no points.
+    pub fn choose(points: &[SweepPoint], select: KSelection) -> Option<usize> {
+        if points.is_empty() {
+            return None;
+        }
+        let mut sorted: Vec<usize> = (0..points.len()).collect();
+        sorted.sort_by_key(|&i| points[i].k);
+        let ks: Vec<f64> = sorted.iter().map(|&i| points[i].k as f64).collect();
+        let errors: Vec<f64> = sorted
+            .iter()
+            .map(|&i| points[i].reconstruction_error)
+            .collect();
+        let knee = match select {
+            KSelection::Knee => l_method_knee(&ks, &errors),
+            KSelection::LogKnee => log_chord_knee(&ks, &errors),
+            KSelection::Fitness | KSelection::Silhouette => None,
+        };
+        if let Some(at) = knee {
+            return Some(sorted[at]);
+        }
+        let score = |p: &SweepPoint| match select {
+            KSelection::Silhouette => p.silhouette,
+            _ => p.best_fitness,
+        };
+        let mut chosen = sorted[0];
+        for &i in &sorted {
+            if score(&points[i]) > score(&points[chosen]) {
+                chosen = i;
+            }
+        }
+        Some(chosen)
+    }
+
+    /// Frames each class of `a` shares with each class of `b` (both cover the same frames with
+    /// segments in time order): `overlap[class of a][class of b]`.
+    pub fn overlap(a: &Classification, b: &Classification) -> Vec<Vec<usize>> {
+        let mut table = vec![vec![0; b.classes.len()]; a.classes.len()];
+        let (mut i, mut j) = (0, 0);
+        while i < a.segments.len() && j < b.segments.len() {
+            let (s, t) = (a.segments[i], b.segments[j]);
+            let shared = s.end_frame.min(t.end_frame);
+            let from = s.start_frame.max(t.start_frame);
+            if shared > from
+                && let Some(row) = table.get_mut(s.class)
+                && let Some(cell) = row.get_mut(t.class)
+            {
+                *cell += shared - from;
+            }
+            if s.end_frame <= t.end_frame {
+                i += 1;
+            } else {
+                j += 1;
+            }
+        }
+        table
+    }
+
+    /// `next` with its class ids renumbered (still 0 to K - 1) to share as many frames as they
+    /// can with the classes of the same id in `before`: an optimal assignment (Kuhn–Munkres on
+    /// the frames shared). A class with nothing in common takes an id left free.
+    pub fn match_ids(before: &Classification, next: &Classification) -> Classification {
+        let k = next.classes.len();
+        if k == 0 {
+            return next.clone();
+        }
+        let shared = overlap(next, before);
+        let weights = Matrix::from_fn(k, k, |(class, id)| {
+            shared[class].get(id).map_or(0, |&f| f as i64)
+        });
+        let (_, id_of) = kuhn_munkres(&weights);
+        let mut out = next.clone();
+        for s in &mut out.segments {
+            s.class = id_of[s.class];
+        }
+        let mut classes: Vec<ClassOut> = next
+            .classes
+            .iter()
+            .map(|c| ClassOut {
+                id: id_of[c.id],
+                ..c.clone()
+            })
+            .collect();
+        classes.sort_by_key(|c| c.id);
+        out.classes = classes;
+        out
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -387,5 +575,129 @@ mod tests {
         // A receiver that has gone stops the worker.
         drop(rx);
         assert!(out.generation(progress(9)).is_err());
+    }
+}
+
+#[cfg(test)]
+mod gallery_tests {
+    use std::sync::Arc;
+
+    use super::gallery::{BestSoFar, choose, match_ids};
+    use crate::analysis::sweep::{KSelection, SweepPoint};
+    use crate::report::{
+        CaptureInfo, ClassOut, Classification, RunParams, SCHEMA, SegmentOut, StopReason,
+    };
+
+    /// A classification of 10-frame segments in the classes given, ids as given.
+    fn classes(of: &[usize], fitness: f64) -> Classification {
+        let segments: Vec<SegmentOut> = of
+            .iter()
+            .enumerate()
+            .map(|(i, &class)| SegmentOut {
+                start_frame: i * 10,
+                end_frame: i * 10 + 10,
+                class,
+            })
+            .collect();
+        let k = of.iter().max().map_or(0, |m| m + 1);
+        let classes = (0..k)
+            .map(|id| {
+                let members: Vec<usize> = (0..of.len()).filter(|&i| of[i] == id).collect();
+                ClassOut {
+                    id,
+                    medoid_segment: members[0],
+                    members,
+                }
+            })
+            .collect();
+        Classification {
+            schema: SCHEMA.into(),
+            capture: CaptureInfo {
+                path: "t".into(),
+                frames: of.len() * 10,
+                frame_time_secs: 0.1,
+            },
+            params: RunParams::default(),
+            k,
+            fitness,
+            compression: 0.5,
+            reconstruction_error: 0.5,
+            stop_reason: StopReason::Running,
+            segments,
+            classes,
+            sweep: Vec::new(),
+            history: Vec::new(),
+        }
+    }
+
+    fn ids(c: &Classification) -> Vec<usize> {
+        c.segments.iter().map(|s| s.class).collect()
+    }
+
+    #[test]
+    fn matching_undoes_a_renumbering_and_keeps_the_classes_valid() {
+        let before = classes(&[0, 0, 1, 1, 2, 2], 1.0);
+        // The same movements numbered otherwise, one segment moved from class "0" to "2".
+        let next = classes(&[2, 0, 1, 1, 0, 0], 1.0);
+        let matched = match_ids(&before, &next);
+        assert_eq!(ids(&matched), [0, 2, 1, 1, 2, 2]);
+        assert_eq!(matched.check_classes(), Ok(()));
+        // Each class keeps its members and medoid under its new id.
+        let class_of_segment_4 = matched.segments[4].class;
+        assert!(matched.classes[class_of_segment_4].members.contains(&4));
+    }
+
+    #[test]
+    fn a_new_class_takes_a_free_id_and_the_rest_keep_theirs() {
+        let before = classes(&[0, 0, 1, 1, 1, 1], 1.0);
+        // Class 1 splits: its last segment becomes a new class, numbered 0 by the search; the
+        // larger part keeps id 1.
+        let next = classes(&[1, 1, 2, 2, 2, 0], 1.0);
+        let matched = match_ids(&before, &next);
+        assert_eq!(ids(&matched), [0, 0, 1, 1, 1, 2]);
+        assert_eq!(matched.check_classes(), Ok(()));
+    }
+
+    fn point(k: usize, fitness: f64, error: f64) -> SweepPoint {
+        SweepPoint {
+            k,
+            best_fitness: fitness,
+            silhouette: 0.0,
+            compression: 0.5,
+            reconstruction_error: error,
+        }
+    }
+
+    #[test]
+    fn the_rule_picks_among_finished_k_as_the_sweep_does() {
+        let points = [point(2, 3.0, 0.5), point(3, 5.0, 0.2), point(4, 4.0, 0.15)];
+        assert_eq!(choose(&points, KSelection::Fitness), Some(1));
+        assert_eq!(choose(&[], KSelection::Fitness), None);
+        // The log knee: 0.2 sits far below the chord from 0.5 to 0.15.
+        assert_eq!(choose(&points, KSelection::LogKnee), Some(1));
+    }
+
+    #[test]
+    fn the_gallery_stays_on_the_best_finished_k_while_a_worse_one_runs() {
+        let mut g = BestSoFar::new(KSelection::Fitness);
+        // K = 2 runs: its bests show as they come.
+        g.best(Arc::new(classes(&[0, 0, 1, 1, 1, 1], 2.0)));
+        assert_eq!(g.shown().unwrap().k, 2);
+        let k2 = Arc::new(classes(&[1, 1, 0, 0, 0, 0], 3.0));
+        g.k_finished(point(2, 3.0, 0.4), k2);
+        // Ids follow the picture before: the search's renumbering is undone.
+        assert_eq!(ids(g.shown().unwrap()), [0, 0, 1, 1, 1, 1]);
+        // K = 3 runs with a lower fitness so far: K = 2 stays.
+        g.best(Arc::new(classes(&[0, 1, 2, 2, 2, 2], 1.0)));
+        assert_eq!(g.shown().unwrap().k, 2);
+        // K = 3 finishes better: it shows, with the classes it shares keeping their ids.
+        g.k_finished(
+            point(3, 4.0, 0.2),
+            Arc::new(classes(&[2, 2, 0, 0, 1, 1], 4.0)),
+        );
+        let shown = g.shown().unwrap();
+        assert_eq!(shown.k, 3);
+        assert_eq!(&ids(shown)[..2], [0, 0]);
+        assert_eq!(shown.check_classes(), Ok(()));
     }
 }

@@ -491,3 +491,54 @@ fn without_a_native_dialog_the_apps_own_opens_saves_and_exports() {
     drop(harness);
     tmp.close().unwrap();
 }
+
+/// A tooltip stays inside the window, even for the rightmost strip and the end of the band.
+#[test]
+fn tooltips_stay_inside_the_window() {
+    let tmp = common::scratch("app-tooltips");
+    let dir = tmp.path().to_path_buf();
+    let path = capture(&dir);
+    let mut s = startup(&dir, path);
+    s.autorun = true;
+    let mut harness = Harness::builder()
+        .with_size(egui::vec2(1000.0, 700.0))
+        .build_ui_state(|ui, app: &mut ReApp| app.frame(ui), ReApp::headless(s));
+    harness.state_mut().settings_mut().k = Some(3);
+    harness.state_mut().settings_mut().generations = 10;
+    step_until(&mut harness, "the run's end", |a| {
+        a.run().is_some_and(|r| *r.status() == RunStatus::Finished)
+    });
+    harness.run_steps(2);
+    let window = egui::Rect::from_min_size(egui::Pos2::ZERO, egui::vec2(1000.0, 700.0));
+    let rightmost = harness
+        .query_all_by_label_contains("class 0 member ")
+        .map(|n| n.rect())
+        .max_by(|a, b| a.right().total_cmp(&b.right()))
+        .unwrap();
+    let band_end = harness
+        .get_by_label_contains("segments in 3 classes")
+        .rect();
+    for at in [
+        rightmost.right_center() - egui::vec2(2.0, 0.0),
+        egui::pos2(995.0, band_end.bottom() + 20.0),
+    ] {
+        harness.hover_at(at);
+        harness.run_steps(8);
+        std::thread::sleep(Duration::from_millis(600));
+        harness.run_steps(4);
+        let tips: Vec<egui::Rect> = harness
+            .query_all_by_label_contains("frames ")
+            .map(|n| n.rect())
+            .filter(|r| r.width() > 0.0 && r.contains(at) == false)
+            .collect();
+        assert!(!tips.is_empty(), "no tooltip at {at:?}");
+        for tip in tips {
+            assert!(
+                window.contains_rect(tip),
+                "a tooltip at {tip:?} leaves the window {window:?}"
+            );
+        }
+    }
+    drop(harness);
+    tmp.close().unwrap();
+}

@@ -43,6 +43,9 @@ pub struct Startup {
     pub config_dir: Option<PathBuf>,
 }
 
+/// The widest a tooltip grows before it wraps, in points.
+pub const TOOLTIP_WIDTH: f32 = 340.0;
+
 /// The bundled sample capture.
 pub const SAMPLE: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/assets/sample.bvh");
 
@@ -230,6 +233,9 @@ impl ReApp {
     /// The app, given eframe's creation context (for the wgpu device) and how it started.
     pub fn new(cc: &eframe::CreationContext<'_>, startup: Startup) -> Self {
         let mut app = Self::headless(startup);
+        // Long hints wrap rather than reach past the window's edge from a strip near it.
+        cc.egui_ctx
+            .all_styles_mut(|s| s.spacing.tooltip_width = TOOLTIP_WIDTH);
         if let Some(rs) = cc.wgpu_render_state.as_ref() {
             match Pictures::new(rs) {
                 Ok(p) => {

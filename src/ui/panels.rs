@@ -93,11 +93,16 @@ pub fn show(
         .exact_size(112.0)
         .show(ui, |ui| super::timeline::timeline_ui(v, ui, actions));
     egui::CentralPanel::default_margins().show(ui, |ui| {
-        let height = (ui.available_height() * 0.48).max(180.0);
-        ui.allocate_ui(Vec2::new(ui.available_width(), height), |ui| {
-            viewport_ui(v, pictures.as_deref_mut(), ui, actions)
-        });
-        ui.separator();
+        // A split the user drags: the viewport above, the gallery below, which starts with the
+        // larger share so that several classes fit.
+        let height = ui.available_height();
+        egui::Panel::top("viewport")
+            .resizable(true)
+            .default_size((height * 0.36).max(140.0))
+            .size_range(100.0..=(height - 120.0).max(101.0))
+            .show(ui, |ui| {
+                viewport_ui(v, pictures.as_deref_mut(), ui, actions)
+            });
         gallery_ui(v, pictures.as_deref_mut(), ui, actions);
     });
     // Strips left for later frames: come back for them.
@@ -719,7 +724,8 @@ fn gallery_ui(
     let Some(capture) = v.capture else {
         return;
     };
-    let title = if c.is_running() {
+    let searching = v.run.is_some_and(Run::is_active);
+    let title = if c.is_running() || searching {
         format!("Classes (K = {}, best so far)", c.k)
     } else {
         format!("Classes (K = {})", c.k)
@@ -845,7 +851,7 @@ fn strip_ui(
     let (rect, response) = ui.allocate_exact_size(size, Sense::click_and_drag());
     // Only strips on screen are rendered (and kept in the cache).
     let texture = if ui.is_rect_visible(rect) {
-        pictures.and_then(|p| p.strip(motion, key))
+        pictures.and_then(|p| p.strip(motion, key, kind == "medoid"))
     } else {
         None
     };

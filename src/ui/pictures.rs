@@ -48,6 +48,10 @@ pub struct Pictures {
     frame_started: std::time::Instant,
     rendered: usize,
     missing: usize,
+    /// Medoid strips asked for but not ready, this frame and the last: while there are any,
+    /// other members wait, so each class shows its medoid first.
+    medoids_missing: usize,
+    medoids_pending: bool,
     /// Strips the device refused, not tried again: they stay placeholders.
     failed: HashMap<StripKey, String>,
     /// The first GPU error not shown yet: a refused render, or one the device reported outside
@@ -80,6 +84,8 @@ impl Pictures {
             frame_started: std::time::Instant::now(),
             rendered: 0,
             missing: 0,
+            medoids_missing: 0,
+            medoids_pending: false,
             failed: HashMap::new(),
             error,
             graphics: String::new(),
@@ -138,6 +144,8 @@ impl Pictures {
         self.frame_started = std::time::Instant::now();
         self.rendered = 0;
         self.missing = 0;
+        self.medoids_pending = self.medoids_missing > 0;
+        self.medoids_missing = 0;
     }
 
     /// Whether every strip asked for in the last frame was ready.
@@ -152,15 +160,23 @@ impl Pictures {
 
     /// The texture of a strip, rendering it if this frame's budget allows; `None` until then,
     /// and for good if the device refused it (the error goes to [`Pictures::take_error`]).
-    pub fn strip(&mut self, motion: &Motion, key: StripKey) -> Option<egui::TextureId> {
+    /// Medoid strips go first: while one was missing in the last frame, other strips wait.
+    pub fn strip(
+        &mut self,
+        motion: &Motion,
+        key: StripKey,
+        medoid: bool,
+    ) -> Option<egui::TextureId> {
         if let Some((_, id)) = self.strips.get(&key) {
             return Some(*id);
         }
         if self.failed.contains_key(&key) {
             return None;
         }
-        if self.rendered > 0 && self.frame_started.elapsed() > STRIP_BUDGET {
+        let over_budget = self.rendered > 0 && self.frame_started.elapsed() > STRIP_BUDGET;
+        if over_budget || (!medoid && self.medoids_pending) {
             self.missing += 1;
+            self.medoids_missing += usize::from(medoid);
             return None;
         }
         self.rendered += 1;

@@ -7,6 +7,7 @@ use std::time::Instant;
 
 use crate::analysis::sweep::{KSelection, SweepPoint};
 use crate::report::Classification;
+use crate::worker::gallery::BestSoFar;
 use crate::worker::{Event, Progress};
 
 /// Where a run stands.
@@ -48,6 +49,45 @@ pub struct Run {
     select: KSelection,
     /// Whether the classification was loaded (a project), not searched for in this session.
     loaded: bool,
+    /// What the gallery shows: the best so far under the K rule, ids kept steady.
+    gallery: BestSoFar,
+    /// `(seconds since the search started, fraction done)` at each batch of generations, the
+    /// last few, for the time-left estimate.
+    pace: Vec<(f64, f64)>,
+}
+
+/// Estimates of the time left that must agree before one is shown.
+const ETA_SAMPLES: usize = 6;
+/// How far apart (as a fraction of the latest) those estimates may be.
+const ETA_SPREAD: f64 = 0.25;
+/// Seconds of search before any estimate is shown: start-up dominates the first ones.
+const ETA_AFTER_SECS: f64 = 3.0;
+
+/// The time left once it can be trusted, from `(elapsed seconds, fraction done)` samples in
+/// order: after [`ETA_AFTER_SECS`], when the last [`ETA_SAMPLES`] estimates agree within
+/// [`ETA_SPREAD`]; the latest estimate then. `None` before.
+pub fn settled_eta(pace: &[(f64, f64)]) -> Option<f64> {
+    let &(elapsed, _) = pace.last()?;
+    if elapsed < ETA_AFTER_SECS || pace.len() < ETA_SAMPLES {
+        return None;
+    }
+    let estimates: Vec<f64> = pace[pace.len() - ETA_SAMPLES..]
+        .iter()
+        .map(|&(e, f)| {
+            if f > 0.0 {
+                e * (1.0 - f) / f
+            } else {
+                f64::INFINITY
+            }
+        })
+        .collect();
+    let latest = *estimates.last()?;
+    let (lo, hi) = estimates
+        .iter()
+        .fold((f64::INFINITY, 0.0f64), |(lo, hi), &x| {
+            (lo.min(x), hi.max(x))
+        });
+    (latest.is_finite() && hi - lo <= ETA_SPREAD * latest.max(1.0)).then_some(latest)
 }
 
 impl Run {
@@ -69,6 +109,8 @@ impl Run {
             search_secs: None,
             select,
             loaded: false,
+            gallery: BestSoFar::new(select),
+            pace: Vec::new(),
         }
     }
 
@@ -83,6 +125,7 @@ impl Run {
         run.per_k.insert(c.k, c.clone());
         // The file does not say how long its search took.
         run.loaded = true;
+        run.gallery.finished(c.clone());
         run.result = Some(c);
         run
     }
@@ -96,16 +139,14 @@ impl Run {
     }
 
     /// Seconds left, estimated from the time per generation so far; an upper bound, since runs
-    /// may stop early.
+    /// may stop early. `None` until the estimate has settled ([`settled_eta`]).
     pub fn eta_secs(&self) -> Option<f64> {
         let p = self.latest?;
         let started = self.search_started?;
+        settled_eta(&self.pace)?;
         let f = p.fraction();
-        if f <= 0.0 {
-            return None;
-        }
         let elapsed = started.elapsed().as_secs_f64();
-        Some(elapsed * (1.0 - f) / f)
+        (f > 0.0).then(|| elapsed * (1.0 - f) / f)
     }
 
     /// Applies one worker event; returns the message of a failure, to show.
@@ -123,10 +164,12 @@ impl Run {
                 let g = self.latest.map_or(0.0, |p| p.report.generation as f64);
                 self.quality
                     .push([g, c.compression, c.reconstruction_error]);
+                self.gallery.best(c.clone());
                 self.live = Some(c);
             }
             Event::KFinished(point, c) => {
                 self.sweep.push(point);
+                self.gallery.k_finished(point, c.clone());
                 self.per_k.insert(point.k, c);
             }
             Event::Finished {
@@ -138,6 +181,9 @@ impl Run {
                     && r.sweep.len() > 1
                 {
                     self.sweep = r.sweep.clone();
+                }
+                if let Some(r) = &result {
+                    self.gallery.finished(r.clone());
                 }
                 self.result = result;
                 self.search_secs = Some(secs);
@@ -168,6 +214,13 @@ impl Run {
             self.latest = Some(p);
             self.generations_seen += 1;
         }
+        if let (Some(p), Some(started)) = (self.latest, self.search_started) {
+            if self.pace.len() >= 4 * ETA_SAMPLES {
+                self.pace.remove(0);
+            }
+            self.pace
+                .push((started.elapsed().as_secs_f64(), p.fraction()));
+        }
     }
 
     /// Marks a running search paused (the worker has been told).
@@ -184,18 +237,22 @@ impl Run {
         }
     }
 
-    /// The classification to show: the one of K `k` if given and finished, else the final
-    /// result, else the latest best.
+    /// The classification to show: the one of K `k` if given and finished; else the best so
+    /// far under the run's K rule (the result once there is one), its class ids matched to the
+    /// picture before so classes keep their colours and places.
     pub fn shown(&self, k: Option<usize>) -> Option<&Arc<Classification>> {
         if let Some(k) = k
             && let Some(c) = self.per_k.get(&k)
         {
             if self.result.as_ref().is_some_and(|r| r.k == k) {
-                return self.result.as_ref();
+                return self.gallery.shown().or(self.result.as_ref());
             }
             return Some(c);
         }
-        self.result.as_ref().or(self.live.as_ref())
+        self.gallery
+            .shown()
+            .or(self.result.as_ref())
+            .or(self.live.as_ref())
     }
 
     /// Where the run stands.
@@ -328,6 +385,26 @@ mod tests {
         assert!(!run.is_active());
         assert_eq!(run.search_secs(), Some(2.0));
         assert!(run.shown(None).is_none());
+    }
+
+    #[test]
+    fn the_time_left_shows_once_it_has_settled() {
+        // A steady pace: 1 % a second. Too early at first, then 100 - t seconds.
+        let steady: Vec<(f64, f64)> = (1..=10).map(|t| (t as f64, t as f64 / 100.0)).collect();
+        assert_eq!(settled_eta(&steady[..2]), None, "too few samples");
+        assert_eq!(settled_eta(&steady[..5]), None, "too few samples");
+        assert_eq!(settled_eta(&steady[..6]), Some(94.0));
+        // Start-up makes the first estimates wild: 30 s for 0.1 % says 8 hours.
+        let mut wild = vec![(3.0, 0.001), (3.2, 0.002), (3.4, 0.02)];
+        wild.extend((4..=6).map(|t| (t as f64, t as f64 / 100.0)));
+        assert_eq!(settled_eta(&wild), None);
+        wild.extend((7..=9).map(|t| (t as f64, t as f64 / 100.0)));
+        assert_eq!(settled_eta(&wild), Some(91.0));
+        // Nothing before the search has run a few seconds, however steady.
+        let quick: Vec<(f64, f64)> = (1..=10)
+            .map(|t| (t as f64 * 0.1, t as f64 * 0.001))
+            .collect();
+        assert_eq!(settled_eta(&quick), None);
     }
 
     #[test]
