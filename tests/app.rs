@@ -529,7 +529,7 @@ fn tooltips_stay_inside_the_window() {
         let tips: Vec<egui::Rect> = harness
             .query_all_by_label_contains("frames ")
             .map(|n| n.rect())
-            .filter(|r| r.width() > 0.0 && r.contains(at) == false)
+            .filter(|r| r.width() > 0.0 && !r.contains(at))
             .collect();
         assert!(!tips.is_empty(), "no tooltip at {at:?}");
         for tip in tips {
