@@ -208,12 +208,13 @@ fn the_class_sheet_has_a_row_per_class_with_its_swatch() {
         members: 2,
         gap: 6,
         swatch: 10,
+        caption: 20,
     };
     let picture =
         sheet::class_sheet(&renderer, &device, &queue, &capture.motion, &c, &layout).unwrap();
     assert_eq!((picture.width, picture.height), layout.size(3));
     for class in 0..3u32 {
-        let y = layout.gap + class * (layout.row_height + layout.gap) + layout.row_height / 2;
+        let y = layout.row_y(class as usize) + layout.row_height / 2;
         let swatch = picture.pixel(layout.gap + layout.swatch / 2, y);
         assert!(near(swatch, class_color_srgb(class as usize), 0));
         // Each strip of the row has a figure in it.
@@ -228,8 +229,7 @@ fn the_class_sheet_has_a_row_per_class_with_its_swatch() {
                 height: layout.row_height,
                 rgba: (0..layout.row_height)
                     .flat_map(|dy| {
-                        let row = (layout.gap + class * (layout.row_height + layout.gap) + dy)
-                            * picture.width;
+                        let row = (layout.row_y(class as usize) + dy) * picture.width;
                         let from = ((row + x) * 4) as usize;
                         picture.rgba[from..from + (w * 4) as usize].to_vec()
                     })
@@ -239,6 +239,25 @@ fn the_class_sheet_has_a_row_per_class_with_its_swatch() {
             assert!(bounds.is_some(), "class {class}: an empty strip at x = {x}");
             x += w + layout.gap;
         }
+    }
+    // Each row has a caption in dark ink above its strips, and the captions differ (the class
+    // ids and sizes in them differ).
+    let caption_band = |class: usize| -> Vec<u8> {
+        let top = layout.caption_y(class);
+        (top..top + layout.caption)
+            .flat_map(|y| (0..picture.width).map(move |x| (x, y)))
+            .map(|(x, y)| picture.pixel(x, y)[0])
+            .collect()
+    };
+    for class in 0..3 {
+        let band = caption_band(class);
+        let inked = band.iter().filter(|&&v| v < 110).count();
+        assert!(inked > 150, "class {class}: {inked} caption pixels inked");
+    }
+    assert_ne!(caption_band(0), caption_band(1));
+    assert_ne!(caption_band(1), caption_band(2));
+    if let Some(out) = std::env::var_os("REPERTOIRE_SAVE_PICTURES") {
+        gpu::save_png(&picture, &std::path::Path::new(&out).join("sheet.png")).unwrap();
     }
     // The PNG round trip keeps the picture.
     let tmp = common::scratch("render-sheet");

@@ -1,7 +1,10 @@
 //! Class pictures: the strip of one segment framed for a picture of a given size, and the class
 //! sheet (the paper's Figure 2): one row per class, its medoid's strip first and then a few other
-//! members, with a swatch of the class colour at the left.
+//! members, with a swatch of the class colour at the left and a caption above (the class id, its
+//! size in segments and seconds, which strip is the medoid), set in egui's own font.
 
+use eframe::egui::epaint::text::{FontDefinitions, Fonts, TextOptions};
+use eframe::egui::{Color32, FontId};
 use eframe::egui_wgpu::wgpu;
 
 use super::geometry::{
@@ -101,6 +104,8 @@ pub struct SheetLayout {
     pub gap: u32,
     /// Width of the class-colour swatch at the left of a row.
     pub swatch: u32,
+    /// Height of the caption line above each row (0 for none).
+    pub caption: u32,
 }
 
 impl Default for SheetLayout {
@@ -112,6 +117,7 @@ impl Default for SheetLayout {
             members: 3,
             gap: 8,
             swatch: 14,
+            caption: 22,
         }
     }
 }
@@ -125,10 +131,28 @@ impl SheetLayout {
             + self.medoid_width
             + self.members as u32 * (self.gap + self.member_width)
             + self.gap;
-        let height = self.gap + classes.max(1) as u32 * (self.row_height + self.gap);
+        let height = self.gap + classes.max(1) as u32 * (self.caption + self.row_height + self.gap);
         (width, height)
     }
+
+    /// The top of row `row`'s caption.
+    pub fn caption_y(&self, row: usize) -> u32 {
+        self.gap + row as u32 * (self.caption + self.row_height + self.gap)
+    }
+
+    /// The top of row `row`'s strips.
+    pub fn row_y(&self, row: usize) -> u32 {
+        self.caption_y(row) + self.caption
+    }
+
+    /// The left edge of the medoid's strip.
+    pub fn medoid_x(&self) -> u32 {
+        self.gap + self.swatch + self.gap
+    }
 }
+
+/// The ink of the sheet's captions (sRGB).
+pub const CAPTION_INK: [u8; 3] = [38, 38, 44];
 
 /// Renders the whole repertoire as one picture (the paper's Figure 2).
 pub fn class_sheet(
@@ -147,8 +171,18 @@ pub fn class_sheet(
         height,
         rgba: paper.repeat((width * height) as usize),
     };
+    let mut fonts = Fonts::new(TextOptions::default(), FontDefinitions::default());
     for (row, class) in c.classes.iter().enumerate() {
-        let y = layout.gap + row as u32 * (layout.row_height + layout.gap);
+        caption(
+            &mut sheet,
+            &mut fonts,
+            c,
+            class.id,
+            layout,
+            row,
+            motion.fps(),
+        );
+        let y = layout.row_y(row);
         let [r, g, b] = super::geometry::class_color_srgb(class.id);
         fill(
             &mut sheet,
@@ -158,7 +192,7 @@ pub fn class_sheet(
             layout.row_height,
             [r, g, b, 255],
         );
-        let mut x = layout.gap + layout.swatch + layout.gap;
+        let mut x = layout.medoid_x();
         let mut segments = vec![(class.medoid_segment, layout.medoid_width)];
         segments.extend(
             c.other_members(class.id, layout.members)
@@ -183,6 +217,91 @@ pub fn class_sheet(
         }
     }
     Ok(sheet)
+}
+
+/// Row `row`'s caption: the class, its size, and which strip is the medoid.
+fn caption(
+    sheet: &mut Picture,
+    fonts: &mut Fonts,
+    c: &Classification,
+    class: usize,
+    layout: &SheetLayout,
+    row: usize,
+    fps: f64,
+) {
+    if layout.caption == 0 {
+        return;
+    }
+    let members = c.classes.get(class).map_or(0, |cl| cl.members.len());
+    let size = (layout.caption as f32 * 0.68).max(6.0);
+    let y = layout.caption_y(row) + layout.caption / 6;
+    let s = c.classes.get(class).map(|cl| c.segments[cl.medoid_segment]);
+    let medoid = s.map_or(String::new(), |s| {
+        format!(
+            " · medoid first: frames {}..{} ({:.1} s)",
+            s.start_frame,
+            s.end_frame,
+            (s.end_frame - s.start_frame) as f64 / fps
+        )
+    });
+    let text = format!(
+        "Class {class} · {members} segment{} · {:.1} s{medoid}",
+        if members == 1 { "" } else { "s" },
+        c.class_secs(class)
+    );
+    draw_text(sheet, fonts, &text, layout.gap, y, size, CAPTION_INK);
+    let others = layout.medoid_x() + layout.medoid_width + layout.gap;
+    if layout.members > 0 && members > 1 && others < sheet.width {
+        draw_text(sheet, fonts, "other members", others, y, size, CAPTION_INK);
+    }
+}
+
+/// Sets `text` at `(x, y)` (its top left) in egui's proportional font, `size` pixels high,
+/// blending the glyphs' coverage from the font atlas over the picture.
+fn draw_text(
+    p: &mut Picture,
+    fonts: &mut Fonts,
+    text: &str,
+    x: u32,
+    y: u32,
+    size: f32,
+    ink: [u8; 3],
+) {
+    let mut view = fonts.with_pixels_per_point(1.0);
+    let galley = view.layout_no_wrap(text.to_string(), FontId::proportional(size), Color32::WHITE);
+    let atlas = view.image();
+    for placed in &galley.rows {
+        for glyph in &placed.row.glyphs {
+            let uv = glyph.uv_rect;
+            if uv.is_nothing() {
+                continue;
+            }
+            let left = (x as f32 + placed.pos.x + glyph.pos.x + uv.offset.x).round() as i64;
+            let top = (y as f32 + placed.pos.y + glyph.pos.y + uv.offset.y).round() as i64;
+            for ty in uv.min[1]..uv.max[1] {
+                for tx in uv.min[0]..uv.max[0] {
+                    let coverage = atlas.pixels[ty as usize * atlas.size[0] + tx as usize].a();
+                    let px = left + i64::from(tx - uv.min[0]);
+                    let py = top + i64::from(ty - uv.min[1]);
+                    blend(p, px, py, ink, coverage);
+                }
+            }
+        }
+    }
+}
+
+/// Blends `ink` over the pixel at `(x, y)` by `coverage` (0 to 255); outside the picture,
+/// nothing.
+fn blend(p: &mut Picture, x: i64, y: i64, ink: [u8; 3], coverage: u8) {
+    if coverage == 0 || x < 0 || y < 0 || x >= i64::from(p.width) || y >= i64::from(p.height) {
+        return;
+    }
+    let i = ((y as u32 * p.width + x as u32) * 4) as usize;
+    let a = u32::from(coverage);
+    for (k, &c) in ink.iter().enumerate() {
+        let d = u32::from(p.rgba[i + k]);
+        p.rgba[i + k] = ((u32::from(c) * a + d * (255 - a) + 127) / 255) as u8;
+    }
 }
 
 fn fill(p: &mut Picture, x0: u32, y0: u32, w: u32, h: u32, color: [u8; 4]) {
