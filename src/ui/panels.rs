@@ -64,6 +64,36 @@ pub fn class_color32(i: usize) -> Color32 {
     Color32::from_rgb(r, g, b)
 }
 
+/// The viewport's share of the central panel at first, in points (the user drags the split).
+pub const VIEWPORT_HEIGHT: f32 = 230.0;
+
+/// The viewport's height this frame: the user's, kept in egui's memory, within the room.
+fn split_ui(ui: &egui::Ui) -> f32 {
+    let id = egui::Id::unique("repertoire viewport height");
+    let wanted = ui.data(|d| d.get_temp::<f32>(id)).unwrap_or(VIEWPORT_HEIGHT);
+    wanted.clamp(100.0, (ui.available_height() - 140.0).max(100.0))
+}
+
+/// The bar between the viewport and the gallery: drag it to share the room otherwise.
+fn split_handle_ui(ui: &mut egui::Ui, height: f32) {
+    let id = egui::Id::unique("repertoire viewport height");
+    let (rect, response) =
+        ui.allocate_exact_size(Vec2::new(ui.available_width(), 8.0), Sense::drag());
+    let response = response
+        .on_hover_cursor(egui::CursorIcon::ResizeVertical)
+        .on_hover_text("Drag to give the viewport or the gallery more room");
+    let stroke = if response.hovered() || response.dragged() {
+        ui.visuals().widgets.hovered.fg_stroke
+    } else {
+        ui.visuals().widgets.noninteractive.bg_stroke
+    };
+    ui.painter().hline(rect.x_range(), rect.center().y, stroke);
+    if response.dragged() {
+        let dy = response.drag_delta().y;
+        ui.data_mut(|d| d.insert_temp(id, height + dy));
+    }
+}
+
 /// Draws every panel.
 pub fn show(
     v: &View<'_>,
@@ -95,14 +125,11 @@ pub fn show(
     egui::CentralPanel::default_margins().show(ui, |ui| {
         // A split the user drags: the viewport above, the gallery below, which starts with the
         // larger share so that several classes fit.
-        let height = ui.available_height();
-        egui::Panel::top("viewport")
-            .resizable(true)
-            .default_size((height * 0.36).max(140.0))
-            .size_range(100.0..=(height - 120.0).max(101.0))
-            .show(ui, |ui| {
-                viewport_ui(v, pictures.as_deref_mut(), ui, actions)
-            });
+        let height = split_ui(ui);
+        ui.allocate_ui(Vec2::new(ui.available_width(), height), |ui| {
+            viewport_ui(v, pictures.as_deref_mut(), ui, actions)
+        });
+        split_handle_ui(ui, height);
         gallery_ui(v, pictures.as_deref_mut(), ui, actions);
     });
     // Strips left for later frames: come back for them.
