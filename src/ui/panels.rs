@@ -70,7 +70,9 @@ pub const VIEWPORT_HEIGHT: f32 = 230.0;
 /// The viewport's height this frame: the user's, kept in egui's memory, within the room.
 fn split_ui(ui: &egui::Ui) -> f32 {
     let id = egui::Id::unique("repertoire viewport height");
-    let wanted = ui.data(|d| d.get_temp::<f32>(id)).unwrap_or(VIEWPORT_HEIGHT);
+    let wanted = ui
+        .data(|d| d.get_temp::<f32>(id))
+        .unwrap_or(VIEWPORT_HEIGHT);
     wanted.clamp(100.0, (ui.available_height() - 140.0).max(100.0))
 }
 

@@ -57,11 +57,11 @@ pub struct Run {
 }
 
 /// Estimates of the time left that must agree before one is shown.
-const ETA_SAMPLES: usize = 6;
+pub const ETA_SAMPLES: usize = 6;
 /// How far apart (as a fraction of the latest) those estimates may be.
-const ETA_SPREAD: f64 = 0.25;
+pub const ETA_SPREAD: f64 = 0.25;
 /// Seconds of search before any estimate is shown: start-up dominates the first ones.
-const ETA_AFTER_SECS: f64 = 3.0;
+pub const ETA_AFTER_SECS: f64 = 3.0;
 
 /// The time left once it can be trusted, from `(elapsed seconds, fraction done)` samples in
 /// order: after [`ETA_AFTER_SECS`], when the last [`ETA_SAMPLES`] estimates agree within
