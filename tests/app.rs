@@ -542,3 +542,49 @@ fn tooltips_stay_inside_the_window() {
     drop(harness);
     tmp.close().unwrap();
 }
+
+/// Dragging a clip's Repeat field through several values is one undo step.
+#[test]
+fn one_drag_of_the_repeat_field_is_one_undo_step() {
+    let tmp = common::scratch("app-drag-undo");
+    let dir = tmp.path().to_path_buf();
+    let path = capture(&dir);
+    let mut harness = headless(startup(&dir, path));
+    step_until(&mut harness, "the capture", |a| a.capture().is_some());
+    harness.state_mut().queue(Action::Edit(
+        repertoire::authoring::timeline::Edit::Insert {
+            at: 0,
+            clip: repertoire::authoring::timeline::Clip::of_segment(0, 0, 0, 60),
+        },
+    ));
+    harness.run_steps(3);
+    harness.get_by_label("timeline clip 0").click_secondary();
+    harness.run_steps(3);
+    let field = harness
+        .query_all_by_label("Repeat")
+        .map(|n| n.rect())
+        .max_by(|a, b| a.width().total_cmp(&b.width()))
+        .unwrap();
+    let from = field.center();
+    harness.hover_at(from);
+    harness.step();
+    harness.drag_at(from);
+    harness.step();
+    for k in 1..=10 {
+        harness.hover_at(from + egui::vec2(6.0 * k as f32, 0.0));
+        harness.step();
+    }
+    harness.drop_at(from + egui::vec2(60.0, 0.0));
+    harness.run_steps(2);
+    let repeat = |h: &Harness<'_, ReApp>| h.state().authoring().timeline().clips[0].repeat;
+    let dragged = repeat(&harness);
+    assert!(dragged > 2, "the drag reached {dragged}");
+    harness.state_mut().queue(Action::Undo);
+    harness.run_steps(2);
+    assert_eq!(repeat(&harness), 1, "one undo takes the whole drag back");
+    harness.state_mut().queue(Action::Redo);
+    harness.run_steps(2);
+    assert_eq!(repeat(&harness), dragged);
+    drop(harness);
+    tmp.close().unwrap();
+}
