@@ -385,6 +385,9 @@ fn classes_drag_onto_the_timeline_reorder_undo_export_and_save_as_a_project() {
     assert!(!app.has_worker());
     assert_eq!(run.result().unwrap().segments, result.segments);
     again.get_by_label("Class 2");
+    // Its search did not happen in this session: no "Finished in 0.0 s".
+    again.get_by_label("Loaded from the project");
+    assert!(again.query_by_label_contains("Finished in").is_none());
     drop(again);
 
     // A project whose capture is gone says so and keeps the app as it was.
@@ -485,6 +488,103 @@ fn without_a_native_dialog_the_apps_own_opens_saves_and_exports() {
     harness.run_steps(2);
     assert!(harness.state().path_dialog().is_none());
     assert!(!dir.join("other").join("second-authored.bvh").exists());
+    drop(harness);
+    tmp.close().unwrap();
+}
+
+/// A tooltip stays inside the window, even for the rightmost strip and the end of the band.
+#[test]
+fn tooltips_stay_inside_the_window() {
+    let tmp = common::scratch("app-tooltips");
+    let dir = tmp.path().to_path_buf();
+    let path = capture(&dir);
+    let mut s = startup(&dir, path);
+    s.autorun = true;
+    let mut harness = Harness::builder()
+        .with_size(egui::vec2(1000.0, 700.0))
+        .build_ui_state(|ui, app: &mut ReApp| app.frame(ui), ReApp::headless(s));
+    harness.state_mut().settings_mut().k = Some(3);
+    harness.state_mut().settings_mut().generations = 10;
+    step_until(&mut harness, "the run's end", |a| {
+        a.run().is_some_and(|r| *r.status() == RunStatus::Finished)
+    });
+    harness.run_steps(2);
+    let window = egui::Rect::from_min_size(egui::Pos2::ZERO, egui::vec2(1000.0, 700.0));
+    let rightmost = harness
+        .query_all_by_label_contains("class 0 member ")
+        .map(|n| n.rect())
+        .max_by(|a, b| a.right().total_cmp(&b.right()))
+        .unwrap();
+    let band_end = harness
+        .get_by_label_contains("segments in 3 classes")
+        .rect();
+    for at in [
+        rightmost.right_center() - egui::vec2(2.0, 0.0),
+        egui::pos2(995.0, band_end.bottom() + 20.0),
+    ] {
+        harness.hover_at(at);
+        harness.run_steps(8);
+        std::thread::sleep(Duration::from_millis(600));
+        harness.run_steps(4);
+        let tips: Vec<egui::Rect> = harness
+            .query_all_by_label_contains("frames ")
+            .map(|n| n.rect())
+            .filter(|r| r.width() > 0.0 && !r.contains(at))
+            .collect();
+        assert!(!tips.is_empty(), "no tooltip at {at:?}");
+        for tip in tips {
+            assert!(
+                window.contains_rect(tip),
+                "a tooltip at {tip:?} leaves the window {window:?}"
+            );
+        }
+    }
+    drop(harness);
+    tmp.close().unwrap();
+}
+
+/// Dragging a clip's Repeat field through several values is one undo step.
+#[test]
+fn one_drag_of_the_repeat_field_is_one_undo_step() {
+    let tmp = common::scratch("app-drag-undo");
+    let dir = tmp.path().to_path_buf();
+    let path = capture(&dir);
+    let mut harness = headless(startup(&dir, path));
+    step_until(&mut harness, "the capture", |a| a.capture().is_some());
+    harness.state_mut().queue(Action::Edit(
+        repertoire::authoring::timeline::Edit::Insert {
+            at: 0,
+            clip: repertoire::authoring::timeline::Clip::of_segment(0, 0, 0, 60),
+        },
+    ));
+    harness.run_steps(3);
+    harness.get_by_label("timeline clip 0").click_secondary();
+    harness.run_steps(3);
+    let field = harness
+        .query_all_by_label("Repeat")
+        .map(|n| n.rect())
+        .max_by(|a, b| a.width().total_cmp(&b.width()))
+        .unwrap();
+    let from = field.center();
+    harness.hover_at(from);
+    harness.step();
+    harness.drag_at(from);
+    harness.step();
+    for k in 1..=10 {
+        harness.hover_at(from + egui::vec2(6.0 * k as f32, 0.0));
+        harness.step();
+    }
+    harness.drop_at(from + egui::vec2(60.0, 0.0));
+    harness.run_steps(2);
+    let repeat = |h: &Harness<'_, ReApp>| h.state().authoring().timeline().clips[0].repeat;
+    let dragged = repeat(&harness);
+    assert!(dragged > 2, "the drag reached {dragged}");
+    harness.state_mut().queue(Action::Undo);
+    harness.run_steps(2);
+    assert_eq!(repeat(&harness), 1, "one undo takes the whole drag back");
+    harness.state_mut().queue(Action::Redo);
+    harness.run_steps(2);
+    assert_eq!(repeat(&harness), dragged);
     drop(harness);
     tmp.close().unwrap();
 }

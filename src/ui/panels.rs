@@ -64,6 +64,38 @@ pub fn class_color32(i: usize) -> Color32 {
     Color32::from_rgb(r, g, b)
 }
 
+/// The viewport's share of the central panel at first, in points (the user drags the split).
+pub const VIEWPORT_HEIGHT: f32 = 230.0;
+
+/// The viewport's height this frame: the user's, kept in egui's memory, within the room.
+fn split_ui(ui: &egui::Ui) -> f32 {
+    let id = egui::Id::unique("repertoire viewport height");
+    let wanted = ui
+        .data(|d| d.get_temp::<f32>(id))
+        .unwrap_or(VIEWPORT_HEIGHT);
+    wanted.clamp(100.0, (ui.available_height() - 140.0).max(100.0))
+}
+
+/// The bar between the viewport and the gallery: drag it to share the room otherwise.
+fn split_handle_ui(ui: &mut egui::Ui, height: f32) {
+    let id = egui::Id::unique("repertoire viewport height");
+    let (rect, response) =
+        ui.allocate_exact_size(Vec2::new(ui.available_width(), 8.0), Sense::drag());
+    let response = response
+        .on_hover_cursor(egui::CursorIcon::ResizeVertical)
+        .on_hover_text("Drag to give the viewport or the gallery more room");
+    let stroke = if response.hovered() || response.dragged() {
+        ui.visuals().widgets.hovered.fg_stroke
+    } else {
+        ui.visuals().widgets.noninteractive.bg_stroke
+    };
+    ui.painter().hline(rect.x_range(), rect.center().y, stroke);
+    if response.dragged() {
+        let dy = response.drag_delta().y;
+        ui.data_mut(|d| d.insert_temp(id, height + dy));
+    }
+}
+
 /// Draws every panel.
 pub fn show(
     v: &View<'_>,
@@ -93,11 +125,13 @@ pub fn show(
         .exact_size(112.0)
         .show(ui, |ui| super::timeline::timeline_ui(v, ui, actions));
     egui::CentralPanel::default_margins().show(ui, |ui| {
-        let height = (ui.available_height() * 0.48).max(180.0);
+        // A split the user drags: the viewport above, the gallery below, which starts with the
+        // larger share so that several classes fit.
+        let height = split_ui(ui);
         ui.allocate_ui(Vec2::new(ui.available_width(), height), |ui| {
             viewport_ui(v, pictures.as_deref_mut(), ui, actions)
         });
-        ui.separator();
+        split_handle_ui(ui, height);
         gallery_ui(v, pictures.as_deref_mut(), ui, actions);
     });
     // Strips left for later frames: come back for them.
@@ -245,9 +279,14 @@ fn parameters_ui(v: &View<'_>, s: &mut RunSettings, ui: &mut egui::Ui, actions: 
     }
     if let Some((median, p95, _)) = v.frame_times.summary() {
         ui.separator();
+        let shown = v
+            .frame_times
+            .frames_per_sec()
+            .map(|f| format!("{f:.0} frames a second, "))
+            .unwrap_or_default();
         ui.label(
             RichText::new(format!(
-                "UI frame during runs: median {median:.1} ms, p95 {p95:.1} ms"
+                "UI during runs: {shown}UI pass median {median:.1} ms, p95 {p95:.1} ms"
             ))
             .small(),
         );
@@ -438,10 +477,10 @@ fn progress_ui(run: &Run, ui: &mut egui::Ui) {
             }
         }
         RunStatus::Finished => {
-            ui.label(format!(
-                "Finished in {}",
-                fmt_secs(run.search_secs().unwrap_or(0.0))
-            ));
+            ui.label(match run.search_secs() {
+                Some(s) if !run.loaded() => format!("Finished in {}", fmt_secs(s)),
+                _ => "Loaded from the project".to_string(),
+            });
         }
         RunStatus::Stopped => {
             ui.label("Stopped: showing the best so far");
@@ -714,7 +753,8 @@ fn gallery_ui(
     let Some(capture) = v.capture else {
         return;
     };
-    let title = if c.is_running() {
+    let searching = v.run.is_some_and(Run::is_active);
+    let title = if c.is_running() || searching {
         format!("Classes (K = {}, best so far)", c.k)
     } else {
         format!("Classes (K = {})", c.k)
@@ -840,7 +880,7 @@ fn strip_ui(
     let (rect, response) = ui.allocate_exact_size(size, Sense::click_and_drag());
     // Only strips on screen are rendered (and kept in the cache).
     let texture = if ui.is_rect_visible(rect) {
-        pictures.and_then(|p| p.strip(motion, key))
+        pictures.and_then(|p| p.strip(motion, key, kind == "medoid"))
     } else {
         None
     };
