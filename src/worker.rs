@@ -332,7 +332,7 @@ pub mod gallery {
     use pathfinding::kuhn_munkres::kuhn_munkres;
     use pathfinding::matrix::Matrix;
 
-    use crate::analysis::sweep::{KSelection, SweepPoint, l_method_knee, log_chord_knee};
+    use crate::analysis::sweep::{KSelection, SweepPoint, choose};
     use crate::report::{ClassOut, Classification};
     use crate::run::Report;
 
@@ -418,41 +418,6 @@ pub mod gallery {
             };
             self.shown = Some(Arc::new(matched));
         }
-    }
-
-    /// The index of the point `select` picks among finished K, as the sweep itself picks (the
-    /// knee rules on `E'` against K, falling back to the highest fitness; or the highest
-    /// silhouette); `None` for no points.
-    pub fn choose(points: &[SweepPoint], select: KSelection) -> Option<usize> {
-        if points.is_empty() {
-            return None;
-        }
-        let mut sorted: Vec<usize> = (0..points.len()).collect();
-        sorted.sort_by_key(|&i| points[i].k);
-        let ks: Vec<f64> = sorted.iter().map(|&i| points[i].k as f64).collect();
-        let errors: Vec<f64> = sorted
-            .iter()
-            .map(|&i| points[i].reconstruction_error)
-            .collect();
-        let knee = match select {
-            KSelection::Knee => l_method_knee(&ks, &errors),
-            KSelection::LogKnee => log_chord_knee(&ks, &errors),
-            KSelection::Fitness | KSelection::Silhouette => None,
-        };
-        if let Some(at) = knee {
-            return Some(sorted[at]);
-        }
-        let score = |p: &SweepPoint| match select {
-            KSelection::Silhouette => p.silhouette,
-            _ => p.best_fitness,
-        };
-        let mut chosen = sorted[0];
-        for &i in &sorted {
-            if score(&points[i]) > score(&points[chosen]) {
-                chosen = i;
-            }
-        }
-        Some(chosen)
     }
 
     /// Frames each class of `a` shares with each class of `b` (both cover the same frames with
@@ -582,7 +547,8 @@ mod tests {
 mod gallery_tests {
     use std::sync::Arc;
 
-    use super::gallery::{BestSoFar, choose, match_ids};
+    use super::gallery::{BestSoFar, match_ids};
+    use crate::analysis::sweep::choose;
     use crate::analysis::sweep::{KSelection, SweepPoint};
     use crate::report::{
         CaptureInfo, ClassOut, Classification, RunParams, SCHEMA, SegmentOut, StopReason,

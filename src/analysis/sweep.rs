@@ -152,39 +152,50 @@ impl SweepResult {
     }
 
     fn from_runs(best_per_k: Vec<RunResult>, select: KSelection) -> Self {
-        let ks: Vec<f64> = best_per_k.iter().map(|r| r.k as f64).collect();
-        let errors: Vec<f64> = best_per_k
-            .iter()
-            .map(|r| r.best.reconstruction_error)
-            .collect();
-        let knee = match select {
-            KSelection::Knee => l_method_knee(&ks, &errors),
-            KSelection::LogKnee => log_chord_knee(&ks, &errors),
-            KSelection::Fitness | KSelection::Silhouette => None,
-        };
-        if let Some(chosen) = knee {
-            return Self {
-                best_per_k,
-                chosen,
-                select,
-            };
-        }
-        let score = |r: &RunResult| match select {
-            KSelection::Fitness | KSelection::Knee | KSelection::LogKnee => r.best.fitness,
-            KSelection::Silhouette => r.best.silhouette,
-        };
-        let mut chosen = 0;
-        for (i, r) in best_per_k.iter().enumerate() {
-            if score(r) > score(&best_per_k[chosen]) {
-                chosen = i;
-            }
-        }
+        let points: Vec<SweepPoint> = best_per_k.iter().map(SweepPoint::of).collect();
+        let chosen = choose(&points, select).unwrap_or(0);
         Self {
             best_per_k,
             chosen,
             select,
         }
     }
+}
+
+/// The index of the point `select` picks among `points` (in any order; a sweep's finished K or
+/// all of them): the knee rules on `E'` against K, falling back to the highest fitness when
+/// there is no knee; the highest fitness; or the highest silhouette. Ties go to the smaller K.
+/// `None` for no points. The sweep's own choice and the app's best-so-far both come from here.
+pub fn choose(points: &[SweepPoint], select: KSelection) -> Option<usize> {
+    if points.is_empty() {
+        return None;
+    }
+    let mut sorted: Vec<usize> = (0..points.len()).collect();
+    sorted.sort_by_key(|&i| points[i].k);
+    let ks: Vec<f64> = sorted.iter().map(|&i| points[i].k as f64).collect();
+    let errors: Vec<f64> = sorted
+        .iter()
+        .map(|&i| points[i].reconstruction_error)
+        .collect();
+    let knee = match select {
+        KSelection::Knee => l_method_knee(&ks, &errors),
+        KSelection::LogKnee => log_chord_knee(&ks, &errors),
+        KSelection::Fitness | KSelection::Silhouette => None,
+    };
+    if let Some(at) = knee {
+        return Some(sorted[at]);
+    }
+    let score = |p: &SweepPoint| match select {
+        KSelection::Silhouette => p.silhouette,
+        KSelection::Fitness | KSelection::Knee | KSelection::LogKnee => p.best_fitness,
+    };
+    let mut chosen = sorted[0];
+    for &i in &sorted {
+        if score(&points[i]) > score(&points[chosen]) {
+            chosen = i;
+        }
+    }
+    Some(chosen)
 }
 
 /// Progress of a sweep, for progress bars and the UI.
