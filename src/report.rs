@@ -359,6 +359,44 @@ impl Classification {
             .collect()
     }
 
+    /// The same classification with its class ids numbered by first appearance in time, as the
+    /// search numbers them. The app keeps a class's id steady while the search runs
+    /// (`worker::gallery`), so what it shows may be numbered otherwise; a result file it saves
+    /// goes through this first.
+    pub fn by_first_appearance(&self) -> Self {
+        let unset = usize::MAX;
+        let mut id_of = vec![unset; self.classes.len()];
+        let mut next = 0;
+        for s in &self.segments {
+            if let Some(slot) = id_of.get_mut(s.class)
+                && *slot == unset
+            {
+                *slot = next;
+                next += 1;
+            }
+        }
+        // (A class without segments cannot pass the file's checks; it keeps its order last.)
+        for slot in &mut id_of {
+            if *slot == unset {
+                *slot = next;
+                next += 1;
+            }
+        }
+        let mut out = self.clone();
+        for s in &mut out.segments {
+            if let Some(&id) = id_of.get(s.class) {
+                s.class = id;
+            }
+        }
+        for c in &mut out.classes {
+            if let Some(&id) = id_of.get(c.id) {
+                c.id = id;
+            }
+        }
+        out.classes.sort_by_key(|c| c.id);
+        out
+    }
+
     /// The class of every source frame.
     pub fn frame_classes(&self) -> Vec<usize> {
         let mut out = Vec::with_capacity(self.capture.frames);
@@ -625,6 +663,23 @@ mod tests {
   "history": []
 }}"#
         )
+    }
+
+    #[test]
+    fn renumbering_by_first_appearance_undoes_a_permutation_and_keeps_the_search_numbering() {
+        let text = v1(r#"{ "mode": "default" }"#, "stalled");
+        let c = Classification::parse(&text, "c.json").unwrap();
+        assert_eq!(c.by_first_appearance(), c);
+        let mut swapped = c.clone();
+        for s in &mut swapped.segments {
+            s.class = 1 - s.class;
+        }
+        for class in &mut swapped.classes {
+            class.id = 1 - class.id;
+        }
+        swapped.classes.sort_by_key(|class| class.id);
+        assert_ne!(swapped, c);
+        assert_eq!(swapped.by_first_appearance(), c);
     }
 
     #[test]

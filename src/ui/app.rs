@@ -767,7 +767,9 @@ impl ReApp {
         let Some(c) = self.shown() else {
             return;
         };
-        let message = commands::save_result(c, path);
+        // Numbered as the search and `classify --json` number classes, not as the gallery keeps
+        // them steady.
+        let message = commands::save_result(&c.by_first_appearance(), path);
         self.message = Some(message);
     }
 
