@@ -4,7 +4,7 @@
 //! than the machine, so the UI keeps a core), and its events go to the app's own gallery logic
 //! (`worker::gallery::BestSoFar`: the best answer so far under the mode's K rule). Every 10 s
 //! this prints the K the gallery shows and its strict purity against `assets/sample.labels.csv`,
-//! then the final answer's, and the largest gap after the first minute.
+//! then the final answer's, and from when on the answer shown stays within 0.05 of the final.
 //!
 //! `cargo bench --bench first_minute` (add `-- SEED` for another seed; 1 by default).
 
@@ -97,10 +97,16 @@ fn main() {
         println!("| {t} s | {k} | {p:.3} | {:+.3} |", final_purity - p);
     }
     println!("| end ({total:.0} s) | {} | {final_purity:.3} | |", last.k);
-    let gap = samples
+    // The first sample from which on every sample is within 0.05 of the final purity.
+    let settled = samples
         .iter()
-        .filter(|(t, _, _)| *t >= 60)
-        .map(|(_, _, p)| (final_purity - p).abs())
-        .fold(0.0, f64::max);
-    println!("largest gap from 60 s on: {gap:.3}");
+        .enumerate()
+        .find(|(i, _)| {
+            samples[*i..]
+                .iter()
+                .all(|(_, _, p)| (final_purity - p).abs() <= 0.05)
+        })
+        .map(|(_, (t, _, _))| format!("{t} s"))
+        .unwrap_or_else(|| format!("the end ({total:.0} s)"));
+    println!("within 0.05 strict purity of the final answer from {settled} on");
 }
