@@ -4,28 +4,16 @@
 
 mod common;
 
+use common::{bin, run};
+
 use std::path::Path;
-use std::process::{Command, Output};
+use std::process::Command;
 
 use repertoire::analysis::fitness::{Engine, Objective, SegmentMetric};
 use repertoire::analysis::kmedoids::KMedoidsMethod;
 use repertoire::analysis::sweep::KSelection;
 use repertoire::report::{Classification, StopReason};
 use repertoire::run::Mode;
-
-fn bin() -> Command {
-    Command::new(env!("CARGO_BIN_EXE_repertoire"))
-}
-
-fn run(cmd: &mut Command) -> Output {
-    let out = cmd.output().unwrap();
-    eprintln!(
-        "stdout:\n{}\nstderr:\n{}",
-        String::from_utf8_lossy(&out.stdout),
-        String::from_utf8_lossy(&out.stderr)
-    );
-    out
-}
 
 fn classify(capture: &Path, extra: &[&str], json: &Path) -> Classification {
     let out = run(bin()

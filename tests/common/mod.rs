@@ -7,6 +7,7 @@
 #![allow(dead_code)]
 
 use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
 
 use repertoire::motion::bvh;
 use repertoire::motion::synth::{self, SynthParams};
@@ -73,6 +74,24 @@ pub fn skipped(test: &str, why: &str) {
     let line = format!("SKIPPED {test}: {why}\n");
     // One write of the whole line, so tests running in parallel cannot interleave inside it.
     let _ = std::io::stderr().lock().write_all(line.as_bytes());
+}
+
+/// The `repertoire` binary of this build, as a command to give arguments to.
+pub fn bin() -> Command {
+    Command::new(env!("CARGO_BIN_EXE_repertoire"))
+}
+
+/// Runs `cmd` to its end and shows its output on the test's stderr (seen when the test fails).
+pub fn run(cmd: &mut Command) -> Output {
+    let out = cmd
+        .output()
+        .unwrap_or_else(|e| panic!("cannot run {cmd:?}: {e}"));
+    eprintln!(
+        "stdout:\n{}\nstderr:\n{}",
+        String::from_utf8_lossy(&out.stdout),
+        String::from_utf8_lossy(&out.stderr)
+    );
+    out
 }
 
 /// The bundled synthetic sample, `assets/sample.bvh`.
