@@ -331,13 +331,13 @@ fn progress_bar(quiet: bool, total: u64) -> ProgressBar {
 }
 
 fn print_summary(c: &Classification, distinct: usize) {
-    let fps = 1.0 / c.capture.frame_time_secs;
+    let fps = 1.0 / c.captures[0].frame_time_secs;
     say!(
         "{}: {} frames at {:.1} fps ({:.1} s)",
-        c.capture.path,
-        c.capture.frames,
+        c.captures[0].path,
+        c.captures[0].frames,
         fps,
-        c.capture.frames as f64 / fps
+        c.captures[0].frames as f64 / fps
     );
     say!(
         "K = {}  F = {:.4}  R = {:.4}  E' = {:.4}  segments = {}  stop: {}  strings evaluated: {}",
@@ -386,19 +386,19 @@ fn print_summary(c: &Classification, distinct: usize) {
 fn eval(args: &EvalArgs) -> Result<()> {
     let result = Classification::load(&args.result)?;
     let labels = Labels::load(&args.labels)?;
-    if labels.frames() != result.capture.frames {
+    if labels.frames() != result.captures[0].frames {
         bail!(
             "{} covers {} frames but {} classifies {}",
             args.labels.display(),
             labels.frames(),
             args.result.display(),
-            result.capture.frames
+            result.captures[0].frames
         );
     }
     let scores = eval::score(
         &result.frame_classes(),
         &labels,
-        result.capture.frame_time_secs,
+        result.captures[0].frame_time_secs,
     )?;
     if args.json {
         say!("{}", serde_json::to_string_pretty(&scores)?);
@@ -462,11 +462,11 @@ fn sheet_cmd(args: &SheetArgs) -> Result<()> {
 fn capture_and_result(capture: &Path, result: &Path) -> Result<(bvh::Loaded, Classification)> {
     let loaded = bvh::load(capture)?;
     let classification = Classification::load(result)?;
-    if classification.capture.frames != loaded.motion.len_frames() {
+    if classification.captures[0].frames != loaded.motion.len_frames() {
         bail!(
             "{} classifies {} frames but {} has {}",
             result.display(),
-            classification.capture.frames,
+            classification.captures[0].frames,
             capture.display(),
             loaded.motion.len_frames()
         );

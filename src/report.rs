@@ -2,15 +2,26 @@
 //! `repertoire classify --json` and the app, and read by `repertoire eval`, `author`, `sheet`, the
 //! app and the tests.
 //!
-//! Segments are in source frames, 0-based, end exclusive, and cover the capture without gaps.
-//! `medoid_segment` and `members` index `segments`; members include the medoid. Class ids are
-//! numbered by first appearance in time.
+//! A classification covers one or more captures, listed in `captures`. Every segment names its
+//! capture (an index into that list) and is in that capture's own source frames, 0-based, end
+//! exclusive; segments are listed capture by capture, and each capture's segments tile
+//! `[0, frames)` without gaps. `medoid_segment` and `members` index `segments`; members include
+//! the medoid. Class ids are numbered by first appearance, capture by capture.
+//!
+//! A capture's `path` is written relative to the result file's folder when the capture lies under
+//! it, and absolute otherwise; [`Classification::load`] resolves it from the file's folder, so a
+//! result moved with its captures (or read on another machine) still finds them.
+//!
+//! `search` records which path the search took, direct or hierarchical, and the chunks of the
+//! hierarchical one. A *chunk result* (written by `classify --chunks-only`) covers one chunk of
+//! one capture: its `search.chunk` names the chunk, and its segments tile the chunk's frames only.
 //!
 //! Schema 2 types what schema 1 left loose: `params` is a [`RunParams`] (the resolved
 //! [`RunSettings`] and the facts derived from them) and `stop_reason` a [`StopReason`]. Files of
-//! schema 1 still read: [`Classification`]'s deserializer upgrades them (see `upgrade_v1`).
+//! schema 1, and schema 2 files from before `captures` (with one `capture` object), still read:
+//! [`Classification`]'s deserializer upgrades them (see `upgrade_v1` and `upgrade_one_capture`).
 
-use std::path::Path;
+use std::path::{Path, PathBuf};
 
 use serde::{Deserialize, Deserializer, Serialize, Serializer};
 use thiserror::Error;
@@ -27,10 +38,11 @@ pub const SCHEMA: &str = "repertoire.classification/2";
 /// The schema tag of the first version, which this version still reads.
 pub const SCHEMA_V1: &str = "repertoire.classification/1";
 
-/// The capture a classification was made from.
+/// A capture a classification was made from.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct CaptureInfo {
-    /// The path as given.
+    /// The path: as given in memory; in a file, relative to the file's folder when the capture
+    /// lies under it, else absolute. [`Classification::load`] resolves it from the file's folder.
     pub path: String,
     /// Source frames.
     pub frames: usize,
@@ -110,7 +122,9 @@ impl std::fmt::Display for StopReason {
 /// One segment of the result.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
 pub struct SegmentOut {
-    /// First source frame.
+    /// The capture, an index into `captures`.
+    pub capture: usize,
+    /// First source frame of that capture.
     pub start_frame: usize,
     /// One past the last source frame.
     pub end_frame: usize,
@@ -150,14 +164,74 @@ impl From<&GenerationReport> for HistoryOut {
     }
 }
 
+/// Which path a search took.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum SearchPath {
+    /// One search over the whole capture, with one distance table.
+    #[default]
+    Direct,
+    /// The paper's hierarchical extension: a search per chunk, then the chunks' classes merged.
+    Hierarchical,
+}
+
+impl SearchPath {
+    /// The name as the JSON spells it.
+    pub fn name(self) -> &'static str {
+        match self {
+            Self::Direct => "direct",
+            Self::Hierarchical => "hierarchical",
+        }
+    }
+}
+
+/// One chunk of a hierarchical search: a frame range of one capture, searched on its own.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct ChunkOut {
+    /// The capture, an index into `captures`.
+    pub capture: usize,
+    /// The chunk's index within its capture, from 0.
+    pub index: usize,
+    /// How many chunks its capture was cut into.
+    pub of: usize,
+    /// First source frame of the capture.
+    pub start_frame: usize,
+    /// One past the last source frame.
+    pub end_frame: usize,
+    /// The number of classes the chunk's search kept.
+    pub k: usize,
+    /// The seed of the chunk's search.
+    pub seed: u64,
+    /// The largest pose distance within the chunk (Eq. 4's `d_max` there).
+    pub d_max: f64,
+}
+
+/// How a search went about it: the path and, for the hierarchical path, its chunks.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct SearchInfo {
+    /// Direct or hierarchical.
+    pub path: SearchPath,
+    /// Why this path: the rule `--hierarchical auto` applied, or the option given.
+    #[serde(default)]
+    pub why: String,
+    /// The chunks searched, capture by capture (empty on the direct path).
+    #[serde(default)]
+    pub chunks: Vec<ChunkOut>,
+    /// Set in a chunk result (`classify --chunks-only`): the one chunk this file covers.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub chunk: Option<ChunkOut>,
+}
+
 /// A whole classification result.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(remote = "Self")]
 pub struct Classification {
     /// Always [`SCHEMA`].
     pub schema: String,
-    /// The capture.
-    pub capture: CaptureInfo,
+    /// The captures, in the order the segments list them.
+    pub captures: Vec<CaptureInfo>,
+    /// Which path the search took, and its chunks.
+    pub search: SearchInfo,
     /// The settings the run used, echoed.
     pub params: RunParams,
     /// The chosen number of classes.
@@ -285,6 +359,7 @@ impl Classification {
             .iter()
             .zip(&eval.assignment)
             .map(|(s, &c)| SegmentOut {
+                capture: 0,
                 start_frame: prepared.source_frame(s.start_frame),
                 end_frame: prepared.source_frame(s.end_frame),
                 class: id_of[c],
@@ -303,7 +378,13 @@ impl Classification {
         classes.sort_by_key(|c| c.id);
         Self {
             schema: SCHEMA.to_string(),
-            capture,
+            captures: vec![capture],
+            search: SearchInfo {
+                path: SearchPath::Direct,
+                why: String::new(),
+                chunks: Vec::new(),
+                chunk: None,
+            },
             params,
             k: run.k,
             fitness: eval.fitness,
@@ -330,13 +411,48 @@ impl Classification {
     /// The seconds of capture a class covers, all its members together; 0 for no such class.
     pub fn class_secs(&self, class: usize) -> f64 {
         self.classes.get(class).map_or(0.0, |cl| {
-            let frames: usize = cl
-                .members
+            cl.members
                 .iter()
-                .map(|&i| self.segments[i].end_frame - self.segments[i].start_frame)
-                .sum();
-            frames as f64 * self.capture.frame_time_secs
+                .map(|&i| self.segment_secs(&self.segments[i]))
+                .sum()
         })
+    }
+
+    /// The seconds a segment lasts, at its capture's frame time.
+    pub fn segment_secs(&self, s: &SegmentOut) -> f64 {
+        let frame_time = self
+            .captures
+            .get(s.capture)
+            .map_or(0.0, |c| c.frame_time_secs);
+        (s.end_frame - s.start_frame) as f64 * frame_time
+    }
+
+    /// The capture of segment `segment`, when both exist.
+    pub fn capture_of(&self, segment: usize) -> Option<&CaptureInfo> {
+        self.segments
+            .get(segment)
+            .and_then(|s| self.captures.get(s.capture))
+    }
+
+    /// The indices into `segments` of capture `capture`'s segments (contiguous, in time order).
+    pub fn segments_of(&self, capture: usize) -> std::ops::Range<usize> {
+        let start = self.segments.partition_point(|s| s.capture < capture);
+        let end = self.segments.partition_point(|s| s.capture <= capture);
+        start..end
+    }
+
+    /// The total source frames of every capture.
+    pub fn total_frames(&self) -> usize {
+        self.captures.iter().map(|c| c.frames).sum()
+    }
+
+    /// The frame range the segments of capture `capture` tile: the whole capture, or in a chunk
+    /// result the chunk's frames.
+    pub fn covered(&self, capture: usize) -> std::ops::Range<usize> {
+        match self.search.chunk {
+            Some(chunk) if chunk.capture == capture => chunk.start_frame..chunk.end_frame,
+            _ => 0..self.captures.get(capture).map_or(0, |c| c.frames),
+        }
     }
 
     /// Up to `count` members of class `class` other than its medoid, spread evenly over its
@@ -397,10 +513,19 @@ impl Classification {
         out
     }
 
-    /// The class of every source frame.
+    /// The class of every source frame, capture after capture.
     pub fn frame_classes(&self) -> Vec<usize> {
-        let mut out = Vec::with_capacity(self.capture.frames);
+        let mut out = Vec::with_capacity(self.total_frames());
         for s in &self.segments {
+            out.extend(std::iter::repeat_n(s.class, s.end_frame - s.start_frame));
+        }
+        out
+    }
+
+    /// The class of every source frame of capture `capture`.
+    pub fn capture_frame_classes(&self, capture: usize) -> Vec<usize> {
+        let mut out = Vec::new();
+        for s in &self.segments[self.segments_of(capture)] {
             out.extend(std::iter::repeat_n(s.class, s.end_frame - s.start_frame));
         }
         out
@@ -434,7 +559,8 @@ impl Classification {
         }
     }
 
-    /// Reads and checks a classification file.
+    /// Reads and checks a classification file; its captures' relative paths are resolved from
+    /// the file's folder.
     pub fn load(path: &Path) -> Result<Self, ReportError> {
         let name = path.display().to_string();
         let bytes = crate::files::read_capped(path, MAX_RESULT_BYTES, &|_| {})?;
@@ -442,7 +568,44 @@ impl Classification {
             path: name.clone(),
             offset: e.utf8_error().valid_up_to(),
         })?;
-        Self::parse(&text, &name)
+        let mut c = Self::parse(&text, &name)?;
+        c.resolve_paths(path.parent().unwrap_or(Path::new("")));
+        Ok(c)
+    }
+
+    /// Makes every relative capture path relative to `dir` instead (the folder of the file it
+    /// was read from), so that it can be opened from the working directory.
+    pub fn resolve_paths(&mut self, dir: &Path) {
+        for c in &mut self.captures {
+            let p = Path::new(&c.path);
+            if p.is_relative() && !dir.as_os_str().is_empty() {
+                c.path = dir.join(p).display().to_string();
+            }
+        }
+    }
+
+    /// The JSON text of this classification as a file at `out` holds it: each capture's path
+    /// relative to `out`'s folder when the capture lies under it, else absolute.
+    pub fn to_json_for(&self, out: &Path) -> Result<String, serde_json::Error> {
+        let mut c = self.clone();
+        let dir = out.parent().unwrap_or(Path::new(""));
+        for capture in &mut c.captures {
+            capture.path = path_for(Path::new(&capture.path), dir)
+                .display()
+                .to_string();
+        }
+        serde_json::to_string_pretty(&c)
+    }
+
+    /// Writes this classification to `out` atomically (see [`Classification::to_json_for`]).
+    pub fn save(&self, out: &Path) -> std::io::Result<()> {
+        let text = self.to_json_for(out).map_err(std::io::Error::other)?;
+        crate::files::write_atomic(out, text.as_bytes())
+    }
+
+    /// The captures' paths as files: resolved when the classification was loaded.
+    pub fn capture_paths(&self) -> Vec<PathBuf> {
+        self.captures.iter().map(|c| PathBuf::from(&c.path)).collect()
     }
 
     /// Parses and checks a classification; `source` names it in errors.
@@ -479,38 +642,68 @@ impl Classification {
         Ok(c)
     }
 
-    /// Checks the capture's numbers: at most [`MAX_RESULT_FRAMES`] frames (a result is expanded
-    /// to one class per frame), and a positive finite frame time.
+    /// Checks the captures' numbers: at least one capture, at most [`MAX_RESULT_FRAMES`] frames
+    /// in all (a result is expanded to one class per frame), a positive finite frame time each,
+    /// and a chunk (if any) inside its capture.
     pub fn check_capture(&self) -> Result<(), String> {
-        let c = &self.capture;
-        if c.frames > MAX_RESULT_FRAMES {
-            return Err(format!(
-                "the capture has {} frames, more than the limit of {MAX_RESULT_FRAMES}",
-                c.frames
-            ));
+        if self.captures.is_empty() {
+            return Err("the classification lists no capture".into());
         }
-        if !(c.frame_time_secs.is_finite() && c.frame_time_secs > 0.0) {
-            return Err(format!(
-                "the capture's frame time {} s is not a positive number",
-                c.frame_time_secs
-            ));
+        let mut total = 0usize;
+        for (i, c) in self.captures.iter().enumerate() {
+            total = total.saturating_add(c.frames);
+            if total > MAX_RESULT_FRAMES {
+                return Err(format!(
+                    "the captures have more than {MAX_RESULT_FRAMES} frames in all, the limit"
+                ));
+            }
+            if !(c.frame_time_secs.is_finite() && c.frame_time_secs > 0.0) {
+                return Err(format!(
+                    "capture {i}'s frame time {} s is not a positive number",
+                    c.frame_time_secs
+                ));
+            }
+        }
+        for chunk in self.search.chunks.iter().chain(&self.search.chunk) {
+            let fits = self
+                .captures
+                .get(chunk.capture)
+                .is_some_and(|c| chunk.start_frame < chunk.end_frame && chunk.end_frame <= c.frames);
+            if !fits {
+                return Err(format!(
+                    "chunk {} of capture {} (frames {}..{}) is not inside a capture",
+                    chunk.index, chunk.capture, chunk.start_frame, chunk.end_frame
+                ));
+            }
         }
         Ok(())
     }
 
-    /// Checks that the segments tile the capture, each non-empty and continuing the one before;
-    /// the error is the index of the first that does not (`segments.len()` when they stop short
-    /// of the capture's end).
+    /// Checks that each capture's segments tile it (a chunk result: its chunk), listed capture
+    /// by capture, each non-empty and continuing the one before; the error is the index of the
+    /// first that does not (`segments.len()` when they stop short of a capture's end).
     pub fn check_segments(&self) -> Result<(), usize> {
-        let mut at = 0;
-        for (index, s) in self.segments.iter().enumerate() {
-            if s.start_frame != at || s.end_frame <= s.start_frame {
+        let captures: Vec<usize> = match self.search.chunk {
+            Some(chunk) => vec![chunk.capture],
+            None => (0..self.captures.len()).collect(),
+        };
+        let mut index = 0;
+        for capture in captures {
+            let range = self.covered(capture);
+            let mut at = range.start;
+            while let Some(s) = self.segments.get(index).filter(|s| s.capture == capture) {
+                if s.start_frame != at || s.end_frame <= s.start_frame {
+                    return Err(index);
+                }
+                at = s.end_frame;
+                index += 1;
+            }
+            if at != range.end {
                 return Err(index);
             }
-            at = s.end_frame;
         }
-        if at != self.capture.frames {
-            return Err(self.segments.len());
+        if index != self.segments.len() {
+            return Err(index);
         }
         Ok(())
     }
@@ -567,8 +760,11 @@ impl<'de> Deserialize<'de> for Classification {
         use serde::de::Error as _;
         let mut value = serde_json::Value::deserialize(deserializer)?;
         match value.get("schema").and_then(|s| s.as_str()) {
-            Some(SCHEMA) => {}
-            Some(SCHEMA_V1) => upgrade_v1(&mut value),
+            Some(SCHEMA) => upgrade_one_capture(&mut value),
+            Some(SCHEMA_V1) => {
+                upgrade_v1(&mut value);
+                upgrade_one_capture(&mut value);
+            }
             found => {
                 return Err(D::Error::custom(format!(
                     "schema {:?} is not {SCHEMA:?} (nor {SCHEMA_V1:?})",
@@ -578,6 +774,54 @@ impl<'de> Deserialize<'de> for Classification {
         }
         Classification::deserialize(value).map_err(D::Error::custom)
     }
+}
+
+/// The path a result file in `dir` records for the capture at `capture`: relative to `dir` when
+/// the capture lies under it, else absolute (both made canonical when they exist).
+fn path_for(capture: &Path, dir: &Path) -> PathBuf {
+    let absolute = |p: &Path| {
+        p.canonicalize().unwrap_or_else(|_| {
+            std::env::current_dir()
+                .map(|d| d.join(p))
+                .unwrap_or_else(|_| p.to_path_buf())
+        })
+    };
+    let dir = if dir.as_os_str().is_empty() {
+        Path::new(".")
+    } else {
+        dir
+    };
+    let (capture, dir) = (absolute(capture), absolute(dir));
+    match capture.strip_prefix(&dir) {
+        Ok(rel) if !rel.as_os_str().is_empty() => rel.to_path_buf(),
+        _ => capture,
+    }
+}
+
+/// Rewrites a schema 2 classification of one capture from before `captures` (a `capture`
+/// object, segments without `capture`), in place: its capture becomes the list's one entry, each
+/// segment names capture 0, and the search is the direct one.
+fn upgrade_one_capture(value: &mut serde_json::Value) {
+    use serde_json::{Value, json};
+    let Some(obj) = value.as_object_mut() else {
+        return;
+    };
+    if obj.contains_key("captures") {
+        return;
+    }
+    let Some(capture) = obj.remove("capture") else {
+        return;
+    };
+    obj.insert("captures".into(), Value::Array(vec![capture]));
+    if let Some(Value::Array(segments)) = obj.get_mut("segments") {
+        for s in segments {
+            if let Some(s) = s.as_object_mut() {
+                s.entry("capture").or_insert(json!(0));
+            }
+        }
+    }
+    obj.entry("search")
+        .or_insert_with(|| json!({ "path": "direct", "why": "", "chunks": [] }));
 }
 
 /// Rewrites a schema 1 classification as schema 2, in place. Schema 1 wrote `params` in two
@@ -803,15 +1047,15 @@ mod tests {
     fn a_result_claiming_a_huge_capture_is_refused_before_it_is_expanded() {
         let c = Classification::parse(&v1("{}", "generations"), "c.json").unwrap();
         let text = serde_json::to_string(&c).unwrap();
-        let frames = format!("\"frames\":{}", c.capture.frames);
+        let frames = format!("\"frames\":{}", c.captures[0].frames);
         assert!(text.contains(&frames));
         let huge = text.replacen(&frames, "\"frames\":1000000000000", 1);
         let e = Classification::parse(&huge, "h.json")
             .unwrap_err()
             .to_string();
-        assert!(e.contains("more than the limit"), "{e}");
+        assert!(e.contains("the limit"), "{e}");
         let zero = text.replacen(
-            &format!("\"frame_time_secs\":{}", c.capture.frame_time_secs),
+            &format!("\"frame_time_secs\":{}", c.captures[0].frame_time_secs),
             "\"frame_time_secs\":0.0",
             1,
         );

@@ -560,6 +560,7 @@ mod gallery_tests {
             .iter()
             .enumerate()
             .map(|(i, &class)| SegmentOut {
+                capture: 0,
                 start_frame: i * 10,
                 end_frame: i * 10 + 10,
                 class,
@@ -578,11 +579,12 @@ mod gallery_tests {
             .collect();
         Classification {
             schema: SCHEMA.into(),
-            capture: CaptureInfo {
+            captures: vec![CaptureInfo {
                 path: "t".into(),
                 frames: of.len() * 10,
                 frame_time_secs: 0.1,
-            },
+            }],
+            search: Default::default(),
             params: RunParams::default(),
             k,
             fitness,

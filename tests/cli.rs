@@ -65,7 +65,7 @@ fn classify_writes_the_documented_json() {
     assert_eq!(raw["stop_reason"], "generations");
     assert_eq!(raw["params"]["k_select"], "log-knee");
     assert_eq!(raw["params"]["ks_run"], serde_json::json!([6]));
-    assert_eq!(c.capture.frames, 2700);
+    assert_eq!(c.captures[0].frames, 2700);
     assert_eq!(c.k, 6);
     assert_eq!(c.classes.len(), 6);
     // Segments tile the capture (checked by load) and ids number classes by first appearance.

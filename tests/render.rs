@@ -157,6 +157,7 @@ fn three_classes(capture: &synth::SynthCapture) -> repertoire::report::Classific
     while start < frames {
         let end = (start + 60).min(frames);
         segments.push(repertoire::report::SegmentOut {
+            capture: 0,
             start_frame: start,
             end_frame: end,
             class: segments.len() % 3,
@@ -172,11 +173,12 @@ fn three_classes(capture: &synth::SynthCapture) -> repertoire::report::Classific
         .collect();
     repertoire::report::Classification {
         schema: repertoire::report::SCHEMA.into(),
-        capture: repertoire::report::CaptureInfo {
+        captures: vec![repertoire::report::CaptureInfo {
             path: "synth".into(),
             frames,
             frame_time_secs: 1.0 / 30.0,
-        },
+        }],
+        search: Default::default(),
         params: repertoire::report::RunParams::default(),
         k: 3,
         fitness: 1.0,

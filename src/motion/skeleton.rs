@@ -227,6 +227,58 @@ impl Skeleton {
             .map(|(i, _)| i)
     }
 
+    /// The first way `other` differs from this skeleton in its joint hierarchy (names, parents,
+    /// channel layouts; bone lengths may differ), said in words; `None` when they agree, so that
+    /// poses of one compare directly with poses of the other.
+    pub fn hierarchy_difference(&self, other: &Skeleton) -> Option<String> {
+        let printable = crate::files::printable;
+        for (i, (a, b)) in self.joints.iter().zip(&other.joints).enumerate() {
+            if a.name != b.name {
+                return Some(format!(
+                    "joint {i} is '{}' in one and '{}' in the other",
+                    printable(&a.name),
+                    printable(&b.name)
+                ));
+            }
+            if a.parent != b.parent {
+                let parent = |p: Option<usize>| {
+                    p.map_or("none (the root)".to_string(), |p| {
+                        format!("'{}'", printable(&self.joints[p.min(self.len() - 1)].name))
+                    })
+                };
+                return Some(format!(
+                    "joint '{}' hangs from {} in one and from {} in the other",
+                    printable(&a.name),
+                    parent(a.parent),
+                    parent(b.parent)
+                ));
+            }
+            if a.channels != b.channels {
+                let names = |j: &Joint| {
+                    j.channels
+                        .iter()
+                        .map(|c| c.bvh_name())
+                        .collect::<Vec<_>>()
+                        .join(" ")
+                };
+                return Some(format!(
+                    "joint '{}' has channels {} in one and {} in the other",
+                    printable(&a.name),
+                    names(a),
+                    names(b)
+                ));
+            }
+        }
+        if self.len() != other.len() {
+            return Some(format!(
+                "one has {} joints and the other {}",
+                self.len(),
+                other.len()
+            ));
+        }
+        None
+    }
+
     /// The number of channel values one frame holds.
     pub fn channel_count(&self) -> usize {
         self.joints.iter().map(|j| j.channels.len()).sum()

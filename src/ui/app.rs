@@ -552,7 +552,7 @@ impl ReApp {
         let changed = p
             .classification
             .as_ref()
-            .is_some_and(|c| c.capture.frames != frames)
+            .is_some_and(|c| c.total_frames() != frames)
             || p.timeline.clips.iter().any(|clip| clip.end_frame > frames);
         if !changed {
             return Some(p);
