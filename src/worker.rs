@@ -27,7 +27,7 @@ use std::time::{Duration, Instant};
 use crate::analysis::sweep::SweepPoint;
 use crate::motion::Motion;
 use crate::report::Classification;
-pub use crate::run::Progress;
+pub use crate::run::{Progress, Stage};
 use crate::run::{self, Capture, Control, Ready, Report, RunSettings};
 
 /// Something that wakes the receiving side (a UI's `request_repaint`).
@@ -50,6 +50,8 @@ pub enum Command {
 /// What the worker reports.
 #[derive(Clone, Debug)]
 pub enum Event {
+    /// A stage of the hierarchical path starts: a chunk's search, or the merge.
+    Stage(Stage),
     /// Preparing the capture: the fraction done (0 to 1).
     Preparing(f64),
     /// The capture is ready and the search starts.
@@ -244,6 +246,7 @@ fn run(job: &Job, commands: Receiver<Command>, cancel: &AtomicBool, out: &mut Ou
                     Control::Continue
                 };
             }
+            Report::Stage(stage) => out.must(Event::Stage(stage)),
             Report::Prepared(ready) => out.must(Event::Prepared(ready)),
             Report::Generation(p) => out.generation(p),
             Report::Best(c) => out.must(Event::Best(c)),
@@ -364,7 +367,10 @@ pub mod gallery {
             match report {
                 Report::Best(c) => self.best(c.clone()),
                 Report::KFinished(point, c) => self.k_finished(*point, c.clone()),
-                Report::Preparing(_) | Report::Prepared(_) | Report::Generation(_) => {}
+                Report::Stage(_)
+                | Report::Preparing(_)
+                | Report::Prepared(_)
+                | Report::Generation(_) => {}
             }
         }
 
@@ -482,6 +488,7 @@ mod tests {
 
     fn progress(generation: usize) -> Progress {
         Progress {
+            stage: crate::run::Stage::Direct,
             k: 3,
             run: 0,
             report: GenerationReport {

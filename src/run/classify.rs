@@ -23,9 +23,60 @@ pub struct Capture {
     pub motion: Arc<Motion>,
 }
 
+/// Which stage of a run is going on.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum Stage {
+    /// The one search of the direct path.
+    #[default]
+    Direct,
+    /// The search of chunk `index` (from 0) of `of`, on the hierarchical path.
+    Chunk {
+        /// The chunk, from 0, counting over every capture.
+        index: usize,
+        /// Chunks in the whole run.
+        of: usize,
+    },
+    /// Merging the chunks' classes into the final ones.
+    Merge,
+}
+
+impl Stage {
+    /// The share of the whole run done when this stage starts, and the share it spans.
+    fn span(self) -> (f64, f64) {
+        // The merge is a few seconds against minutes of chunk searches.
+        const MERGE: f64 = 0.05;
+        match self {
+            Self::Direct => (0.0, 1.0),
+            Self::Chunk { index, of } => {
+                let per = (1.0 - MERGE) / of.max(1) as f64;
+                (index as f64 * per, per)
+            }
+            Self::Merge => (1.0 - MERGE, MERGE),
+        }
+    }
+
+    /// The fraction of the whole run done when `fraction` of this stage is done.
+    pub fn overall(self, fraction: f64) -> f64 {
+        let (start, span) = self.span();
+        (start + span * fraction.clamp(0.0, 1.0)).clamp(0.0, 1.0)
+    }
+}
+
+impl std::fmt::Display for Stage {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            Self::Direct => f.write_str("search"),
+            Self::Chunk { index, of } => write!(f, "chunk {} of {of}", index + 1),
+            Self::Merge => f.write_str("merging the chunks' classes"),
+        }
+    }
+}
+
 /// One generation of one run, with where it stands in the whole sweep.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Progress {
+    /// The stage the generation belongs to: the direct search or a chunk's.
+    pub stage: Stage,
     /// The K of the run.
     pub k: usize,
     /// The run's index at this K.
@@ -41,19 +92,29 @@ pub struct Progress {
 }
 
 impl Progress {
-    /// The fraction of the sweep done, counting every run as `G` generations (so it is a lower
-    /// bound: runs that stall early jump ahead).
+    /// The fraction of the whole run done, counting every run as `G` generations (so it is a
+    /// lower bound: runs that stall early jump ahead), and on the hierarchical path every chunk
+    /// as an equal share.
     pub fn fraction(&self) -> f64 {
         let per_run = self.generations.max(1) as f64;
         let done = self.runs_done as f64 + (self.report.generation as f64 / per_run).min(1.0);
-        (done / self.runs_total.max(1) as f64).clamp(0.0, 1.0)
+        self.stage
+            .overall((done / self.runs_total.max(1) as f64).clamp(0.0, 1.0))
     }
 }
 
-/// What [`classify`] reports as it goes, in this order: `Preparing` (several), `Prepared`, then
-/// `Generation`, `Best` and `KFinished` interleaved.
+/// What [`classify`] reports as it goes. On the direct path, in this order: `Preparing`
+/// (several), `Prepared`, then `Generation`, `Best` and `KFinished` interleaved.
+///
+/// On the hierarchical path: `Prepared` once (the plan: the merge's K, every chunk's cuts and
+/// frames), then for each chunk `Stage(Chunk)`, its `Preparing` and `Generation` reports (the
+/// chunk's own), and a `Best` when it finishes: the chunks finished so far merged, marked
+/// running, with only their segments (so it does not yet tile the captures). Then `Stage(Merge)`,
+/// a `KFinished` per K of the merge and the end.
 #[derive(Clone, Debug)]
 pub enum Report {
+    /// A stage starts (the hierarchical path only).
+    Stage(Stage),
     /// Preparing the capture (features and the distance table): the fraction done, 0 to 1,
     /// increasing, at most every 50 ms. Sent from whichever thread is building the table.
     Preparing(f64),
@@ -357,6 +418,7 @@ impl Search<'_> {
             let mut control = self.report_finished(sweeper, &mut finished_seen, progress);
             let (runs_total, runs_done) = sweeper.runs();
             let report = Report::Generation(Progress {
+                stage: Stage::Direct,
                 k: step.k,
                 run: step.run,
                 report: step.report,

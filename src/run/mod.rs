@@ -14,6 +14,7 @@ mod classify;
 pub mod settings;
 
 pub use classify::{
-    Callback, Capture, Control, Outcome, Progress, Ready, Report, RunError, Timings, classify,
+    Callback, Capture, Control, Outcome, Progress, Ready, Report, RunError, Stage, Timings,
+    classify,
 };
 pub use settings::{Baseline, Mode, RunSettings, SettingsError, clip_ks};

@@ -152,6 +152,9 @@ impl Run {
     /// Applies one worker event; returns the message of a failure, to show.
     pub fn apply(&mut self, event: Event) -> Option<String> {
         match event {
+            // The app shows the stage from the generation reports (the helper of the Scale issue
+            // makes it say "chunk i of n").
+            Event::Stage(_) => {}
             Event::Preparing(f) => self.status = RunStatus::Preparing(f),
             Event::Prepared(ready) => {
                 self.ks = ready.ks;
@@ -333,6 +336,7 @@ mod tests {
 
     fn progress(k: usize, run: usize, generation: usize, best: f64) -> Progress {
         Progress {
+            stage: crate::run::Stage::Direct,
             k,
             run,
             report: GenerationReport {
