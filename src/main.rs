@@ -280,7 +280,7 @@ fn classify(args: &ClassifyArgs) -> Result<()> {
                 bar.set_position((p.runs_done * p.generations + p.report.generation) as u64);
                 bar.set_message(format!("K={} best F={:.4}", p.k, p.report.best_fitness));
             }
-            Report::Preparing(_) | Report::Best(_) | Report::KFinished(..) => {}
+            Report::Stage(_) | Report::Preparing(_) | Report::Best(_) | Report::KFinished(..) => {}
         }
         Control::Continue
     };

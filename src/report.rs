@@ -605,7 +605,10 @@ impl Classification {
 
     /// The captures' paths as files: resolved when the classification was loaded.
     pub fn capture_paths(&self) -> Vec<PathBuf> {
-        self.captures.iter().map(|c| PathBuf::from(&c.path)).collect()
+        self.captures
+            .iter()
+            .map(|c| PathBuf::from(&c.path))
+            .collect()
     }
 
     /// Parses and checks a classification; `source` names it in errors.
@@ -665,10 +668,9 @@ impl Classification {
             }
         }
         for chunk in self.search.chunks.iter().chain(&self.search.chunk) {
-            let fits = self
-                .captures
-                .get(chunk.capture)
-                .is_some_and(|c| chunk.start_frame < chunk.end_frame && chunk.end_frame <= c.frames);
+            let fits = self.captures.get(chunk.capture).is_some_and(|c| {
+                chunk.start_frame < chunk.end_frame && chunk.end_frame <= c.frames
+            });
             if !fits {
                 return Err(format!(
                     "chunk {} of capture {} (frames {}..{}) is not inside a capture",

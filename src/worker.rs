@@ -27,8 +27,8 @@ use std::time::{Duration, Instant};
 use crate::analysis::sweep::SweepPoint;
 use crate::motion::Motion;
 use crate::report::Classification;
-pub use crate::run::{Progress, Stage};
 use crate::run::{self, Capture, Control, Ready, Report, RunSettings};
+pub use crate::run::{Progress, Stage};
 
 /// Something that wakes the receiving side (a UI's `request_repaint`).
 pub type Waker = Arc<dyn Fn() + Send + Sync>;
