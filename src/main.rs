@@ -36,8 +36,9 @@ const SAMPLE: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/assets/sample.bvh");
 struct Cli {
     #[command(subcommand)]
     command: Option<Command>,
-    /// With no subcommand: the capture to open in the app (default: the bundled sample).
-    capture: Option<PathBuf>,
+    /// With no subcommand: the captures (or folders of captures) to open in the app (default:
+    /// the bundled sample).
+    captures: Vec<PathBuf>,
     /// Run the real window, write a PNG of it here once `--after-generations` generations have
     /// arrived (or the run has ended, if sooner), and exit.
     #[arg(long)]
@@ -49,8 +50,10 @@ struct Cli {
 
 #[derive(Subcommand)]
 enum Command {
-    /// Find the movement classes of a capture.
+    /// Find the movement classes of one or more captures (or folders of them).
     Classify(ClassifyArgs),
+    /// Merge chunk results (from `classify --chunks-only`) into the final classes.
+    Merge(MergeArgs),
     /// Score a classification against ground-truth labels.
     Eval(EvalArgs),
     /// Write the synthetic sample capture and its labels.
@@ -65,8 +68,8 @@ enum Command {
 #[cfg(feature = "gui")]
 #[derive(Args)]
 struct SheetArgs {
-    /// The BVH capture the classification was made from.
-    capture: PathBuf,
+    /// The BVH capture the classification was made from (default: the captures it names).
+    capture: Option<PathBuf>,
     /// A classification written by `classify --json`.
     #[arg(long)]
     result: PathBuf,
@@ -77,13 +80,23 @@ struct SheetArgs {
 
 #[derive(Args, Clone)]
 struct ClassifyArgs {
-    /// The BVH capture.
-    capture: PathBuf,
+    /// The BVH captures, or folders of them (a folder means its `.bvh` files, sorted by name,
+    /// not its subfolders). Several are classified together: one set of classes over all.
+    #[arg(required = true)]
+    captures: Vec<PathBuf>,
     #[command(flatten)]
     settings: RunSettings,
     /// Write the result as JSON here.
-    #[arg(long)]
+    #[arg(long, conflicts_with = "chunks_only")]
     json: Option<PathBuf>,
+    /// Run only the first stage of the hierarchical path: search every chunk and write one
+    /// result per chunk into `--out`, for `repertoire merge` (a batch engine can run each
+    /// capture's chunks as a job of its own).
+    #[arg(long, requires = "out")]
+    chunks_only: bool,
+    /// With `--chunks-only`: the folder to write the chunk results in (created if missing).
+    #[arg(long, requires = "chunks_only")]
+    out: Option<PathBuf>,
     /// Print the time of each phase.
     #[arg(long)]
     timings: bool,
@@ -93,11 +106,36 @@ struct ClassifyArgs {
 }
 
 #[derive(Args)]
+struct MergeArgs {
+    /// Chunk results written by `classify --chunks-only` (in any order; every chunk of every
+    /// capture, once).
+    #[arg(required = true)]
+    chunks: Vec<PathBuf>,
+    /// Write the result as JSON here.
+    #[arg(long)]
+    json: Option<PathBuf>,
+    /// The number of classes, instead of the run's K rule.
+    #[arg(long, conflicts_with = "k_range")]
+    k: Option<usize>,
+    /// The range of K to choose from, instead of the run's.
+    #[arg(long, value_parser = repertoire::run::settings::parse_range)]
+    k_range: Option<(usize, usize)>,
+    /// How K is chosen, instead of the run's rule.
+    #[arg(long, value_enum)]
+    k_select: Option<KSelection>,
+    /// No progress output.
+    #[arg(long, short)]
+    quiet: bool,
+}
+
+#[derive(Args)]
 struct EvalArgs {
     /// A classification written by `classify --json`.
     result: PathBuf,
-    /// Ground-truth labels (`start_frame,end_frame,label`).
-    labels: PathBuf,
+    /// Ground-truth labels (`start_frame,end_frame,label`), one file per capture of the
+    /// classification, in its captures' order.
+    #[arg(required = true)]
+    labels: Vec<PathBuf>,
     /// Print JSON instead of a table.
     #[arg(long)]
     json: bool,
@@ -105,8 +143,8 @@ struct EvalArgs {
 
 #[derive(Args)]
 struct AuthorArgs {
-    /// The BVH capture the classification was made from.
-    capture: PathBuf,
+    /// The BVH capture the classification was made from (default: the captures it names).
+    capture: Option<PathBuf>,
     /// A classification written by `classify --json` (or saved from the app).
     #[arg(long)]
     result: PathBuf,
@@ -138,6 +176,7 @@ fn main() -> std::process::ExitCode {
     let cli = Cli::parse();
     let outcome = match cli.command {
         Some(Command::Classify(args)) => classify(&args),
+        Some(Command::Merge(args)) => merge_cmd(&args),
         Some(Command::Eval(args)) => eval(&args),
         Some(Command::Synth(args)) => synth_cmd(&args),
         Some(Command::Author(args)) => author_cmd(&args),
@@ -145,7 +184,7 @@ fn main() -> std::process::ExitCode {
         Some(Command::Sheet(args)) => sheet_cmd(&args),
         #[cfg(feature = "gui")]
         None => repertoire::ui::run(repertoire::ui::Startup {
-            capture: cli.capture,
+            capture: cli.captures.first().cloned(),
             screenshot: cli.screenshot,
             after_generations: cli.after_generations,
             autorun: true,
@@ -155,8 +194,11 @@ fn main() -> std::process::ExitCode {
         None => {
             // Built without the app: classify on the command line instead.
             let _ = (cli.screenshot, cli.after_generations);
-            let capture = cli.capture.unwrap_or_else(|| PathBuf::from(SAMPLE));
-            let args = ClassifyArgs::parse_defaults(capture);
+            let mut captures = cli.captures;
+            if captures.is_empty() {
+                captures.push(PathBuf::from(SAMPLE));
+            }
+            let args = ClassifyArgs::parse_defaults(captures);
             classify(&args)
         }
     };
@@ -241,53 +283,153 @@ fn edit_distance(a: &str, b: &str) -> usize {
 impl ClassifyArgs {
     /// The `classify` defaults for a capture.
     #[cfg(not(feature = "gui"))]
-    fn parse_defaults(capture: PathBuf) -> Self {
+    fn parse_defaults(captures: Vec<PathBuf>) -> Self {
         Self {
-            capture,
+            captures,
             settings: RunSettings::default(),
             json: None,
+            chunks_only: false,
+            out: None,
             timings: false,
             quiet: false,
         }
     }
 }
 
-fn classify(args: &ClassifyArgs) -> Result<()> {
-    if let Some(json) = &args.json {
-        refuse_overwrite("--json", json, &[("capture", &args.capture)])?;
+/// The most captures one run takes, folders expanded: far more than a session's takes, few
+/// enough that their list and their features stay small beside the poses.
+const MAX_CAPTURES: usize = 100_000;
+
+/// The capture files `paths` name: each file as given, each folder's `.bvh` files (any case of
+/// the extension) sorted by name, its subfolders left out.
+fn expand_paths(paths: &[PathBuf]) -> Result<Vec<PathBuf>> {
+    let mut out = Vec::new();
+    for p in paths {
+        if p.is_dir() {
+            let mut found: Vec<PathBuf> = std::fs::read_dir(p)
+                .with_context(|| format!("reading the folder {}", p.display()))?
+                .filter_map(|e| e.ok().map(|e| e.path()))
+                .filter(|f| {
+                    f.is_file()
+                        && f.extension()
+                            .is_some_and(|x| x.eq_ignore_ascii_case("bvh"))
+                })
+                .collect();
+            if found.is_empty() {
+                bail!("{}: the folder holds no .bvh file", p.display());
+            }
+            found.sort();
+            out.extend(found);
+        } else {
+            out.push(p.clone());
+        }
+        if out.len() > MAX_CAPTURES {
+            bail!("more than {MAX_CAPTURES} captures given: split the run");
+        }
     }
-    let started = Instant::now();
-    let loaded = bvh::load(&args.capture)?;
-    let parse_time = started.elapsed();
-    for w in &loaded.warnings {
-        eprintln!("warning: {}", shown(w));
+    Ok(out)
+}
+
+/// Loads the captures `paths` name (folders expanded), warning about what each file's reader
+/// noticed. A capture whose joints differ from the first one's (in file-name order) is skipped
+/// with a warning naming both and the first difference.
+fn load_captures(paths: &[PathBuf]) -> Result<Vec<Capture>> {
+    let files = expand_paths(paths)?;
+    let mut loaded = Vec::with_capacity(files.len());
+    for f in &files {
+        let l = bvh::load(f)?;
+        for w in &l.warnings {
+            eprintln!("warning: {}", shown(w));
+        }
+        loaded.push(Capture {
+            path: f.clone(),
+            motion: std::sync::Arc::new(l.motion),
+        });
     }
-    let settings = &args.settings;
-    let bar = progress_bar(args.quiet || settings.baseline != run::Baseline::None, 0);
-    let mut on_report = |report: Report| {
+    let refs: Vec<&Path> = loaded.iter().map(|c| c.path.as_path()).collect();
+    let order = run::canonical_order(&refs);
+    let first = order[0];
+    let mut keep = vec![true; loaded.len()];
+    for &i in &order[1..] {
+        if let Some(d) = loaded[first]
+            .motion
+            .skeleton()
+            .hierarchy_difference(loaded[i].motion.skeleton())
+        {
+            eprintln!(
+                "warning: {}",
+                shown(&format!(
+                    "{} is skipped: its joints differ from those of {}: {d}",
+                    loaded[i].path.display(),
+                    loaded[first].path.display()
+                ))
+            );
+            keep[i] = false;
+        }
+    }
+    Ok(loaded
+        .into_iter()
+        .zip(keep)
+        .filter_map(|(c, k)| k.then_some(c))
+        .collect())
+}
+
+/// The callback of a command-line run: the progress bar over every stage, and the warnings.
+fn reporter<'a>(bar: &'a ProgressBar, first: &'a Path) -> impl FnMut(Report) -> Control + Send + 'a {
+    move |report: Report| {
         match report {
             Report::Prepared(ready) => {
                 if let Some(w) = ready.warning {
-                    eprintln!(
-                        "warning: {}",
-                        shown(&format!("{}: {w}", args.capture.display()))
-                    );
+                    eprintln!("warning: {}", shown(&format!("{}: {w}", first.display())));
                 }
             }
-            // Each run owns G generations of the bar, whether or not it stops early.
+            // The bar is the whole run in thousandths: every run of a sweep owns G generations of
+            // its stage, every chunk an equal share.
             Report::Generation(p) => {
-                bar.set_length((p.runs_total * p.generations) as u64);
-                bar.set_position((p.runs_done * p.generations + p.report.generation) as u64);
-                bar.set_message(format!("K={} best F={:.4}", p.k, p.report.best_fitness));
+                bar.set_length(1000);
+                bar.set_position((p.fraction() * 1000.0) as u64);
+                let stage = match p.stage {
+                    run::Stage::Direct => String::new(),
+                    other => format!("{other}: "),
+                };
+                bar.set_message(format!("{stage}K={} best F={:.4}", p.k, p.report.best_fitness));
             }
-            Report::Stage(_) | Report::Preparing(_) | Report::Best(_) | Report::KFinished(..) => {}
+            Report::Stage(stage) => {
+                bar.set_length(1000);
+                if stage == run::Stage::Merge {
+                    bar.set_position(950);
+                }
+                bar.set_message(stage.to_string());
+            }
+            Report::Preparing(_) | Report::Best(_) | Report::KFinished(..) => {}
         }
         Control::Continue
-    };
-    let captures = [Capture {
-        path: args.capture.clone(),
-        motion: std::sync::Arc::new(loaded.motion),
-    }];
+    }
+}
+
+fn classify(args: &ClassifyArgs) -> Result<()> {
+    if let Some(json) = &args.json {
+        let inputs: Vec<(&str, &Path)> = args
+            .captures
+            .iter()
+            .map(|c| ("capture", c.as_path()))
+            .collect();
+        refuse_overwrite("--json", json, &inputs)?;
+    }
+    let started = Instant::now();
+    let captures = load_captures(&args.captures)?;
+    let parse_time = started.elapsed();
+    let settings = &args.settings;
+    let bar = progress_bar(args.quiet || settings.baseline != run::Baseline::None, 0);
+    let first = captures[0].path.clone();
+    let mut on_report = reporter(&bar, &first);
+    if args.chunks_only {
+        let out = args.out.as_deref().context("--chunks-only needs --out")?;
+        let results = run::classify_chunks(&captures, settings, &mut on_report)?;
+        bar.finish_and_clear();
+        write_chunks(out, &results)?;
+        return Ok(());
+    }
     let outcome = run::classify(&captures, settings, &mut on_report)?;
     bar.finish_and_clear();
     let classification = outcome
@@ -296,8 +438,9 @@ fn classify(args: &ClassifyArgs) -> Result<()> {
 
     print_summary(&classification, outcome.distinct_evaluations);
     if let Some(out) = &args.json {
-        let text = serde_json::to_string_pretty(&classification)?;
-        write_atomic(out, text.as_bytes())?;
+        classification
+            .save(out)
+            .with_context(|| format!("writing {}", out.display()))?;
         say!("wrote {}", out.display());
     }
     if args.timings {
@@ -317,6 +460,108 @@ fn classify(args: &ClassifyArgs) -> Result<()> {
     Ok(())
 }
 
+/// Writes each chunk result into `dir` as `STEM.chunk-III-of-NNN.json`, through a temporary
+/// file each.
+fn write_chunks(dir: &Path, results: &[Classification]) -> Result<()> {
+    std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
+    let mut names = std::collections::BTreeMap::new();
+    for c in results {
+        let (Some(chunk), Some(capture)) = (c.search.chunk, c.captures.first()) else {
+            continue;
+        };
+        let stem = Path::new(&capture.path)
+            .file_stem()
+            .map(|s| s.to_string_lossy().into_owned())
+            .unwrap_or_else(|| "capture".into());
+        if let Some(other) = names.insert((stem.clone(), chunk.index), capture.path.clone())
+            && other != capture.path
+        {
+            bail!(
+                "{} and {} have the same file name, so their chunk results would share names: \
+                 rename one",
+                other,
+                capture.path
+            );
+        }
+        let out = dir.join(format!(
+            "{stem}.chunk-{:03}-of-{:03}.json",
+            chunk.index + 1,
+            chunk.of
+        ));
+        c.save(&out)
+            .with_context(|| format!("writing {}", out.display()))?;
+        say!(
+            "wrote {} (frames {}..{} of {}, K = {})",
+            out.display(),
+            chunk.start_frame,
+            chunk.end_frame,
+            capture.path,
+            c.k
+        );
+    }
+    Ok(())
+}
+
+fn merge_cmd(args: &MergeArgs) -> Result<()> {
+    let mut files = args.chunks.clone();
+    files.sort();
+    files.dedup();
+    if let Some(json) = &args.json {
+        let inputs: Vec<(&str, &Path)> = files.iter().map(|c| ("chunk", c.as_path())).collect();
+        refuse_overwrite("--json", json, &inputs)?;
+    }
+    let mut chunks = Vec::with_capacity(files.len());
+    for f in &files {
+        chunks.push((f.display().to_string(), Classification::load(f)?));
+    }
+    // The run's settings, which every chunk result carries, must agree.
+    let (first_name, first) = &chunks[0];
+    let mut settings = first.params.settings.clone();
+    for (name, c) in &chunks[1..] {
+        if c.params.settings != settings {
+            bail!("{name} was made with other settings than {first_name}: merge one run at a time");
+        }
+    }
+    if args.k.is_some() || args.k_range.is_some() {
+        settings.k = args.k;
+        settings.k_range = args.k_range.or(settings.k_range);
+        if args.k_range.is_some() {
+            settings.k = None;
+        }
+    }
+    if let Some(select) = args.k_select {
+        settings.k_select = Some(select);
+    }
+    settings
+        .check()
+        .map_err(|e| anyhow::anyhow!("{first_name}: {e}"))?;
+    // The captures the chunk results name, each once.
+    let mut paths: Vec<PathBuf> = Vec::new();
+    for (_, c) in &chunks {
+        for info in &c.captures {
+            let p = PathBuf::from(&info.path);
+            if !paths.iter().any(|q| repertoire::files::same_file(q, &p) || *q == p) {
+                paths.push(p);
+            }
+        }
+    }
+    let captures = load_captures(&paths)?;
+    let bar = progress_bar(args.quiet, 0);
+    let first_capture = captures[0].path.clone();
+    let mut on_report = reporter(&bar, &first_capture);
+    let outcome = run::merge(&chunks, &captures, &settings, &mut on_report)?;
+    bar.finish_and_clear();
+    let classification = outcome.classification.context("nothing was merged")?;
+    print_summary(&classification, 0);
+    if let Some(out) = &args.json {
+        classification
+            .save(out)
+            .with_context(|| format!("writing {}", out.display()))?;
+        say!("wrote {}", out.display());
+    }
+    Ok(())
+}
+
 fn progress_bar(quiet: bool, total: u64) -> ProgressBar {
     if quiet {
         return ProgressBar::hidden();
@@ -331,13 +576,25 @@ fn progress_bar(quiet: bool, total: u64) -> ProgressBar {
 }
 
 fn print_summary(c: &Classification, distinct: usize) {
-    let fps = 1.0 / c.captures[0].frame_time_secs;
+    for capture in &c.captures {
+        let fps = 1.0 / capture.frame_time_secs;
+        say!(
+            "{}: {} frames at {:.1} fps ({:.1} s)",
+            capture.path,
+            capture.frames,
+            fps,
+            capture.frames as f64 / fps
+        );
+    }
+    let chunks = if c.search.chunks.is_empty() {
+        String::new()
+    } else {
+        format!(", {} chunks", c.search.chunks.len())
+    };
     say!(
-        "{}: {} frames at {:.1} fps ({:.1} s)",
-        c.captures[0].path,
-        c.captures[0].frames,
-        fps,
-        c.captures[0].frames as f64 / fps
+        "path: {}{chunks} ({})",
+        c.search.path.name(),
+        c.search.why
     );
     say!(
         "K = {}  F = {:.4}  R = {:.4}  E' = {:.4}  segments = {}  stop: {}  strings evaluated: {}",
@@ -372,8 +629,18 @@ fn print_summary(c: &Classification, distinct: usize) {
     for class in &c.classes {
         let secs = c.class_secs(class.id);
         let m = c.segments[class.medoid_segment];
+        let of = if c.captures.len() > 1 {
+            let name = c.captures.get(m.capture).map_or("", |x| x.path.as_str());
+            let name = Path::new(name)
+                .file_name()
+                .map(|n| n.to_string_lossy().into_owned())
+                .unwrap_or_default();
+            format!(" of {name}")
+        } else {
+            String::new()
+        };
         say!(
-            "class {:2}: {:3} segments, {:6.1} s; medoid frames {}..{}",
+            "class {:2}: {:3} segments, {:6.1} s; medoid frames {}..{}{of}",
             class.id,
             class.members.len(),
             secs,
@@ -385,27 +652,84 @@ fn print_summary(c: &Classification, distinct: usize) {
 
 fn eval(args: &EvalArgs) -> Result<()> {
     let result = Classification::load(&args.result)?;
-    let labels = Labels::load(&args.labels)?;
-    if labels.frames() != result.captures[0].frames {
+    if !result.is_complete() {
         bail!(
-            "{} covers {} frames but {} classifies {}",
-            args.labels.display(),
-            labels.frames(),
-            args.result.display(),
-            result.captures[0].frames
+            "{}: the search was stopped before every chunk was searched, so some frames have no \
+             class to score",
+            args.result.display()
         );
     }
-    let scores = eval::score(
-        &result.frame_classes(),
-        &labels,
-        result.captures[0].frame_time_secs,
-    )?;
+    if args.labels.len() != result.captures.len() {
+        bail!(
+            "{} classifies {} capture(s) but {} labels file(s) were given: give one per capture, \
+             in the order the result lists them",
+            args.result.display(),
+            result.captures.len(),
+            args.labels.len()
+        );
+    }
+    let mut labels = Vec::with_capacity(args.labels.len());
+    for (i, (path, capture)) in args.labels.iter().zip(&result.captures).enumerate() {
+        let l = Labels::load(path)?;
+        if l.frames() != capture.frames {
+            bail!(
+                "{} covers {} frames but capture {} of {} ({}) has {}",
+                path.display(),
+                l.frames(),
+                i + 1,
+                args.result.display(),
+                capture.path,
+                capture.frames
+            );
+        }
+        labels.push(l);
+    }
+    let scores = if labels.len() == 1 {
+        eval::score(
+            &result.frame_classes(),
+            &labels[0],
+            result.captures[0].frame_time_secs,
+        )?
+    } else {
+        let predicted: Vec<Vec<usize>> = (0..result.captures.len())
+            .map(|i| result.capture_frame_classes(i))
+            .collect();
+        let parts: Vec<eval::scores::Part<'_>> = predicted
+            .iter()
+            .zip(&labels)
+            .zip(&result.captures)
+            .map(|((p, l), c)| (p.as_slice(), l, c.frame_time_secs))
+            .collect();
+        let joint = eval::scores::score_joint(&parts)?;
+        if args.json {
+            say!("{}", serde_json::to_string_pretty(&joint)?);
+        } else {
+            print_joint(&args.result, &result, &joint);
+        }
+        return Ok(());
+    };
     if args.json {
         say!("{}", serde_json::to_string_pretty(&scores)?);
     } else {
         print_scores(&args.result, &scores);
     }
     Ok(())
+}
+
+fn print_joint(path: &Path, result: &Classification, j: &eval::scores::JointScores) {
+    print_scores(path, &j.all);
+    for (capture, s) in result.captures.iter().zip(&j.captures) {
+        say!(
+            "  {}: strict purity {:.3}, hungarian {:.3}, nmi {:.3}",
+            capture.path,
+            s.strict.purity,
+            s.strict.hungarian,
+            s.strict.nmi
+        );
+    }
+    if let Some(m) = j.min_consistency {
+        say!("least share of a label's frames in its main class, over captures: {m:.3}");
+    }
 }
 
 fn print_scores(result: &Path, s: &Scores) {
@@ -430,19 +754,22 @@ fn print_scores(result: &Path, s: &Scores) {
 #[cfg(feature = "gui")]
 fn sheet_cmd(args: &SheetArgs) -> Result<()> {
     use repertoire::render::{gpu, sheet};
-    refuse_overwrite(
-        "--out",
-        &args.out,
-        &[("capture", &args.capture), ("--result", &args.result)],
-    )?;
-    let (loaded, result) = capture_and_result(&args.capture, &args.result)?;
+    let (captures, result) = captures_and_result(args.capture.as_deref(), &args.result)?;
+    let mut inputs: Vec<(&str, &Path)> = captures
+        .iter()
+        .map(|c| ("capture", c.path.as_path()))
+        .collect();
+    inputs.push(("--result", &args.result));
+    refuse_overwrite("--out", &args.out, &inputs)?;
     let (device, queue) = gpu::headless_device()?;
     let renderer = gpu::Renderer::new(&device)?;
+    let motions: Vec<&repertoire::motion::Motion> =
+        captures.iter().map(|c| c.motion.as_ref()).collect();
     let picture = sheet::class_sheet(
         &renderer,
         &device,
         &queue,
-        &loaded.motion,
+        &motions,
         &result,
         &sheet::SheetLayout::default(),
     )?;
@@ -458,20 +785,48 @@ fn sheet_cmd(args: &SheetArgs) -> Result<()> {
     Ok(())
 }
 
-/// A capture and a classification of it, checked to belong together.
-fn capture_and_result(capture: &Path, result: &Path) -> Result<(bvh::Loaded, Classification)> {
-    let loaded = bvh::load(capture)?;
+/// A classification and its captures, checked to belong together: `capture` when given (for a
+/// classification of one capture), else the captures the classification names (resolved from
+/// its folder).
+fn captures_and_result(
+    capture: Option<&Path>,
+    result: &Path,
+) -> Result<(Vec<Capture>, Classification)> {
     let classification = Classification::load(result)?;
-    if classification.captures[0].frames != loaded.motion.len_frames() {
-        bail!(
-            "{} classifies {} frames but {} has {}",
-            result.display(),
-            classification.captures[0].frames,
-            capture.display(),
-            loaded.motion.len_frames()
-        );
+    let paths: Vec<PathBuf> = match capture {
+        Some(c) => {
+            if classification.captures.len() != 1 {
+                bail!(
+                    "{} classifies {} captures: leave out the capture, and they are found \
+                     through the result",
+                    result.display(),
+                    classification.captures.len()
+                );
+            }
+            vec![c.to_path_buf()]
+        }
+        None => classification.capture_paths(),
+    };
+    let mut captures = Vec::with_capacity(paths.len());
+    for (path, info) in paths.iter().zip(&classification.captures) {
+        let loaded = bvh::load(path).with_context(|| {
+            format!("{}: reading its capture {}", result.display(), path.display())
+        })?;
+        if info.frames != loaded.motion.len_frames() {
+            bail!(
+                "{} classifies {} frames but {} has {}",
+                result.display(),
+                info.frames,
+                path.display(),
+                loaded.motion.len_frames()
+            );
+        }
+        captures.push(Capture {
+            path: path.clone(),
+            motion: std::sync::Arc::new(loaded.motion),
+        });
     }
-    Ok((loaded, classification))
+    Ok((captures, classification))
 }
 
 /// Refuses an output `out` (the option `option`) that is one of the named `inputs`, compared as
@@ -501,15 +856,23 @@ fn author_cmd(args: &AuthorArgs) -> Result<()> {
             args.blend_secs
         );
     }
-    refuse_overwrite(
-        "--out",
-        &args.out,
-        &[("capture", &args.capture), ("--result", &args.result)],
-    )?;
-    let (loaded, result) = capture_and_result(&args.capture, &args.result)?;
+    let (captures, result) = captures_and_result(args.capture.as_deref(), &args.result)?;
+    let mut inputs: Vec<(&str, &Path)> = captures
+        .iter()
+        .map(|c| ("capture", c.path.as_path()))
+        .collect();
+    inputs.push(("--result", &args.result));
+    refuse_overwrite("--out", &args.out, &inputs)?;
     let timeline = medoid_sequence(&result, &args.sequence, args.blend_secs)
         .with_context(|| args.result.display().to_string())?;
-    let motion = build::build(&loaded.motion, &timeline)?;
+    let motion = if let [one] = captures.as_slice() {
+        build::build(&one.motion, &timeline)?
+    } else {
+        let motions: Vec<&repertoire::motion::Motion> =
+            captures.iter().map(|c| c.motion.as_ref()).collect();
+        let _ = motions;
+        bail!("authoring across captures lands with the app's multi-capture work")
+    };
     bvh::save(&motion, &args.out)?;
     say!(
         "wrote {} ({} frames, {:.2} s: {} clips, {:.2} s blends)",

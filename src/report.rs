@@ -446,13 +446,47 @@ impl Classification {
         self.captures.iter().map(|c| c.frames).sum()
     }
 
-    /// The frame range the segments of capture `capture` tile: the whole capture, or in a chunk
-    /// result the chunk's frames.
-    pub fn covered(&self, capture: usize) -> std::ops::Range<usize> {
-        match self.search.chunk {
-            Some(chunk) if chunk.capture == capture => chunk.start_frame..chunk.end_frame,
-            _ => 0..self.captures.get(capture).map_or(0, |c| c.frames),
+    /// The frame ranges the segments of capture `capture` tile, in order: the whole capture; in
+    /// a chunk result the chunk's frames; in a hierarchical result its chunks of that capture
+    /// (all of it once finished; a running or stopped one may lack some).
+    pub fn covered(&self, capture: usize) -> Vec<std::ops::Range<usize>> {
+        let whole = 0..self.captures.get(capture).map_or(0, |c| c.frames);
+        if let Some(chunk) = self.search.chunk {
+            return if chunk.capture == capture {
+                vec![chunk.start_frame..chunk.end_frame]
+            } else {
+                Vec::new()
+            };
         }
+        if self.search.path == SearchPath::Direct || self.search.chunks.is_empty() {
+            return vec![whole];
+        }
+        let mut mine: Vec<std::ops::Range<usize>> = self
+            .search
+            .chunks
+            .iter()
+            .filter(|c| c.capture == capture)
+            .map(|c| c.start_frame..c.end_frame)
+            .collect();
+        mine.sort_by_key(|r| r.start);
+        let mut out: Vec<std::ops::Range<usize>> = Vec::new();
+        for r in mine {
+            match out.last_mut() {
+                Some(last) if last.end == r.start => last.end = r.end,
+                _ => out.push(r),
+            }
+        }
+        out
+    }
+
+    /// Whether every frame of every capture has a class: false only for a hierarchical search
+    /// running or stopped before all its chunks were searched.
+    pub fn is_complete(&self) -> bool {
+        self.search.chunk.is_none()
+            && (0..self.captures.len()).all(|i| {
+                let whole = 0..self.captures[i].frames;
+                self.covered(i) == vec![whole]
+            })
     }
 
     /// Up to `count` members of class `class` other than its medoid, spread evenly over its
@@ -685,27 +719,32 @@ impl Classification {
     /// by capture, each non-empty and continuing the one before; the error is the index of the
     /// first that does not (`segments.len()` when they stop short of a capture's end).
     pub fn check_segments(&self) -> Result<(), usize> {
-        let captures: Vec<usize> = match self.search.chunk {
-            Some(chunk) => vec![chunk.capture],
-            None => (0..self.captures.len()).collect(),
-        };
         let mut index = 0;
-        for capture in captures {
-            let range = self.covered(capture);
-            let mut at = range.start;
-            while let Some(s) = self.segments.get(index).filter(|s| s.capture == capture) {
-                if s.start_frame != at || s.end_frame <= s.start_frame {
+        for capture in 0..self.captures.len() {
+            for range in self.covered(capture) {
+                let mut at = range.start;
+                while at < range.end
+                    && let Some(s) = self.segments.get(index).filter(|s| s.capture == capture)
+                {
+                    if s.start_frame != at || s.end_frame <= s.start_frame || s.end_frame > range.end
+                    {
+                        return Err(index);
+                    }
+                    at = s.end_frame;
+                    index += 1;
+                }
+                if at != range.end {
                     return Err(index);
                 }
-                at = s.end_frame;
-                index += 1;
-            }
-            if at != range.end {
-                return Err(index);
             }
         }
         if index != self.segments.len() {
             return Err(index);
+        }
+        // Only a search still running, or stopped, may leave frames without a class.
+        let partial_allowed = matches!(self.stop_reason, StopReason::Running | StopReason::Stopped);
+        if !partial_allowed && self.search.chunk.is_none() && !self.is_complete() {
+            return Err(self.segments.len());
         }
         Ok(())
     }

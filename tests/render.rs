@@ -213,7 +213,7 @@ fn the_class_sheet_has_a_row_per_class_with_its_swatch() {
         caption: 20,
     };
     let picture =
-        sheet::class_sheet(&renderer, &device, &queue, &capture.motion, &c, &layout).unwrap();
+        sheet::class_sheet(&renderer, &device, &queue, &[&capture.motion], &c, &layout).unwrap();
     assert_eq!((picture.width, picture.height), layout.size(3));
     for class in 0..3u32 {
         let y = layout.row_y(class as usize) + layout.row_height / 2;
@@ -291,7 +291,7 @@ fn the_class_sheet_on_gl_matches_the_default_device() {
     for (device, queue) in [device(), gl_device()] {
         let renderer = Renderer::new(&device).unwrap();
         pictures.push(
-            sheet::class_sheet(&renderer, &device, &queue, &capture.motion, &c, &layout).unwrap(),
+            sheet::class_sheet(&renderer, &device, &queue, &[&capture.motion], &c, &layout).unwrap(),
         );
     }
     let (default, gl) = (&pictures[0], &pictures[1]);

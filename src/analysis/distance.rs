@@ -74,7 +74,25 @@ impl RowKernel {
     /// out from features of the same skeleton and parameters) into `row[b]`, for `b` in
     /// `from..frames`.
     pub fn fill_row_against(&self, other: &RowKernel, a: usize, from: usize, row: &mut [f32]) {
-        let out = &mut row[from..other.frames];
+        self.fill_range_against(other, a, from..other.frames, &mut row[from..other.frames]);
+    }
+
+    /// The number of frames laid out.
+    pub fn frames(&self) -> usize {
+        self.frames
+    }
+
+    /// Writes the distance between frame `a` of these features and frame `b` of `other` into
+    /// `out[b - range.start]`, for every `b` in `range` (`out` holds `range.len()` values).
+    pub fn fill_range_against(
+        &self,
+        other: &RowKernel,
+        a: usize,
+        range: std::ops::Range<usize>,
+        out: &mut [f32],
+    ) {
+        let from = range.start;
+        let out = &mut out[..range.len()];
         out.fill(0.0);
         for ((w, [aw, ax, ay, az]), (_, [qw, qx, qy, qz])) in self.joints.iter().zip(&other.joints)
         {

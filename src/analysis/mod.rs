@@ -6,12 +6,14 @@
 //! [`ga`] (section 5) → [`sweep`] (the choice of K, section 6). [`prepare`] runs the first steps
 //! for a motion. Scoring against ground-truth labels is apart, in [`crate::eval`].
 
+pub mod chunks;
 pub mod distance;
 pub mod fasterpam;
 pub mod features;
 pub mod fitness;
 pub mod ga;
 pub mod kmedoids;
+pub mod merge;
 pub mod segments;
 pub mod sweep;
 

@@ -154,12 +154,14 @@ impl SheetLayout {
 /// The ink of the sheet's captions (sRGB).
 pub const CAPTION_INK: [u8; 3] = [38, 38, 44];
 
-/// Renders the whole repertoire as one picture (the paper's Figure 2).
+/// Renders the whole repertoire as one picture (the paper's Figure 2). `motions` holds the
+/// motion of each of the classification's captures, in its order; every strip is drawn from its
+/// segment's own capture.
 pub fn class_sheet(
     renderer: &Renderer,
     device: &wgpu::Device,
     queue: &wgpu::Queue,
-    motion: &Motion,
+    motions: &[&Motion],
     c: &Classification,
     layout: &SheetLayout,
 ) -> Result<Picture, RenderError> {
@@ -173,15 +175,7 @@ pub fn class_sheet(
     };
     let mut fonts = Fonts::new(TextOptions::default(), FontDefinitions::default());
     for (row, class) in c.classes.iter().enumerate() {
-        caption(
-            &mut sheet,
-            &mut fonts,
-            c,
-            class.id,
-            layout,
-            row,
-            motion.fps(),
-        );
+        caption(&mut sheet, &mut fonts, c, class.id, layout, row);
         let y = layout.row_y(row);
         let [r, g, b] = super::geometry::class_color_srgb(class.id);
         fill(
@@ -201,6 +195,9 @@ pub fn class_sheet(
         );
         for (segment, w) in segments {
             let s = c.segments[segment];
+            let Some(motion) = motions.get(s.capture) else {
+                continue;
+            };
             let (target, _) = render_strip(
                 renderer,
                 device,
@@ -227,7 +224,6 @@ fn caption(
     class: usize,
     layout: &SheetLayout,
     row: usize,
-    fps: f64,
 ) {
     if layout.caption == 0 {
         return;
@@ -237,11 +233,21 @@ fn caption(
     let y = layout.caption_y(row) + layout.caption / 6;
     let s = c.classes.get(class).map(|cl| c.segments[cl.medoid_segment]);
     let medoid = s.map_or(String::new(), |s| {
+        let of = match c.captures.get(s.capture) {
+            Some(capture) if c.captures.len() > 1 => {
+                let name = std::path::Path::new(&capture.path)
+                    .file_name()
+                    .map(|n| n.to_string_lossy().into_owned())
+                    .unwrap_or_default();
+                format!(" of {}", crate::files::printable(&name))
+            }
+            _ => String::new(),
+        };
         format!(
-            " · medoid first: frames {}..{} ({:.1} s)",
+            " · medoid first: frames {}..{}{of} ({:.1} s)",
             s.start_frame,
             s.end_frame,
-            (s.end_frame - s.start_frame) as f64 / fps
+            c.segment_secs(&s)
         )
     });
     let text = format!(

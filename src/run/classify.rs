@@ -12,7 +12,7 @@ use crate::analysis::ga::{GaError, GenerationReport};
 use crate::analysis::sweep::{self, RunResult, SweepPlan, SweepPoint, SweepResult, Sweeper};
 use crate::analysis::{self, AnalysisError, Prepared};
 use crate::motion::Motion;
-use crate::report::{CaptureInfo, Classification, RunParams, StopReason};
+use crate::report::{CaptureInfo, Classification, RunParams, SearchPath, StopReason};
 
 /// A capture to classify.
 #[derive(Clone, Debug)]
@@ -184,9 +184,36 @@ pub enum RunError {
     /// No capture was given.
     #[error("no capture to classify")]
     NoCapture,
-    /// More than one capture was given.
-    #[error("{0} captures given: this version classifies one capture at a time")]
+    /// More than one capture was given to the direct search.
+    #[error(
+        "{0} captures given: the direct search (--hierarchical off) takes one capture; several \
+         are classified together by the hierarchical path (--hierarchical auto or on)"
+    )]
     Several(usize),
+    /// A capture's joint hierarchy differs from the first one's.
+    #[error("{path}: its joints differ from those of {first}: {difference}")]
+    Hierarchy {
+        /// The capture.
+        path: String,
+        /// The first capture.
+        first: String,
+        /// The first difference.
+        difference: String,
+    },
+    /// The chunks found fewer classes than K asks for.
+    #[error(
+        "the chunks' searches found {found} classes in all, fewer than K = {k}: give a smaller \
+         --k, or longer chunks (--chunk-secs)"
+    )]
+    TooFewClasses {
+        /// K asked for.
+        k: usize,
+        /// Classes found.
+        found: usize,
+    },
+    /// Chunk results given to `merge` do not fit together or with the captures.
+    #[error("{0}")]
+    Chunks(String),
     /// The settings cannot run on this capture.
     #[error("{path}: {cause}")]
     Settings {
@@ -234,11 +261,48 @@ pub fn classify(
     settings: &RunSettings,
     progress: &mut Callback<'_>,
 ) -> Result<Outcome, RunError> {
-    let capture = match captures {
-        [] => return Err(RunError::NoCapture),
-        [one] => one,
-        more => return Err(RunError::Several(more.len())),
-    };
+    let (path, why) = super::library::choose_path(captures, settings)?;
+    match path {
+        SearchPath::Direct => {
+            let mut direct = direct(&captures[0], settings, Pick::Chosen, progress)?;
+            if let Some(c) = &mut direct.outcome.classification {
+                c.search.why = why;
+            }
+            Ok(direct.outcome)
+        }
+        SearchPath::Hierarchical => super::library::hierarchical(captures, settings, why, progress),
+    }
+}
+
+/// Which of a sweep's runs a direct search returns.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub(crate) enum Pick {
+    /// The one the K rule chooses.
+    Chosen,
+    /// A chunk's generous K: the smallest K run of at least one and a half times the chosen one
+    /// and at least `at_least`, else the largest run.
+    Generous {
+        /// The least K.
+        at_least: usize,
+    },
+}
+
+/// A direct search's outcome and what the hierarchical path needs besides.
+pub(crate) struct Direct {
+    /// The outcome.
+    pub outcome: Outcome,
+    /// The largest pose distance of the capture.
+    pub d_max: f64,
+}
+
+/// The direct search: one table over `capture`, the sweep (or K), the classification `pick`
+/// says.
+pub(crate) fn direct(
+    capture: &Capture,
+    settings: &RunSettings,
+    pick: Pick,
+    progress: &mut Callback<'_>,
+) -> Result<Direct, RunError> {
     let path = capture.path.display().to_string();
     settings.check().map_err(|cause| RunError::Settings {
         path: path.clone(),
@@ -295,7 +359,17 @@ pub fn classify(
         })?;
     timings.search = searching.elapsed();
     let classification = result.map(|r| {
-        let chosen = r.chosen();
+        let chosen = match pick {
+            Pick::Chosen => r.chosen(),
+            Pick::Generous { at_least } => {
+                let target = (r.chosen().k * 3).div_ceil(2).max(at_least);
+                r.best_per_k
+                    .iter()
+                    .find(|run| run.k >= target)
+                    .or(r.best_per_k.last())
+                    .unwrap_or(r.chosen())
+            }
+        };
         let mut c = search.classification(chosen, r.curve());
         if stopped {
             c.stop_reason = StopReason::Stopped;
@@ -306,11 +380,14 @@ pub fn classify(
         return Err(RunError::NotFinite { path, what });
     }
     let distinct_evaluations = classification.as_ref().map_or(0, |(_, d)| *d);
-    Ok(Outcome {
-        classification: classification.map(|(c, _)| c),
-        stopped,
-        timings,
-        distinct_evaluations,
+    Ok(Direct {
+        outcome: Outcome {
+            classification: classification.map(|(c, _)| c),
+            stopped,
+            timings,
+            distinct_evaluations,
+        },
+        d_max: prepared.problem.table.d_max(),
     })
 }
 

@@ -11,10 +11,12 @@
 //! worker waits there for its Resume command).
 
 mod classify;
+pub mod library;
 pub mod settings;
 
 pub use classify::{
     Callback, Capture, Control, Outcome, Progress, Ready, Report, RunError, Stage, Timings,
     classify,
 };
-pub use settings::{Baseline, Mode, RunSettings, SettingsError, clip_ks};
+pub use library::{canonical_order, chunk_seed, classify_chunks, merge};
+pub use settings::{Baseline, Hierarchical, Mode, RunSettings, SettingsError, clip_ks};

@@ -43,6 +43,21 @@ impl Mode {
     }
 }
 
+/// Whether a run takes the hierarchical path (the paper's section 7): a search per chunk, then the
+/// chunks' classes merged.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize, Default, clap::ValueEnum)]
+#[serde(rename_all = "kebab-case")]
+pub enum Hierarchical {
+    /// Hierarchical for several captures, or for one longer than
+    /// [`RunSettings::direct_limit_frames`]; direct otherwise.
+    #[default]
+    Auto,
+    /// Always hierarchical, even for one short capture.
+    On,
+    /// Always direct: one search and one distance table over one capture.
+    Off,
+}
+
 /// What searches the segmentation.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize, Default, clap::ValueEnum)]
 #[serde(rename_all = "kebab-case")]
@@ -142,6 +157,14 @@ pub struct RunSettings {
     /// Override a joint's weight: NAME=WEIGHT (repeatable).
     #[arg(long = "joint-weight", value_parser = parse_joint_weight)]
     pub joint_weights: Vec<(String, f64)>,
+    /// The hierarchical path: a search per chunk, then the chunks' classes merged. `auto` takes
+    /// it for several captures, or for a capture of more analysis frames than 1.5 chunks hold.
+    #[arg(long, value_enum, default_value_t = Hierarchical::Auto)]
+    pub hierarchical: Hierarchical,
+    /// The length of a chunk on the hierarchical path, in seconds; a cut is moved to the quietest
+    /// moment within a tenth of this of where it falls.
+    #[arg(long, default_value_t = 60.0)]
+    pub chunk_secs: f64,
 }
 
 impl Default for RunSettings {
@@ -254,6 +277,8 @@ impl RunSettings {
             velocity_weight: None,
             root_velocity_weight: 1.0,
             joint_weights: Vec::new(),
+            hierarchical: Hierarchical::Auto,
+            chunk_secs: 60.0,
         }
     }
 
@@ -351,6 +376,7 @@ impl RunSettings {
             ("--height-weight", self.height_weight),
             ("--velocity-weight", self.velocity_weight.unwrap_or(0.0)),
             ("--root-velocity-weight", self.root_velocity_weight),
+            ("--chunk-secs", self.chunk_secs),
         ];
         numbers.extend(
             self.joint_weights
@@ -378,7 +404,8 @@ impl RunSettings {
     /// - the medoid floor from 0 to an hour;
     /// - every weight from 0 to 1e6 (the defaults are 0 to 1; a squared distance of a real
     ///   capture times 1e6 stays far inside `f64`).
-    pub const BOUNDS: [(&'static str, f64, f64); 7] = [
+    /// - a chunk from 5 s (a few cuts) to an hour.
+    pub const BOUNDS: [(&'static str, f64, f64); 8] = [
         ("--cut-every-secs", 1e-3, 3600.0),
         ("--analysis-fps", 0.1, 10_000.0),
         ("--min-medoid-secs", 0.0, 3600.0),
@@ -386,6 +413,7 @@ impl RunSettings {
         ("--velocity-weight", 0.0, 1e6),
         ("--root-velocity-weight", 0.0, 1e6),
         ("--joint-weight", 0.0, 1e6),
+        ("--chunk-secs", 5.0, 3600.0),
     ];
 
     /// The bounds of every count: K and the K range at most 1,000 classes; at most 1,000 runs per
@@ -457,6 +485,14 @@ impl RunSettings {
             elites: self.elites,
             patience: (self.patience > 0).then_some(self.patience),
         }
+    }
+
+    /// The most analysis frames a capture may have for `--hierarchical auto` to search it
+    /// directly: one and a half chunks. This is a cost rule: the direct search's time grows
+    /// faster than the square of the length (its table and its sweep), the hierarchical one's
+    /// about linearly.
+    pub fn direct_limit_frames(&self) -> usize {
+        (1.5 * self.chunk_secs * self.analysis_fps).ceil() as usize
     }
 
     /// How a sweep chooses K.

@@ -271,7 +271,7 @@ impl Pictures {
             &self.renderer,
             &self.device,
             &self.queue,
-            motion,
+            &[motion],
             c,
             &SheetLayout::default(),
         )

@@ -1,0 +1,576 @@
+//! The second stage of the hierarchical extension (the paper's section 7): the classes that the
+//! chunks' own searches found are merged into the final ones with the same segment distance.
+//!
+//! There is no table over the whole input. Every capture keeps its pose features
+//! ([`Source`]); two segments of any captures are compared on demand ([`Pool::distance`]), from
+//! the pose distances between their frames only. The merge then
+//!
+//! 1. clusters the chunks' medoids, each weighted by the seconds its class covers, with a
+//!    weighted PAM ([`weighted_pam`]) at every K of the range, and scores each K as the direct
+//!    search does (compression, reconstruction error, silhouette), so that the same K rule
+//!    chooses ([`medoid_sweep`]);
+//! 2. assigns every segment of every chunk to its nearest final medoid;
+//! 3. refines: each class's medoid becomes the candidate (among the chunk medoids it took in)
+//!    nearest to its members, every segment is assigned again, and segments of one class that
+//!    meet at a chunk's edge become one ([`refine`]).
+
+use std::ops::Range;
+
+use rayon::prelude::*;
+
+use super::distance::RowKernel;
+use super::features::PoseFeatures;
+use super::fitness::SegmentMetric;
+use super::sweep::SweepPoint;
+use super::{AnalysisError, AnalysisParams, analysis_stride};
+use crate::motion::Motion;
+
+/// The most frames of a segment a distance looks at on the segment's own side: a longer segment
+/// is sampled at an even stride. The other side is always taken whole.
+const MAX_ROW_FRAMES: usize = 48;
+
+/// One capture's pose features, laid out for on-demand distances.
+pub struct Source {
+    /// Source frames per analysis frame.
+    pub stride: usize,
+    /// Source frames.
+    pub source_frames: usize,
+    /// Seconds between analysis frames.
+    pub analysis_frame_time_secs: f64,
+    /// Analysis frames.
+    pub frames: usize,
+    kernel: RowKernel,
+    mirror: Option<RowKernel>,
+}
+
+impl Source {
+    /// The features of `motion` under `params` (its stride, weights and mirroring).
+    pub fn new(motion: &Motion, params: &AnalysisParams) -> Result<Self, AnalysisError> {
+        if !(params.analysis_fps.is_finite() && params.analysis_fps > 0.0) {
+            return Err(AnalysisError::BadRate(params.analysis_fps));
+        }
+        let stride = analysis_stride(motion.fps(), params.analysis_fps);
+        let features = PoseFeatures::extract(motion, stride, &params.features)?;
+        let mirror = if params.mirror {
+            Some(RowKernel::new(&features.mirrored(motion)?))
+        } else {
+            None
+        };
+        Ok(Self {
+            stride,
+            source_frames: motion.len_frames(),
+            analysis_frame_time_secs: motion.frame_time_secs() * stride as f64,
+            frames: features.frames,
+            kernel: RowKernel::new(&features),
+            mirror,
+        })
+    }
+
+    /// The analysis frames of source frames `start..end`: every analysis frame whose source
+    /// frame lies in the range, and at least one.
+    pub fn analysis_range(&self, start: usize, end: usize) -> Range<usize> {
+        let a = start.div_ceil(self.stride).min(self.frames.saturating_sub(1));
+        let b = end.div_ceil(self.stride).clamp(a + 1, self.frames.max(a + 1));
+        a..b
+    }
+}
+
+/// A segment of one capture, in that capture's analysis frames.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord, Hash)]
+pub struct Piece {
+    /// The capture, an index into the pool's sources.
+    pub capture: usize,
+    /// First analysis frame.
+    pub start: usize,
+    /// One past the last analysis frame.
+    pub end: usize,
+}
+
+impl Piece {
+    /// Analysis frames.
+    pub fn len(&self) -> usize {
+        self.end - self.start
+    }
+
+    /// Whether it has no frame (never, for a piece of a classification).
+    pub fn is_empty(&self) -> bool {
+        self.end <= self.start
+    }
+}
+
+/// Every capture's features and how segments are compared.
+pub struct Pool {
+    /// One per capture.
+    pub sources: Vec<Source>,
+    /// The segment distance.
+    pub metric: SegmentMetric,
+}
+
+impl Pool {
+    /// The distance of two segments of any captures: the segment distance of the direct search
+    /// (the set distance, with mirroring when the sources carry it, or Eq. 1), computed from the
+    /// pose distances between their frames. Symmetric: the pair is put in a fixed order first.
+    pub fn distance(&self, a: &Piece, b: &Piece) -> f64 {
+        let (a, b) = if a <= b { (a, b) } else { (b, a) };
+        if a.is_empty() || b.is_empty() {
+            return 0.0;
+        }
+        match self.metric {
+            SegmentMetric::Chamfer => {
+                let (sa, sb) = (&self.sources[a.capture], &self.sources[b.capture]);
+                let plain = chamfer(&sa.kernel, a, &sb.kernel, b);
+                match &sb.mirror {
+                    Some(m) => plain.min(chamfer(&sa.kernel, a, m, b)),
+                    None => plain,
+                }
+            }
+            SegmentMetric::Utw => self.utw(a, b),
+        }
+    }
+
+    /// Eq. 1 between two segments: the longer one's frames against the shorter one's at the same
+    /// relative time.
+    fn utw(&self, a: &Piece, b: &Piece) -> f64 {
+        let (long, short) = if a.len() >= b.len() { (a, b) } else { (b, a) };
+        let (kl, ks) = (
+            &self.sources[long.capture].kernel,
+            &self.sources[short.capture].kernel,
+        );
+        let (l, ls) = (long.len(), short.len());
+        let mut one = [0f32];
+        let mut sum = 0.0;
+        for m in 0..l {
+            let f = short.start + m * ls / l;
+            kl.fill_range_against(ks, long.start + m, f..f + 1, &mut one);
+            sum += one[0] as f64;
+        }
+        sum / l as f64
+    }
+}
+
+/// The symmetric set distance of segment `a` (frames of `ka`) and `b` (frames of `kb`):
+/// `½ (mean over a of the nearest frame of b + mean over b of the nearest frame of a)`, with a
+/// long `a` sampled at an even stride.
+fn chamfer(ka: &RowKernel, a: &Piece, kb: &RowKernel, b: &Piece) -> f64 {
+    let step = a.len().div_ceil(MAX_ROW_FRAMES).max(1);
+    let mut row = vec![0f32; b.len()];
+    let mut col_min = vec![f32::INFINITY; b.len()];
+    let mut rows = 0usize;
+    let mut row_sum = 0.0;
+    for f in (a.start..a.end).step_by(step) {
+        ka.fill_range_against(kb, f, b.start..b.end, &mut row);
+        let mut m = f32::INFINITY;
+        for (c, &v) in col_min.iter_mut().zip(&row) {
+            m = m.min(v);
+            *c = c.min(v);
+        }
+        row_sum += m as f64;
+        rows += 1;
+    }
+    let col_sum: f64 = col_min.iter().map(|&v| v as f64).sum();
+    0.5 * (row_sum / rows.max(1) as f64 + col_sum / b.len().max(1) as f64)
+}
+
+/// A weighted K-medoids clustering of a few hundred items.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Weighted {
+    /// The medoid items, one per cluster.
+    pub medoids: Vec<usize>,
+    /// The cluster of each item.
+    pub assignment: Vec<usize>,
+    /// `sum_i w_i d(i, medoid(i))`.
+    pub cost: f64,
+}
+
+/// PAM (Kaufman and Rousseeuw) on `n` items with weights `w` and the full distance matrix `d`
+/// (row-major, `n * n`): greedy BUILD, then the best single swap while one lowers the weighted
+/// cost. Deterministic: ties go to the lower index.
+pub fn weighted_pam(n: usize, k: usize, w: &[f64], d: &[f64]) -> Weighted {
+    let k = k.clamp(1, n.max(1));
+    if n == 0 {
+        return Weighted {
+            medoids: Vec::new(),
+            assignment: Vec::new(),
+            cost: 0.0,
+        };
+    }
+    let at = |i: usize, j: usize| d[i * n + j];
+    // BUILD.
+    let mut medoids: Vec<usize> = Vec::with_capacity(k);
+    let mut nearest = vec![f64::INFINITY; n];
+    while medoids.len() < k {
+        let mut best = (f64::INFINITY, usize::MAX);
+        for c in (0..n).filter(|c| !medoids.contains(c)) {
+            let cost: f64 = (0..n).map(|j| w[j] * nearest[j].min(at(j, c))).sum();
+            if cost < best.0 {
+                best = (cost, c);
+            }
+        }
+        let c = best.1;
+        medoids.push(c);
+        for (j, slot) in nearest.iter_mut().enumerate() {
+            *slot = slot.min(at(j, c));
+        }
+    }
+    // SWAP.
+    let mut cost = total_cost(n, &medoids, w, &at);
+    for _ in 0..1000 {
+        // Nearest and second-nearest medoid slot of every item.
+        let (first, second): (Vec<(usize, f64)>, Vec<f64>) = (0..n)
+            .map(|j| {
+                let mut best = (0, f64::INFINITY);
+                let mut next = f64::INFINITY;
+                for (s, &m) in medoids.iter().enumerate() {
+                    let v = at(j, m);
+                    if v < best.1 {
+                        next = best.1;
+                        best = (s, v);
+                    } else if v < next {
+                        next = v;
+                    }
+                }
+                (best, next)
+            })
+            .unzip();
+        let mut best = (cost, usize::MAX, usize::MAX);
+        for c in (0..n).filter(|c| !medoids.contains(c)) {
+            for s in 0..medoids.len() {
+                let mut new = 0.0;
+                for j in 0..n {
+                    let without = if first[j].0 == s {
+                        second[j]
+                    } else {
+                        first[j].1
+                    };
+                    new += w[j] * without.min(at(j, c));
+                }
+                if new < best.0 - 1e-12 * best.0.abs() {
+                    best = (new, s, c);
+                }
+            }
+        }
+        if best.1 == usize::MAX {
+            break;
+        }
+        medoids[best.1] = best.2;
+        cost = total_cost(n, &medoids, w, &at);
+    }
+    let assignment = assign(n, &medoids, &at);
+    Weighted {
+        medoids,
+        assignment,
+        cost,
+    }
+}
+
+fn total_cost(n: usize, medoids: &[usize], w: &[f64], at: &impl Fn(usize, usize) -> f64) -> f64 {
+    (0..n)
+        .map(|j| {
+            w[j] * medoids
+                .iter()
+                .map(|&m| at(j, m))
+                .fold(f64::INFINITY, f64::min)
+        })
+        .sum()
+}
+
+fn assign(n: usize, medoids: &[usize], at: &impl Fn(usize, usize) -> f64) -> Vec<usize> {
+    (0..n)
+        .map(|j| {
+            let mut best = (0, f64::INFINITY);
+            for (s, &m) in medoids.iter().enumerate() {
+                let v = at(j, m);
+                if v < best.1 {
+                    best = (s, v);
+                }
+            }
+            best.0
+        })
+        .collect()
+}
+
+/// What the medoid sweep needs to score a clustering as the direct search scores one.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Scoring {
+    /// The weight `w` of compression in Eq. 5.
+    pub omega: f64,
+    /// The least seconds a medoid is charged in `R` (0 for the paper's objective).
+    pub floor_secs: f64,
+    /// The seconds of every capture together.
+    pub total_secs: f64,
+    /// The largest pose distance (Eq. 4's normaliser): the largest of the chunks'.
+    pub d_max: f64,
+    /// `sum over segments of seconds × distance to its chunk medoid`: the error already inside
+    /// the chunks' classes, which merging adds to.
+    pub within_secs_distance: f64,
+}
+
+/// The chunk medoids merged at one K, and its point of the score-against-K curve.
+#[derive(Clone, Debug, PartialEq)]
+pub struct MedoidRun {
+    /// The clustering of the chunk medoids.
+    pub clustering: Weighted,
+    /// Its scores.
+    pub point: SweepPoint,
+}
+
+/// Clusters the `n` chunk medoids (weights `w`: the seconds each one's class covers; `lengths`:
+/// each medoid's own seconds; `d`: their distances) at every K of `ks` and scores each as Eq. 3
+/// to 5 would, each chunk segment standing for itself by its chunk medoid: `R` charges the final
+/// medoids' lengths (floored), `E'` adds the distance from each chunk medoid to its final medoid,
+/// weighted by its class's seconds, to the error inside the chunks.
+pub fn medoid_sweep(
+    n: usize,
+    w: &[f64],
+    lengths: &[f64],
+    d: &[f64],
+    ks: &[usize],
+    scoring: &Scoring,
+) -> Vec<MedoidRun> {
+    ks.par_iter()
+        .map(|&k| {
+            let clustering = weighted_pam(n, k, w, d);
+            let total = scoring.total_secs.max(f64::MIN_POSITIVE);
+            let compression = clustering
+                .medoids
+                .iter()
+                .map(|&m| lengths[m].max(scoring.floor_secs))
+                .sum::<f64>()
+                / total;
+            let error = (scoring.within_secs_distance + clustering.cost) / total;
+            let reconstruction_error = if scoring.d_max > 0.0 {
+                error / scoring.d_max
+            } else {
+                0.0
+            };
+            let mut silhouette = 0.0;
+            let weight: f64 = w.iter().sum::<f64>().max(f64::MIN_POSITIVE);
+            if clustering.medoids.len() > 1 {
+                for i in 0..n {
+                    let own = clustering.assignment[i];
+                    let a = d[i * n + clustering.medoids[own]];
+                    let b = clustering
+                        .medoids
+                        .iter()
+                        .enumerate()
+                        .filter(|&(c, _)| c != own)
+                        .map(|(_, &m)| d[i * n + m])
+                        .fold(f64::INFINITY, f64::min);
+                    let width = a.max(b);
+                    if width > 0.0 {
+                        silhouette += w[i] / weight * (b - a) / width;
+                    }
+                }
+            }
+            let fitness =
+                1.0 / (scoring.omega * compression + (1.0 - scoring.omega) * reconstruction_error);
+            MedoidRun {
+                point: SweepPoint {
+                    k: clustering.medoids.len(),
+                    best_fitness: fitness,
+                    silhouette,
+                    compression,
+                    reconstruction_error,
+                },
+                clustering,
+            }
+        })
+        .collect()
+}
+
+/// The full distance matrix of `pieces` (row-major), computed in parallel.
+pub fn distance_matrix(pool: &Pool, pieces: &[Piece]) -> Vec<f64> {
+    let n = pieces.len();
+    let rows: Vec<Vec<f64>> = (0..n)
+        .into_par_iter()
+        .map(|i| {
+            (0..n)
+                .map(|j| {
+                    if j > i {
+                        pool.distance(&pieces[i], &pieces[j])
+                    } else {
+                        0.0
+                    }
+                })
+                .collect()
+        })
+        .collect();
+    let mut d = vec![0.0; n * n];
+    for i in 0..n {
+        for j in i + 1..n {
+            d[i * n + j] = rows[i][j];
+            d[j * n + i] = rows[i][j];
+        }
+    }
+    d
+}
+
+/// A segment of the merged classification, before it is numbered.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Assigned {
+    /// The segment.
+    pub piece: Piece,
+    /// Its source frames in its capture.
+    pub frames: (usize, usize),
+    /// The chunk it came from (an index over every chunk).
+    pub chunk: usize,
+    /// Its final class (an index into the medoids).
+    pub class: usize,
+    /// Its distance to that class's medoid.
+    pub distance: f64,
+}
+
+/// Assigns every segment to its nearest medoid (ties to the lower class), in parallel.
+pub fn assign_all(pool: &Pool, segments: &mut [Assigned], medoids: &[Piece]) {
+    segments.par_iter_mut().for_each(|s| {
+        let mut best = (0, f64::INFINITY);
+        for (c, m) in medoids.iter().enumerate() {
+            let v = if *m == s.piece {
+                0.0
+            } else {
+                pool.distance(&s.piece, m)
+            };
+            if v < best.1 {
+                best = (c, v);
+            }
+        }
+        s.class = best.0;
+        s.distance = best.1;
+    });
+}
+
+/// The most members a medoid candidate is measured against in [`refine`]; larger classes are
+/// sampled at an even stride.
+const MAX_REFINE_MEMBERS: usize = 96;
+
+/// Refines a merged classification: for each class, the candidate medoid (among `candidates`,
+/// the chunk medoids, that sit in the class) with the least length-weighted distance to the
+/// class's members (sampled evenly when many) replaces the medoid; then every segment is assigned
+/// again. Returns whether a medoid changed.
+pub fn refine(
+    pool: &Pool,
+    segments: &mut [Assigned],
+    medoids: &mut [Piece],
+    candidates: &[Piece],
+) -> bool {
+    let mut changed = false;
+    let k = medoids.len();
+    let new: Vec<Piece> = (0..k)
+        .into_par_iter()
+        .map(|c| {
+            let members: Vec<&Assigned> = segments.iter().filter(|s| s.class == c).collect();
+            let step = members.len().div_ceil(MAX_REFINE_MEMBERS).max(1);
+            let sample: Vec<&Assigned> = members.iter().step_by(step).copied().collect();
+            let mut options: Vec<Piece> = candidates
+                .iter()
+                .copied()
+                .filter(|p| members.iter().any(|s| s.piece == *p))
+                .collect();
+            if !options.contains(&medoids[c]) {
+                options.push(medoids[c]);
+            }
+            options.sort();
+            let cost = |m: &Piece| -> f64 {
+                sample
+                    .iter()
+                    .map(|s| {
+                        let d = if s.piece == *m {
+                            0.0
+                        } else {
+                            pool.distance(&s.piece, m)
+                        };
+                        s.piece.len() as f64 * d
+                    })
+                    .sum()
+            };
+            let current = cost(&medoids[c]);
+            let mut best = (current, medoids[c]);
+            for m in options {
+                let v = cost(&m);
+                if v < best.0 - 1e-12 * best.0.abs() {
+                    best = (v, m);
+                }
+            }
+            best.1
+        })
+        .collect();
+    for (old, new) in medoids.iter_mut().zip(new) {
+        if *old != new {
+            *old = new;
+            changed = true;
+        }
+    }
+    if changed {
+        assign_all(pool, segments, medoids);
+    }
+    changed
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Points on a line with the distance |a - b|.
+    fn line(xs: &[f64]) -> Vec<f64> {
+        let n = xs.len();
+        let mut d = vec![0.0; n * n];
+        for i in 0..n {
+            for j in 0..n {
+                d[i * n + j] = (xs[i] - xs[j]).abs();
+            }
+        }
+        d
+    }
+
+    #[test]
+    fn weighted_pam_finds_two_groups_and_weights_pull_the_medoid() {
+        // Two groups on a line; K = 2 puts one medoid in each.
+        let xs = [0.0, 1.0, 2.0, 10.0, 11.0, 12.0];
+        let d = line(&xs);
+        let w = [1.0; 6];
+        let c = weighted_pam(6, 2, &w, &d);
+        let mut m = c.medoids.clone();
+        m.sort();
+        assert_eq!(m, vec![1, 4]);
+        assert_eq!(c.assignment[0], c.assignment[2]);
+        assert_ne!(c.assignment[0], c.assignment[3]);
+        assert_eq!(c.cost, 4.0);
+        // A heavy item at 0 makes it the first group's medoid: cost 1*1 + 1*2 + 1 + 1 = 5,
+        // against 100*1 + 1 + 1 + 1 with the medoid at 1.
+        let w = [100.0, 1.0, 1.0, 1.0, 1.0, 1.0];
+        let c = weighted_pam(6, 2, &w, &d);
+        assert!(c.medoids.contains(&0), "{:?}", c.medoids);
+        assert_eq!(c.cost, 5.0);
+        // K = n leaves nothing to pay; K larger than n is clipped.
+        assert_eq!(weighted_pam(6, 9, &[1.0; 6], &d).cost, 0.0);
+    }
+
+    #[test]
+    fn the_medoid_sweep_scores_each_k_as_eq_3_to_5() {
+        let xs = [0.0, 1.0, 10.0, 11.0];
+        let d = line(&xs);
+        let w = [2.0, 2.0, 2.0, 2.0];
+        let lengths = [1.0, 1.0, 1.0, 1.0];
+        let scoring = Scoring {
+            omega: 0.25,
+            floor_secs: 2.0,
+            total_secs: 8.0,
+            d_max: 4.0,
+            within_secs_distance: 8.0,
+        };
+        let runs = medoid_sweep(4, &w, &lengths, &d, &[1, 2, 4], &scoring);
+        assert_eq!(runs.len(), 3);
+        // K = 2: medoids cost 2 s each (floored), R = 4 / 8; the two non-medoids are 1 away,
+        // weighted 2 each: E' = (8 + 4) / 8 / 4 = 0.375.
+        let p = runs[1].point;
+        assert_eq!(p.k, 2);
+        assert_eq!(p.compression, 0.5);
+        assert_eq!(p.reconstruction_error, 0.375);
+        assert_eq!(p.best_fitness, 1.0 / (0.25 * 0.5 + 0.75 * 0.375));
+        // K = 4: nothing merged, only the error inside the chunks: 8 / 8 / 4.
+        assert_eq!(runs[2].point.reconstruction_error, 0.25);
+        // The error falls with K, compression rises.
+        assert!(runs[0].point.reconstruction_error > p.reconstruction_error);
+        assert!(runs[0].point.compression < p.compression);
+    }
+}

@@ -1,0 +1,880 @@
+//! The hierarchical path (the paper's section 7): several captures, or one long one, cut into
+//! chunks; a direct search on each chunk with a generous K of its own; then the chunks' classes
+//! merged into the final ones ([`crate::analysis::merge`]).
+//!
+//! The first stage is independent per chunk: [`classify_chunks`] runs it alone and returns one
+//! result per chunk, which `classify --chunks-only` writes, so that a batch engine can run the
+//! chunks anywhere; [`merge`] does the rest from those results and the captures. The one-process
+//! run goes through the very same merge, so both give the same classes for the same seed.
+//!
+//! Order does not matter: captures are put in order of file name (then path) first, every chunk's
+//! seed derives from the run's seed, its capture's file name and its index, and every parallel
+//! part computes the same numbers whatever the thread count.
+
+use std::ops::Range;
+use std::path::Path;
+use std::sync::Arc;
+use std::time::{Duration, Instant};
+
+use rayon::prelude::*;
+
+use super::classify::{
+    Callback, Capture, Control, Outcome, Pick, Ready, Report, RunError, Stage, Timings, direct,
+};
+use super::settings::{Hierarchical, RunSettings};
+use crate::analysis::fitness::Objective;
+use crate::analysis::merge::{self, Assigned, Piece, Pool, Scoring, Source};
+use crate::analysis::{analysis_stride, chunks, sweep};
+use crate::motion::Motion;
+use crate::report::{
+    CaptureInfo, ChunkOut, ClassOut, Classification, RunParams, SCHEMA, SearchInfo, SearchPath,
+    SegmentOut, StopReason,
+};
+
+/// Which path a run takes, and why, in words for the result and the terminal.
+pub(crate) fn choose_path(
+    captures: &[Capture],
+    settings: &RunSettings,
+) -> Result<(SearchPath, String), RunError> {
+    let first = captures.first().ok_or(RunError::NoCapture)?;
+    match settings.hierarchical {
+        Hierarchical::On => Ok((SearchPath::Hierarchical, "--hierarchical on".into())),
+        Hierarchical::Off if captures.len() > 1 => Err(RunError::Several(captures.len())),
+        Hierarchical::Off => Ok((SearchPath::Direct, "--hierarchical off".into())),
+        Hierarchical::Auto if captures.len() > 1 => Ok((
+            SearchPath::Hierarchical,
+            format!(
+                "auto: {} captures are classified together hierarchically",
+                captures.len()
+            ),
+        )),
+        Hierarchical::Auto => {
+            let stride = analysis_stride(first.motion.fps(), settings.analysis_fps);
+            let frames = first.motion.len_frames().div_ceil(stride);
+            let limit = settings.direct_limit_frames();
+            let rule = format!(
+                "the direct limit of {limit} (1.5 chunks of {} s at {} fps)",
+                settings.chunk_secs, settings.analysis_fps
+            );
+            if frames > limit {
+                Ok((
+                    SearchPath::Hierarchical,
+                    format!("auto: {frames} analysis frames, more than {rule}"),
+                ))
+            } else {
+                Ok((
+                    SearchPath::Direct,
+                    format!("auto: {frames} analysis frames, within {rule}"),
+                ))
+            }
+        }
+    }
+}
+
+/// The order the captures are classified in: by file name, then by the whole path, so that the
+/// order they are given in changes nothing.
+pub fn canonical_order(paths: &[&Path]) -> Vec<usize> {
+    let mut order: Vec<usize> = (0..paths.len()).collect();
+    let key = |p: &Path| {
+        (
+            p.file_name().map(|n| n.to_string_lossy().into_owned()),
+            p.display().to_string(),
+        )
+    };
+    order.sort_by_key(|&i| key(paths[i]));
+    order
+}
+
+/// The seed of chunk `index` of the capture named `name`, under the run's `seed`.
+pub fn chunk_seed(seed: u64, name: &str, index: usize) -> u64 {
+    // FNV-1a of the file name: stable across platforms and versions.
+    let mut h: u64 = 0xcbf2_9ce4_8422_2325;
+    for b in name.bytes() {
+        h ^= b as u64;
+        h = h.wrapping_mul(0x0100_0000_01b3);
+    }
+    sweep::run_seed(seed ^ h, index + 1, 0xC4C)
+}
+
+/// The captures in canonical order, checked to share the first one's joint hierarchy.
+fn ordered<'c>(captures: &'c [Capture]) -> Result<Vec<&'c Capture>, RunError> {
+    let paths: Vec<&Path> = captures.iter().map(|c| c.path.as_path()).collect();
+    let caps: Vec<&Capture> = canonical_order(&paths)
+        .into_iter()
+        .map(|i| &captures[i])
+        .collect();
+    let first = caps.first().ok_or(RunError::NoCapture)?;
+    for c in &caps[1..] {
+        if let Some(difference) = first
+            .motion
+            .skeleton()
+            .hierarchy_difference(c.motion.skeleton())
+        {
+            return Err(RunError::Hierarchy {
+                path: c.path.display().to_string(),
+                first: first.path.display().to_string(),
+                difference,
+            });
+        }
+    }
+    Ok(caps)
+}
+
+/// A chunk to search: its capture (in canonical order), its index there and its source frames.
+#[derive(Clone, Debug)]
+struct PlannedChunk {
+    capture: usize,
+    index: usize,
+    of: usize,
+    frames: Range<usize>,
+}
+
+/// Every capture's chunks, capture by capture.
+fn plan(caps: &[&Capture], pool: &Pool, settings: &RunSettings) -> Vec<PlannedChunk> {
+    let mut out = Vec::new();
+    for (ci, c) in caps.iter().enumerate() {
+        let ranges = chunks::plan(&c.motion, settings.chunk_secs, pool.sources[ci].stride);
+        let of = ranges.len();
+        for (index, frames) in ranges.into_iter().enumerate() {
+            out.push(PlannedChunk {
+                capture: ci,
+                index,
+                of,
+                frames,
+            });
+        }
+    }
+    out
+}
+
+/// Every capture's features for the merge.
+fn pool(caps: &[&Capture], settings: &RunSettings) -> Result<Pool, RunError> {
+    let params = settings.analysis_params();
+    let sources = caps
+        .par_iter()
+        .map(|c| {
+            Source::new(&c.motion, &params).map_err(|cause| RunError::Analysis {
+                path: c.path.display().to_string(),
+                cause,
+            })
+        })
+        .collect::<Result<Vec<_>, _>>()?;
+    Ok(Pool {
+        sources,
+        metric: settings.resolved().segment_distance.unwrap_or_default(),
+    })
+}
+
+/// The file name a capture's chunk seeds derive from.
+fn seed_name(path: &Path) -> String {
+    path.file_name()
+        .map(|n| n.to_string_lossy().into_owned())
+        .unwrap_or_default()
+}
+
+/// Searches one chunk and returns its chunk result (or `None` when stopped before any
+/// generation), with whether it was stopped and its timings.
+fn search_chunk(
+    cap: &Capture,
+    chunk: &PlannedChunk,
+    stage: Stage,
+    settings: &RunSettings,
+    progress: &mut Callback<'_>,
+) -> Result<(Option<Classification>, bool, Timings, usize), RunError> {
+    let motion = &cap.motion;
+    let poses = motion.poses()[chunk.frames.clone()].to_vec();
+    let piece = Motion::new(motion.skeleton().clone(), motion.frame_time_secs(), poses)
+        .map_err(|e| RunError::Chunks(format!("{}: {e}", cap.path.display())))?;
+    let seed = chunk_seed(settings.seed, &seed_name(&cap.path), chunk.index);
+    let mut own = settings.clone();
+    own.seed = seed;
+    own.k = None;
+    own.hierarchical = Hierarchical::Off;
+    let capture = Capture {
+        path: cap.path.clone(),
+        motion: Arc::new(piece),
+    };
+    let at_least = settings.k.unwrap_or(1);
+    let mut forward = |r: Report| match r {
+        Report::Preparing(f) => progress(Report::Preparing(f)),
+        Report::Generation(mut p) => {
+            p.stage = stage;
+            progress(Report::Generation(p))
+        }
+        Report::Stage(_) | Report::Prepared(_) | Report::Best(_) | Report::KFinished(..) => {
+            Control::Continue
+        }
+    };
+    let d = direct(&capture, &own, Pick::Generous { at_least }, &mut forward)?;
+    let stopped = d.outcome.stopped;
+    let result = d.outcome.classification.map(|mut c| {
+        c.captures = vec![CaptureInfo::of(&cap.path, motion)];
+        for s in &mut c.segments {
+            s.capture = 0;
+            s.start_frame += chunk.frames.start;
+            s.end_frame += chunk.frames.start;
+        }
+        c.params.settings = settings.resolved();
+        c.search = SearchInfo {
+            path: SearchPath::Hierarchical,
+            why: format!("chunk {} of {} of its capture", chunk.index + 1, chunk.of),
+            chunks: Vec::new(),
+            chunk: Some(ChunkOut {
+                capture: 0,
+                index: chunk.index,
+                of: chunk.of,
+                start_frame: chunk.frames.start,
+                end_frame: chunk.frames.end,
+                k: c.k,
+                seed,
+                d_max: d.d_max,
+            }),
+        };
+        c
+    });
+    Ok((
+        result,
+        stopped,
+        d.outcome.timings,
+        d.outcome.distinct_evaluations,
+    ))
+}
+
+/// The first stage alone: every chunk's result, in canonical order (what `classify
+/// --chunks-only` writes). Stopping ends it after the chunk running; the results so far are
+/// returned.
+pub fn classify_chunks(
+    captures: &[Capture],
+    settings: &RunSettings,
+    progress: &mut Callback<'_>,
+) -> Result<Vec<Classification>, RunError> {
+    settings.check().map_err(|cause| RunError::Settings {
+        path: captures
+            .first()
+            .map(|c| c.path.display().to_string())
+            .unwrap_or_default(),
+        cause,
+    })?;
+    let caps = ordered(captures)?;
+    let pool = pool(&caps, settings)?;
+    let planned = plan(&caps, &pool, settings);
+    let of = planned.len();
+    let mut out = Vec::with_capacity(of);
+    for (gi, chunk) in planned.iter().enumerate() {
+        let stage = Stage::Chunk { index: gi, of };
+        if progress(Report::Stage(stage)) == Control::Stop {
+            break;
+        }
+        let (result, stopped, _, _) =
+            search_chunk(caps[chunk.capture], chunk, stage, settings, progress)?;
+        out.extend(result);
+        if stopped {
+            break;
+        }
+    }
+    Ok(out)
+}
+
+/// Medoid pieces and their distances, grown chunk by chunk (only new pairs are computed).
+#[derive(Default)]
+struct Medoids {
+    pieces: Vec<Piece>,
+    d: Vec<f64>,
+}
+
+impl Medoids {
+    fn extend(&mut self, pool: &Pool, new: &[Piece]) {
+        let old = self.pieces.len();
+        let mut all = self.pieces.clone();
+        all.extend_from_slice(new);
+        let n = all.len();
+        let fresh: Vec<Vec<f64>> = (old..n)
+            .into_par_iter()
+            .map(|i| (0..i).map(|j| pool.distance(&all[i], &all[j])).collect())
+            .collect();
+        let mut d = vec![0.0; n * n];
+        for i in 0..old {
+            d[i * n..i * n + old].copy_from_slice(&self.d[i * old..(i + 1) * old]);
+        }
+        for (r, row) in fresh.iter().enumerate() {
+            let i = old + r;
+            for (j, &v) in row.iter().enumerate() {
+                d[i * n + j] = v;
+                d[j * n + i] = v;
+            }
+        }
+        self.pieces = all;
+        self.d = d;
+    }
+}
+
+/// A chunk result placed in the run: its capture (in canonical order) and the result.
+struct Placed<'a> {
+    capture: usize,
+    result: &'a Classification,
+    chunk: ChunkOut,
+}
+
+/// The chunks' classes as merge items: each class's medoid, the seconds its class covers and its
+/// own seconds, chunk by chunk.
+fn items(pool: &Pool, placed: &[Placed<'_>]) -> (Vec<Piece>, Vec<f64>, Vec<f64>) {
+    let mut pieces = Vec::new();
+    let mut weights = Vec::new();
+    let mut lengths = Vec::new();
+    for p in placed {
+        let c = p.result;
+        for class in &c.classes {
+            let s = c.segments[class.medoid_segment];
+            pieces.push(piece(pool, p.capture, &s));
+            weights.push(c.class_secs(class.id));
+            lengths.push(c.segment_secs(&s));
+        }
+    }
+    (pieces, weights, lengths)
+}
+
+fn piece(pool: &Pool, capture: usize, s: &SegmentOut) -> Piece {
+    let r = pool.sources[capture].analysis_range(s.start_frame, s.end_frame);
+    Piece {
+        capture,
+        start: r.start,
+        end: r.end,
+    }
+}
+
+/// The K the merge runs: `--k` (which the chunks must have found), else the range clipped to
+/// the chunks' classes.
+fn merge_ks(settings: &RunSettings, found: usize) -> Result<Vec<usize>, RunError> {
+    if let Some(k) = settings.k {
+        if k > found {
+            return Err(RunError::TooFewClasses { k, found });
+        }
+        return Ok(vec![k]);
+    }
+    let (a, b) = settings.k_range();
+    let ks: Vec<usize> = (a..=b.min(found)).collect();
+    if ks.is_empty() {
+        return Err(RunError::TooFewClasses { k: a, found });
+    }
+    Ok(ks)
+}
+
+/// The scoring constants of the merge of `placed`.
+fn scoring(settings: &RunSettings, placed: &[Placed<'_>]) -> Scoring {
+    let r = settings.resolved();
+    let mut total_secs = 0.0;
+    let mut within = 0.0;
+    let mut d_max: f64 = 0.0;
+    for p in placed {
+        let secs: f64 = p.result.segments.iter().map(|s| p.result.segment_secs(s)).sum();
+        total_secs += secs;
+        within += p.result.reconstruction_error * p.chunk.d_max * secs;
+        d_max = d_max.max(p.chunk.d_max);
+    }
+    Scoring {
+        omega: r.omega,
+        floor_secs: match r.objective.unwrap_or_default() {
+            Objective::Paper => 0.0,
+            Objective::FlooredCompression => r.min_medoid_secs,
+        },
+        total_secs,
+        d_max,
+        within_secs_distance: within,
+    }
+}
+
+/// The merged classification of `placed` at the medoid clustering `run`: with `full`, every
+/// segment assigned to its nearest final medoid and refined; without, each segment takes the
+/// final class of its chunk class (the quick form shown while chunks are still running).
+#[allow(clippy::too_many_arguments)]
+fn merged(
+    pool: &Pool,
+    caps: &[&Capture],
+    placed: &[Placed<'_>],
+    medoids: &Medoids,
+    run: &merge::MedoidRun,
+    scoring: &Scoring,
+    params: RunParams,
+    why: &str,
+    full: bool,
+) -> Classification {
+    // Every segment, chunk by chunk, with the item of its chunk class.
+    let mut segments: Vec<Assigned> = Vec::new();
+    let mut item_of_segment: Vec<usize> = Vec::new();
+    let mut first_item = 0;
+    for (gi, p) in placed.iter().enumerate() {
+        let c = p.result;
+        for s in &c.segments {
+            segments.push(Assigned {
+                piece: piece(pool, p.capture, s),
+                frames: (s.start_frame, s.end_frame),
+                chunk: gi,
+                class: 0,
+                distance: 0.0,
+            });
+            item_of_segment.push(first_item + s.class);
+        }
+        first_item += c.classes.len();
+    }
+    let mut finals: Vec<Piece> = run
+        .clustering
+        .medoids
+        .iter()
+        .map(|&m| medoids.pieces[m])
+        .collect();
+    if full {
+        merge::assign_all(pool, &mut segments, &finals);
+        for _ in 0..2 {
+            if !merge::refine(pool, &mut segments, &mut finals, &medoids.pieces) {
+                break;
+            }
+        }
+    } else {
+        for (s, &item) in segments.iter_mut().zip(&item_of_segment) {
+            s.class = run.clustering.assignment[item];
+            let m = run.clustering.medoids[s.class];
+            s.distance = medoids.d[item * medoids.pieces.len() + m];
+        }
+    }
+    // A medoid is its own class's member, whatever the ties.
+    for s in &mut segments {
+        if let Some(c) = finals.iter().position(|m| *m == s.piece) {
+            s.class = c;
+            s.distance = 0.0;
+        }
+    }
+    // Segments of one class that meet at a chunk's edge become one (never a medoid).
+    let mut joined: Vec<Assigned> = Vec::with_capacity(segments.len());
+    for s in segments {
+        if let Some(last) = joined.last_mut()
+            && last.chunk != s.chunk
+            && last.piece.capture == s.piece.capture
+            && last.frames.1 == s.frames.0
+            && last.class == s.class
+            && !finals.contains(&last.piece)
+            && !finals.contains(&s.piece)
+        {
+            let (la, sa) = (last.piece.len() as f64, s.piece.len() as f64);
+            last.distance = (last.distance * la + s.distance * sa) / (la + sa).max(1.0);
+            last.frames.1 = s.frames.1;
+            last.piece.end = s.piece.end;
+            last.chunk = s.chunk;
+            continue;
+        }
+        joined.push(s);
+    }
+    build(caps, placed, &joined, &finals, run, scoring, params, why)
+}
+
+/// The classification of assigned segments: classes numbered by first appearance, scores as
+/// Eq. 3 to 5.
+#[allow(clippy::too_many_arguments)]
+fn build(
+    caps: &[&Capture],
+    placed: &[Placed<'_>],
+    segments: &[Assigned],
+    finals: &[Piece],
+    run: &merge::MedoidRun,
+    scoring: &Scoring,
+    params: RunParams,
+    why: &str,
+) -> Classification {
+    let k = finals.len();
+    let mut id_of = vec![usize::MAX; k];
+    let mut next = 0;
+    for s in segments {
+        if id_of[s.class] == usize::MAX {
+            id_of[s.class] = next;
+            next += 1;
+        }
+    }
+    let out: Vec<SegmentOut> = segments
+        .iter()
+        .map(|s| SegmentOut {
+            capture: s.piece.capture,
+            start_frame: s.frames.0,
+            end_frame: s.frames.1,
+            class: id_of[s.class],
+        })
+        .collect();
+    let mut classes: Vec<ClassOut> = (0..k)
+        .filter(|&c| id_of[c] != usize::MAX)
+        .map(|c| ClassOut {
+            id: id_of[c],
+            medoid_segment: segments
+                .iter()
+                .position(|s| s.piece == finals[c])
+                .unwrap_or(0),
+            members: (0..segments.len())
+                .filter(|&i| segments[i].class == c)
+                .collect(),
+        })
+        .collect();
+    classes.sort_by_key(|c| c.id);
+    let secs = |s: &Assigned| {
+        let c = caps[s.piece.capture];
+        (s.frames.1 - s.frames.0) as f64 * c.motion.frame_time_secs()
+    };
+    let total = scoring.total_secs.max(f64::MIN_POSITIVE);
+    let compression = classes
+        .iter()
+        .map(|c| secs(&segments[c.medoid_segment]).max(scoring.floor_secs))
+        .sum::<f64>()
+        / total;
+    let error: f64 = segments.iter().map(|s| secs(s) * s.distance).sum::<f64>() / total;
+    let reconstruction_error = if scoring.d_max > 0.0 {
+        error / scoring.d_max
+    } else {
+        0.0
+    };
+    let fitness =
+        1.0 / (scoring.omega * compression + (1.0 - scoring.omega) * reconstruction_error);
+    let stalled = placed
+        .iter()
+        .all(|p| p.result.stop_reason == StopReason::Stalled);
+    let baseline = placed
+        .iter()
+        .all(|p| p.result.stop_reason == StopReason::Baseline);
+    Classification {
+        schema: SCHEMA.to_string(),
+        captures: caps
+            .iter()
+            .map(|c| CaptureInfo::of(&c.path, &c.motion))
+            .collect(),
+        search: SearchInfo {
+            path: SearchPath::Hierarchical,
+            why: why.to_string(),
+            chunks: placed
+                .iter()
+                .map(|p| ChunkOut {
+                    capture: p.capture,
+                    ..p.chunk
+                })
+                .collect(),
+            chunk: None,
+        },
+        params,
+        k: classes.len(),
+        fitness,
+        compression,
+        reconstruction_error,
+        stop_reason: if baseline {
+            StopReason::Baseline
+        } else if stalled {
+            StopReason::Stalled
+        } else {
+            StopReason::Generations
+        },
+        segments: out,
+        classes,
+        sweep: vec![run.point],
+        history: Vec::new(),
+    }
+}
+
+/// The merge of the chunk results `placed`: the medoid sweep, the K rule, then the full
+/// assignment. Reports `Stage(Merge)` and a `KFinished` per K.
+#[allow(clippy::too_many_arguments)]
+fn merge_placed(
+    pool: &Pool,
+    caps: &[&Capture],
+    placed: &[Placed<'_>],
+    medoids: &Medoids,
+    settings: &RunSettings,
+    why: &str,
+    full: bool,
+    progress: Option<&mut Callback<'_>>,
+) -> Result<Classification, RunError> {
+    let (_, weights, lengths) = items(pool, placed);
+    let n = medoids.pieces.len();
+    let ks = merge_ks(settings, n)?;
+    let scoring = scoring(settings, placed);
+    let runs = merge::medoid_sweep(n, &weights, &lengths, &medoids.d, &ks, &scoring);
+    let points: Vec<sweep::SweepPoint> = runs.iter().map(|r| r.point).collect();
+    let chosen = sweep::choose(&points, settings.k_select()).unwrap_or(0);
+    let first = caps.first().map(|c| &c.motion);
+    let stride = first.map_or(1, |m| analysis_stride(m.fps(), settings.analysis_fps));
+    let params = RunParams {
+        settings: settings.resolved(),
+        analysis_stride: stride,
+        effective_analysis_fps: first.map_or(0.0, |m| m.fps() / stride as f64),
+        ks_run: ks.clone(),
+    };
+    if let Some(progress) = progress {
+        for run in &runs {
+            let mut c = merged(
+                pool,
+                caps,
+                placed,
+                medoids,
+                run,
+                &scoring,
+                params.clone(),
+                why,
+                false,
+            );
+            c.stop_reason = StopReason::Running;
+            let _ = progress(Report::KFinished(run.point, Arc::new(c)));
+        }
+    }
+    let mut c = merged(
+        pool,
+        caps,
+        placed,
+        medoids,
+        &runs[chosen],
+        &scoring,
+        params,
+        why,
+        full,
+    );
+    c.sweep = points;
+    Ok(c)
+}
+
+/// The hierarchical path in one process: every chunk searched in turn (each with the whole
+/// thread pool), a quick merge shown after each, then the full merge.
+pub(crate) fn hierarchical(
+    captures: &[Capture],
+    settings: &RunSettings,
+    why: String,
+    progress: &mut Callback<'_>,
+) -> Result<Outcome, RunError> {
+    let started = Instant::now();
+    let first_path = captures
+        .first()
+        .map(|c| c.path.display().to_string())
+        .unwrap_or_default();
+    settings.check().map_err(|cause| RunError::Settings {
+        path: first_path,
+        cause,
+    })?;
+    let caps = ordered(captures)?;
+    let pool = pool(&caps, settings)?;
+    let planned = plan(&caps, &pool, settings);
+    let of = planned.len();
+    let total_frames: usize = pool.sources.iter().map(|s| s.frames).sum();
+    let total_secs: f64 = caps.iter().map(|c| c.motion.duration_secs()).sum();
+    let ks = match settings.k {
+        Some(k) => vec![k],
+        None => {
+            let (a, b) = settings.k_range();
+            (a..=b).collect()
+        }
+    };
+    let ready = Ready {
+        ks,
+        cuts: (total_secs / settings.cut_every_secs()) as usize,
+        analysis_frames: total_frames,
+        secs: started.elapsed().as_secs_f64(),
+        warning: None,
+    };
+    let mut stopped = progress(Report::Prepared(ready)) == Control::Stop;
+    let mut done: Vec<(usize, Classification)> = Vec::new();
+    let mut medoids = Medoids::default();
+    let mut timings = Timings::default();
+    let mut distinct = 0;
+    let mut last_quick: Option<(Instant, Duration)> = None;
+    for (gi, chunk) in planned.iter().enumerate() {
+        if stopped {
+            break;
+        }
+        let stage = Stage::Chunk { index: gi, of };
+        if progress(Report::Stage(stage)) == Control::Stop {
+            stopped = true;
+            break;
+        }
+        let (result, chunk_stopped, t, d) =
+            search_chunk(caps[chunk.capture], chunk, stage, settings, progress)?;
+        timings.features += t.features;
+        timings.table += t.table;
+        timings.search += t.search;
+        distinct += d;
+        stopped |= chunk_stopped;
+        let Some(result) = result else {
+            break;
+        };
+        let new: Vec<Piece> = result
+            .classes
+            .iter()
+            .map(|class| piece(&pool, chunk.capture, &result.segments[class.medoid_segment]))
+            .collect();
+        medoids.extend(&pool, &new);
+        done.push((chunk.capture, result));
+        // A quick merge of the chunks so far, for the live view; skipped when the last one took
+        // more than a fifth of the time since.
+        let due = last_quick.is_none_or(|(at, took)| at.elapsed() >= took * 5);
+        if gi + 1 < of && due && !stopped {
+            let quick_started = Instant::now();
+            let placed = place(&done);
+            if let Ok(mut c) = merge_placed(
+                &pool, &caps, &placed, &medoids, settings, &why, false, None,
+            ) {
+                c.stop_reason = StopReason::Running;
+                if progress(Report::Best(Arc::new(c))) == Control::Stop {
+                    stopped = true;
+                }
+            }
+            last_quick = Some((Instant::now(), quick_started.elapsed()));
+        }
+    }
+    if done.is_empty() {
+        return Ok(Outcome {
+            classification: None,
+            stopped,
+            timings,
+            distinct_evaluations: distinct,
+        });
+    }
+    let _ = progress(Report::Stage(Stage::Merge));
+    let merging = Instant::now();
+    let placed = place(&done);
+    let mut c = merge_placed(
+        &pool,
+        &caps,
+        &placed,
+        &medoids,
+        settings,
+        &why,
+        true,
+        Some(progress),
+    )?;
+    timings.search += merging.elapsed();
+    if stopped {
+        c.stop_reason = StopReason::Stopped;
+    }
+    if let Err(what) = c.check_finite() {
+        return Err(RunError::NotFinite {
+            path: caps[0].path.display().to_string(),
+            what,
+        });
+    }
+    Ok(Outcome {
+        classification: Some(c),
+        stopped,
+        timings,
+        distinct_evaluations: distinct,
+    })
+}
+
+fn place(done: &[(usize, Classification)]) -> Vec<Placed<'_>> {
+    done.iter()
+        .filter_map(|(capture, result)| {
+            result.search.chunk.map(|chunk| Placed {
+                capture: *capture,
+                result,
+                chunk,
+            })
+        })
+        .collect()
+}
+
+/// The second stage from chunk results (as `classify --chunks-only` wrote them) and their
+/// captures: the same merge as the one-process run, so the same classes for the same seed.
+/// `settings` are the run's (the chunk files carry them; the K options may be changed). Every
+/// chunk of every capture must be there exactly once.
+pub fn merge(
+    chunks: &[(String, Classification)],
+    captures: &[Capture],
+    settings: &RunSettings,
+    progress: &mut Callback<'_>,
+) -> Result<Outcome, RunError> {
+    let started = Instant::now();
+    let caps = ordered(captures)?;
+    let pool = pool(&caps, settings)?;
+    // Each chunk result to its capture, by the capture's file.
+    let mut done: Vec<(usize, Classification)> = Vec::new();
+    for (name, c) in chunks {
+        if c.search.chunk.is_none() {
+            return Err(RunError::Chunks(format!(
+                "{name}: not a chunk result (classify --chunks-only writes them)"
+            )));
+        }
+        let Some(info) = c.captures.first() else {
+            return Err(RunError::Chunks(format!("{name}: lists no capture")));
+        };
+        let Some(ci) = caps
+            .iter()
+            .position(|cap| crate::files::same_file(&cap.path, Path::new(&info.path)))
+        else {
+            return Err(RunError::Chunks(format!(
+                "{name}: its capture {} is not among the captures given",
+                crate::files::printable(&info.path)
+            )));
+        };
+        if info.frames != caps[ci].motion.len_frames() {
+            return Err(RunError::Chunks(format!(
+                "{name}: its capture had {} frames, but {} has {}",
+                info.frames,
+                caps[ci].path.display(),
+                caps[ci].motion.len_frames()
+            )));
+        }
+        done.push((ci, c.clone()));
+    }
+    done.sort_by_key(|(ci, c)| (*ci, c.search.chunk.map_or(0, |k| k.index)));
+    // Every chunk of every capture, once, tiling it.
+    for (ci, cap) in caps.iter().enumerate() {
+        let mine: Vec<ChunkOut> = done
+            .iter()
+            .filter(|(c, _)| *c == ci)
+            .filter_map(|(_, r)| r.search.chunk)
+            .collect();
+        let of = mine.first().map_or(0, |c| c.of);
+        let tiles = !mine.is_empty()
+            && mine.iter().enumerate().all(|(i, c)| c.index == i && c.of == of)
+            && mine.len() == of
+            && mine.windows(2).all(|w| w[0].end_frame == w[1].start_frame)
+            && mine[0].start_frame == 0
+            && mine[of - 1].end_frame == cap.motion.len_frames();
+        if !tiles {
+            let have: Vec<String> = mine.iter().map(|c| (c.index + 1).to_string()).collect();
+            return Err(RunError::Chunks(format!(
+                "{}: its chunk results do not cover it once each: found chunk(s) [{}] of {}",
+                cap.path.display(),
+                have.join(", "),
+                of
+            )));
+        }
+    }
+    let mut medoids = Medoids::default();
+    let mut new = Vec::new();
+    for (ci, c) in &done {
+        for class in &c.classes {
+            new.push(piece(&pool, *ci, &c.segments[class.medoid_segment]));
+        }
+    }
+    medoids.extend(&pool, &new);
+    let _ = progress(Report::Stage(Stage::Merge));
+    // The reason the one-process run would give, so that both results say the same.
+    let why = match choose_path(captures, settings) {
+        Ok((SearchPath::Hierarchical, why)) => why,
+        _ => "--chunks-only".to_string(),
+    };
+    let placed = place(&done);
+    let c = merge_placed(
+        &pool,
+        &caps,
+        &placed,
+        &medoids,
+        settings,
+        &why,
+        true,
+        Some(progress),
+    )?;
+    if let Err(what) = c.check_finite() {
+        return Err(RunError::NotFinite {
+            path: caps[0].path.display().to_string(),
+            what,
+        });
+    }
+    Ok(Outcome {
+        classification: Some(c),
+        stopped: false,
+        timings: Timings {
+            search: started.elapsed(),
+            ..Timings::default()
+        },
+        distinct_evaluations: 0,
+    })
+}
