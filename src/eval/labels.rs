@@ -180,6 +180,18 @@ pub enum LabelsError {
     /// The frame time is not a positive finite number of seconds.
     #[error("frame time {0} s is not a positive finite number")]
     BadFrameTime(f64),
+    /// One capture of several is wrong: `capture` is its 0-based index among the parts scored
+    /// together, `error` what is wrong with it.
+    #[error("capture {capture}: {error}")]
+    InCapture {
+        /// 0-based index of the capture.
+        capture: usize,
+        /// What is wrong with it.
+        error: Box<LabelsError>,
+    },
+    /// Several captures were to be scored together, but there were none.
+    #[error("there are no captures to score")]
+    NoCaptures,
     /// A segment does not start where the previous one ended (or at 0 for the first).
     #[error("segment {index} starts at frame {found} but must start at frame {expected}")]
     SegmentNotContiguous {

@@ -29,6 +29,13 @@
 //!   Strehl and Ghosh, "Cluster Ensembles", JMLR 3 (2002), eq. 2. It is 1 when both entropies are
 //!   0 (one class and one label) and 0 when only one of them is.
 //!
+//! A classification of several captures is scored against one label file per capture
+//! ([`score_captures`]): a label is the same label in every file that names it, each capture keeps
+//! its own windows (its `~` spans, or its implicit ones; none at the joins between captures), and
+//! the metrics are taken over all frames together. [`cross_capture_consistency`] says, for each
+//! label in two or more captures, what share of its frames in each capture fall in the class that
+//! holds most of its frames overall.
+//!
 //! The one-to-one mapping is a maximum-weight assignment on the class-by-label table of frame
 //! counts, solved by `pathfinding`'s Kuhn–Munkres on those integer counts, so it is exact.
 
@@ -36,7 +43,10 @@ pub mod labels;
 pub mod scores;
 
 pub use labels::{LabelSpan, Labels, LabelsError, SpanProblem};
-pub use scores::{Metrics, Scores, frames_from_segments, hungarian_max, score};
+pub use scores::{
+    JointScores, LabelConsistency, Metrics, Part, Scores, cross_capture_consistency,
+    frames_from_segments, hungarian_max, score, score_captures, score_joint,
+};
 
 /// Helpers for the tests of both halves.
 #[cfg(test)]
