@@ -37,7 +37,8 @@ fn classify_writes_the_documented_json() {
         serde_json::from_str(&std::fs::read_to_string(&json).unwrap()).unwrap();
     for key in [
         "schema",
-        "capture",
+        "captures",
+        "search",
         "params",
         "fitness",
         "compression",
@@ -326,7 +327,13 @@ fn a_mistyped_subcommand_is_an_unknown_command() {
 #[test]
 fn a_directory_or_device_is_refused_with_its_cause_said_once() {
     let tmp = common::scratch("cli-dir");
+    // To classify, a folder means its captures: an empty one says it has none.
     let out = run(bin().arg("classify").arg(tmp.path()).arg("--quiet"));
+    assert!(!out.status.success());
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.contains("holds no .bvh file"), "{err}");
+    // Where a file is wanted, a directory is refused by name.
+    let out = run(bin().arg("eval").arg(tmp.path()).arg(tmp.path()));
     assert!(!out.status.success());
     let err = String::from_utf8_lossy(&out.stderr);
     assert!(err.contains("is a directory"), "{err}");

@@ -7,8 +7,8 @@ use std::ops::Range;
 use crate::motion::Motion;
 use crate::motion::rotation::rotation_angle_between;
 
-/// The source frames of each chunk of `motion`: `round(duration / chunk_secs)` chunks (at least
-/// one) of about equal length, each inner cut moved to the frame of least motion within a tenth of
+/// The source frames of each chunk of `motion`: `ceil(duration / chunk_secs)` chunks (so none is
+/// longer than `chunk_secs`, give or take the moved cut) of about equal length, each inner cut moved to the frame of least motion within a tenth of
 /// a chunk (at most a third of the gap to the next cut) of its even place. Every cut falls on a
 /// multiple of `stride`, so that a chunk's analysis frames are the capture's. The chunks tile
 /// `0..frames` and none is empty.
@@ -17,7 +17,7 @@ pub fn plan(motion: &Motion, chunk_secs: f64, stride: usize) -> Vec<Range<usize>
     let stride = stride.max(1);
     let secs = motion.duration_secs();
     let count = if chunk_secs > 0.0 && chunk_secs.is_finite() {
-        (secs / chunk_secs).round().max(1.0) as usize
+        (secs / chunk_secs - 1e-9).ceil().max(1.0) as usize
     } else {
         1
     };
@@ -106,8 +106,9 @@ mod tests {
             let off = (c.start as f64 - i as f64 * even).abs();
             assert!(off <= even / 10.0 + 4.0, "cut {i} at {} is {off} off", c.start);
         }
-        // One chunk when the capture is shorter than one and a half chunks' worth.
-        assert_eq!(plan(motion, secs * 0.8, 4), vec![0..frames]);
+        // One chunk when the capture fits in one; two when it is a little longer.
+        assert_eq!(plan(motion, secs * 1.01, 4), vec![0..frames]);
+        assert_eq!(plan(motion, secs * 0.9, 4).len(), 2);
     }
 
     #[test]

@@ -176,16 +176,17 @@ impl DistanceTable {
     /// computed once, in parallel, with `i <= j`, and mirrored. (The diagonal is computed too:
     /// a pose and its mirror image are not at distance zero.)
     pub fn build_between(a: &PoseFeatures, b: &PoseFeatures) -> Self {
-        Self::build_between_reporting(a, b, &|_| {})
+        Self::build_between_reporting(a, b, &|_| true).unwrap_or_else(|| Self::wrap(0, Vec::new()))
     }
 
     /// [`DistanceTable::build_between`], calling `progress` with the fraction of the work done
-    /// (0 to 1) about a hundred times along the way, from the worker threads.
+    /// (0 to 1) about a hundred times along the way, from the worker threads. When `progress`
+    /// answers `false` the build stops (the rows still to fill are skipped) and gives `None`.
     pub fn build_between_reporting(
         a: &PoseFeatures,
         b: &PoseFeatures,
-        progress: &(dyn Fn(f64) + Sync),
-    ) -> Self {
+        progress: &(dyn Fn(f64) -> bool + Sync),
+    ) -> Option<Self> {
         let (ka, kb) = (RowKernel::new(a), RowKernel::new(b));
         let same = std::ptr::eq(a, b);
         let n = a.frames;
@@ -194,18 +195,27 @@ impl DistanceTable {
         let total = (n * (n + 1) / 2).max(1);
         let step = (total / 100).max(1);
         let done = std::sync::atomic::AtomicUsize::new(0);
+        let stop = std::sync::atomic::AtomicBool::new(false);
         values
             .par_chunks_mut(n.max(1))
             .enumerate()
             .for_each(|(i, row)| {
+                if stop.load(std::sync::atomic::Ordering::Relaxed) {
+                    return;
+                }
                 // A table of a against itself has a zero diagonal; skip computing it.
                 let from = if same { i + 1 } else { i };
                 ka.fill_row_against(&kb, i, from, row);
                 let before = done.fetch_add(n - i, std::sync::atomic::Ordering::Relaxed);
-                if (before + n - i) / step != before / step {
-                    progress((before + n - i) as f64 / total as f64);
+                if (before + n - i) / step != before / step
+                    && !progress((before + n - i) as f64 / total as f64)
+                {
+                    stop.store(true, std::sync::atomic::Ordering::Relaxed);
                 }
             });
+        if stop.into_inner() {
+            return None;
+        }
         // Mirror the upper triangle in blocks, so both sides stay in cache.
         const BLOCK: usize = 64;
         for ab in (0..n).step_by(BLOCK) {
@@ -217,7 +227,7 @@ impl DistanceTable {
                 }
             }
         }
-        Self::wrap(n, values)
+        Some(Self::wrap(n, values))
     }
 
     /// Wraps precomputed values (row-major, `frames` by `frames`); `None` unless there are exactly

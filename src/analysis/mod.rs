@@ -83,6 +83,9 @@ pub enum AnalysisError {
     /// The thread pool for the reference engine could not start.
     #[error("could not start a thread pool: {0}")]
     Threads(String),
+    /// The caller stopped the run while the table was being built.
+    #[error("stopped while the distance table was being built")]
+    Stopped,
     /// The distance table would not fit in memory.
     #[error(
         "{frames} analysis frames need a {gib:.1} GiB distance table: lower --analysis-fps \
@@ -137,17 +140,21 @@ pub fn analysis_stride(source_fps: f64, analysis_fps: f64) -> usize {
 /// Features, distance table and candidate cuts for a motion. The reference engine does all of it
 /// on one thread.
 pub fn prepare(motion: &Motion, params: &AnalysisParams) -> Result<Prepared, AnalysisError> {
-    prepare_reporting(motion, params, &|_| {})
+    prepare_reporting(motion, params, &|_| true)
 }
 
 /// [`prepare`], calling `progress` with the fraction done (0 to 1) as the table fills, from any
-/// thread. The fast engine only: the reference engine reports the start and the end.
+/// thread. The fast engine only: the reference engine reports the start and the end. When
+/// `progress` answers `false`, the table build stops within a hundredth of its work and this
+/// gives [`AnalysisError::Stopped`].
 pub fn prepare_reporting(
     motion: &Motion,
     params: &AnalysisParams,
-    progress: &(dyn Fn(f64) + Sync),
+    progress: &(dyn Fn(f64) -> bool + Sync),
 ) -> Result<Prepared, AnalysisError> {
-    progress(0.0);
+    if !progress(0.0) {
+        return Err(AnalysisError::Stopped);
+    }
     let prepared = match params.engine {
         Engine::Fast => prepare_here(motion, params, progress),
         Engine::Reference => rayon::ThreadPoolBuilder::new()
@@ -155,7 +162,7 @@ pub fn prepare_reporting(
             .thread_name(|i| format!("reference-{i}"))
             .build()
             .map_err(|e| AnalysisError::Threads(e.to_string()))?
-            .install(|| prepare_here(motion, params, &|_| {})),
+            .install(|| prepare_here(motion, params, &|_| true)),
     }?;
     progress(1.0);
     Ok(prepared)
@@ -164,7 +171,7 @@ pub fn prepare_reporting(
 fn prepare_here(
     motion: &Motion,
     params: &AnalysisParams,
-    progress: &(dyn Fn(f64) + Sync),
+    progress: &(dyn Fn(f64) -> bool + Sync),
 ) -> Result<Prepared, AnalysisError> {
     if params.mirror && params.segment_metric != SegmentMetric::Chamfer {
         return Err(AnalysisError::MirrorNeedsChamfer);
@@ -195,7 +202,8 @@ fn prepare_here(
     let table = match params.engine {
         Engine::Fast => DistanceTable::build_between_reporting(&features, &features, &|f| {
             progress(base + table_share * f)
-        }),
+        })
+        .ok_or(AnalysisError::Stopped)?,
         Engine::Reference => DistanceTable::build_reference(&features),
     };
     let mut table_time = started.elapsed();
@@ -217,7 +225,8 @@ fn prepare_here(
             let mirror = features.mirrored(motion)?;
             let mirrored = DistanceTable::build_between_reporting(&features, &mirror, &|f| {
                 progress(base + table_share * (1.0 + f))
-            });
+            })
+            .ok_or(AnalysisError::Stopped)?;
             CellMins::new(&problem.table, &problem.cuts, Some(&mirrored))
         } else {
             CellMins::new(&problem.table, &problem.cuts, None)

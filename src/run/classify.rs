@@ -116,7 +116,8 @@ pub enum Report {
     /// A stage starts (the hierarchical path only).
     Stage(Stage),
     /// Preparing the capture (features and the distance table): the fraction done, 0 to 1,
-    /// increasing, at most every 50 ms. Sent from whichever thread is building the table.
+    /// increasing, at most every 50 ms. Sent from whichever thread is building the table; a
+    /// `Stop` answer ends the build within a hundredth of it, with no classification.
     Preparing(f64),
     /// The capture is ready and the search starts.
     Prepared(Ready),
@@ -149,7 +150,7 @@ pub enum Control {
     /// Carry on.
     Continue,
     /// End the search at the next generation, keeping the best so far. Said while preparing,
-    /// it takes effect once the table is built.
+    /// it ends the table build and the run, with no classification.
     Stop,
 }
 
@@ -279,12 +280,9 @@ pub fn classify(
 pub(crate) enum Pick {
     /// The one the K rule chooses.
     Chosen,
-    /// A chunk's generous K: the smallest K run of at least one and a half times the chosen one
-    /// and at least `at_least`, else the largest run.
-    Generous {
-        /// The least K.
-        at_least: usize,
-    },
+    /// The one the K rule chooses if its K is at least this, else the smallest run of at least
+    /// this K (else the largest run).
+    AtLeast(usize),
 }
 
 /// A direct search's outcome and what the hierarchical path needs besides.
@@ -309,11 +307,26 @@ pub(crate) fn direct(
         cause,
     })?;
     let started = Instant::now();
-    let (prepared, stop) =
-        prepare(&capture.motion, settings, progress).map_err(|cause| RunError::Analysis {
-            path: path.clone(),
-            cause,
-        })?;
+    let (prepared, stop) = match prepare(&capture.motion, settings, progress) {
+        Ok(p) => p,
+        Err(AnalysisError::Stopped) => {
+            return Ok(Direct {
+                outcome: Outcome {
+                    classification: None,
+                    stopped: true,
+                    timings: Timings::default(),
+                    distinct_evaluations: 0,
+                },
+                d_max: 0.0,
+            });
+        }
+        Err(cause) => {
+            return Err(RunError::Analysis {
+                path: path.clone(),
+                cause,
+            });
+        }
+    };
     let settings_err = |cause| RunError::Settings {
         path: path.clone(),
         cause,
@@ -361,14 +374,13 @@ pub(crate) fn direct(
     let classification = result.map(|r| {
         let chosen = match pick {
             Pick::Chosen => r.chosen(),
-            Pick::Generous { at_least } => {
-                let target = (r.chosen().k * 3).div_ceil(2).max(at_least);
-                r.best_per_k
-                    .iter()
-                    .find(|run| run.k >= target)
-                    .or(r.best_per_k.last())
-                    .unwrap_or(r.chosen())
-            }
+            Pick::AtLeast(k) if r.chosen().k < k => r
+                .best_per_k
+                .iter()
+                .find(|run| run.k >= k)
+                .or(r.best_per_k.last())
+                .unwrap_or(r.chosen()),
+            Pick::AtLeast(_) => r.chosen(),
         };
         let mut c = search.classification(chosen, r.curve());
         if stopped {
@@ -413,7 +425,7 @@ fn prepare(
     });
     let prepared = analysis::prepare_reporting(motion, &settings.analysis_params(), &|f| {
         let Ok(mut fw) = forward.lock() else {
-            return;
+            return true;
         };
         let due = fw
             .at
@@ -425,6 +437,8 @@ fn prepare(
                 fw.control = Control::Stop;
             }
         }
+        // A stop ends the table build at once: nothing of it is worth keeping.
+        fw.control != Control::Stop
     })?;
     let control = forward.lock().map_or(Control::Continue, |fw| fw.control);
     Ok((prepared, control))

@@ -53,7 +53,7 @@ pub(crate) fn choose_path(
             let frames = first.motion.len_frames().div_ceil(stride);
             let limit = settings.direct_limit_frames();
             let rule = format!(
-                "the direct limit of {limit} (1.5 chunks of {} s at {} fps)",
+                "the direct limit of {limit} (3 chunks of {} s at {} fps)",
                 settings.chunk_secs, settings.analysis_fps
             );
             if frames > limit {
@@ -174,9 +174,18 @@ fn seed_name(path: &Path) -> String {
 
 /// Searches one chunk and returns its chunk result (or `None` when stopped before any
 /// generation), with whether it was stopped and its timings.
+/// The largest K a chunk's own sweep goes to (unless `--k` needs more of each chunk): a chunk
+/// of a minute or less seldom holds more movements, and every K costs a GA run.
+pub const CHUNK_K_MAX: usize = 10;
+
+/// Searches one chunk (one of `chunks_total`) and returns its chunk result (or `None` when
+/// stopped before any generation), with whether it was stopped and its timings. The chunk
+/// sweeps K over the run's range up to [`CHUNK_K_MAX`] with the run's K rule, taking at least
+/// its share of `--k`.
 fn search_chunk(
     cap: &Capture,
     chunk: &PlannedChunk,
+    chunks_total: usize,
     stage: Stage,
     settings: &RunSettings,
     progress: &mut Callback<'_>,
@@ -189,12 +198,15 @@ fn search_chunk(
     let mut own = settings.clone();
     own.seed = seed;
     own.k = None;
+    let (a, b) = settings.k_range();
+    let at_least = settings.k.map_or(1, |k| k.div_ceil(chunks_total.max(1)));
+    own.k_range = Some((a, b.min(CHUNK_K_MAX).max(a).max(at_least)));
     own.hierarchical = Hierarchical::Off;
     let capture = Capture {
         path: cap.path.clone(),
         motion: Arc::new(piece),
     };
-    let at_least = settings.k.unwrap_or(1);
+    let pick = Pick::AtLeast(at_least);
     let mut forward = |r: Report| match r {
         Report::Preparing(f) => progress(Report::Preparing(f)),
         Report::Generation(mut p) => {
@@ -205,7 +217,7 @@ fn search_chunk(
             Control::Continue
         }
     };
-    let d = direct(&capture, &own, Pick::Generous { at_least }, &mut forward)?;
+    let d = direct(&capture, &own, pick, &mut forward)?;
     let stopped = d.outcome.stopped;
     let result = d.outcome.classification.map(|mut c| {
         c.captures = vec![CaptureInfo::of(&cap.path, motion)];
@@ -266,7 +278,7 @@ pub fn classify_chunks(
             break;
         }
         let (result, stopped, _, _) =
-            search_chunk(caps[chunk.capture], chunk, stage, settings, progress)?;
+            search_chunk(caps[chunk.capture], chunk, of, stage, settings, progress)?;
         out.extend(result);
         if stopped {
             break;
@@ -685,7 +697,7 @@ pub(crate) fn hierarchical(
             break;
         }
         let (result, chunk_stopped, t, d) =
-            search_chunk(caps[chunk.capture], chunk, stage, settings, progress)?;
+            search_chunk(caps[chunk.capture], chunk, of, stage, settings, progress)?;
         timings.features += t.features;
         timings.table += t.table;
         timings.search += t.search;

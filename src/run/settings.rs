@@ -158,12 +158,12 @@ pub struct RunSettings {
     #[arg(long = "joint-weight", value_parser = parse_joint_weight)]
     pub joint_weights: Vec<(String, f64)>,
     /// The hierarchical path: a search per chunk, then the chunks' classes merged. `auto` takes
-    /// it for several captures, or for a capture of more analysis frames than 1.5 chunks hold.
+    /// it for several captures, or for a capture of more analysis frames than three chunks hold.
     #[arg(long, value_enum, default_value_t = Hierarchical::Auto)]
     pub hierarchical: Hierarchical,
-    /// The length of a chunk on the hierarchical path, in seconds; a cut is moved to the quietest
-    /// moment within a tenth of this of where it falls.
-    #[arg(long, default_value_t = 60.0)]
+    /// The longest chunk on the hierarchical path, in seconds; a cut is moved to the quietest
+    /// moment within a tenth of a chunk of where it falls.
+    #[arg(long, default_value_t = 30.0)]
     pub chunk_secs: f64,
 }
 
@@ -278,7 +278,7 @@ impl RunSettings {
             root_velocity_weight: 1.0,
             joint_weights: Vec::new(),
             hierarchical: Hierarchical::Auto,
-            chunk_secs: 60.0,
+            chunk_secs: 30.0,
         }
     }
 
@@ -488,11 +488,12 @@ impl RunSettings {
     }
 
     /// The most analysis frames a capture may have for `--hierarchical auto` to search it
-    /// directly: one and a half chunks. This is a cost rule: the direct search's time grows
-    /// faster than the square of the length (its table and its sweep), the hierarchical one's
-    /// about linearly.
+    /// directly: three chunks' worth (2,700 frames by default: 90 s at 30 fps, a 28 MiB table).
+    /// This is a cost rule: the direct search's time grows faster than the square of the length
+    /// (its table and its sweep), the hierarchical one's about linearly; past three chunks the
+    /// hierarchical path is several times faster (`benches/scale.sh`).
     pub fn direct_limit_frames(&self) -> usize {
-        (1.5 * self.chunk_secs * self.analysis_fps).ceil() as usize
+        (3.0 * self.chunk_secs * self.analysis_fps).ceil() as usize
     }
 
     /// How a sweep chooses K.

@@ -1,0 +1,316 @@
+//! Several captures in, one repertoire out: the hierarchical path, its chunks and its merge, as a
+//! user runs them from the command line.
+
+#![allow(clippy::unwrap_used)] // Integration tests: a failed unwrap is a failed test.
+
+mod common;
+
+use std::path::{Path, PathBuf};
+
+use common::{bin, run};
+use repertoire::eval::{self, Labels};
+use repertoire::motion::{bvh, synth};
+use repertoire::report::{Classification, SearchPath};
+
+/// Writes synthetic capture `seed` (`secs` long, 30 fps) and its labels into `dir`.
+fn synthetic(dir: &Path, name: &str, seed: u64, secs: f64) -> (PathBuf, PathBuf) {
+    let capture = synth::generate(&synth::SynthParams {
+        seed,
+        fps: 30.0,
+        duration_secs: secs,
+    })
+    .unwrap();
+    let bvh_path = dir.join(format!("{name}.bvh"));
+    let labels = dir.join(format!("{name}.labels.csv"));
+    bvh::save(&capture.motion, &bvh_path).unwrap();
+    std::fs::write(&labels, capture.labels_csv()).unwrap();
+    (bvh_path, labels)
+}
+
+fn classify(args: &[&std::ffi::OsStr], json: &Path) -> Classification {
+    let out = run(bin()
+        .arg("classify")
+        .args(args)
+        .args(["--quiet", "--json"])
+        .arg(json));
+    assert!(out.status.success());
+    Classification::load(json).unwrap()
+}
+
+/// The classes as comparable facts: per capture file name, the segments' frames and classes.
+fn facts(c: &Classification) -> (usize, Vec<(String, usize, usize, usize)>, u64) {
+    let names: Vec<String> = c
+        .captures
+        .iter()
+        .map(|x| {
+            Path::new(&x.path)
+                .file_name()
+                .unwrap()
+                .to_string_lossy()
+                .into_owned()
+        })
+        .collect();
+    let segments = c
+        .segments
+        .iter()
+        .map(|s| (names[s.capture].clone(), s.start_frame, s.end_frame, s.class))
+        .collect();
+    (c.k, segments, c.fitness.to_bits())
+}
+
+#[test]
+fn two_captures_get_one_repertoire_whatever_their_order_and_the_labels_agree() {
+    let tmp = common::scratch("library-two");
+    let (a, la) = synthetic(tmp.path(), "a", 3, 40.0);
+    let (b, lb) = synthetic(tmp.path(), "b", 4, 40.0);
+    let json = tmp.path().join("ab.json");
+    let ab = classify(&[a.as_os_str(), b.as_os_str()], &json);
+    assert_eq!(ab.search.path, SearchPath::Hierarchical);
+    assert_eq!(ab.captures.len(), 2);
+    assert!(ab.is_complete());
+    // The file records the captures relative to its folder, and reads back resolved.
+    let raw: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&json).unwrap()).unwrap();
+    assert_eq!(raw["captures"][0]["path"], "a.bvh");
+    assert_eq!(raw["schema"], "repertoire.classification/2");
+    assert!(raw["segments"][0]["capture"].is_number());
+    assert!(Path::new(&ab.captures[0].path).is_file());
+    // Classes span both captures.
+    let spanning = ab
+        .classes
+        .iter()
+        .filter(|cl| {
+            let of: std::collections::BTreeSet<usize> = cl
+                .members
+                .iter()
+                .map(|&m| ab.segments[m].capture)
+                .collect();
+            of.len() == 2
+        })
+        .count();
+    assert!(spanning >= 2, "{spanning} classes span both captures");
+    // The same movements are the same classes: scored against both label files together.
+    let labels = [Labels::load(&la).unwrap(), Labels::load(&lb).unwrap()];
+    let predicted = [ab.capture_frame_classes(0), ab.capture_frame_classes(1)];
+    let parts: Vec<eval::scores::Part<'_>> = (0..2)
+        .map(|i| (predicted[i].as_slice(), &labels[i], 1.0 / 30.0))
+        .collect();
+    let scores = eval::scores::score_captures(&parts).unwrap();
+    assert!(
+        scores.strict.purity >= 0.8,
+        "strict purity {:.3} over both captures",
+        scores.strict.purity
+    );
+    // Given the other way round, the result is the same.
+    let ba = classify(&[b.as_os_str(), a.as_os_str()], &tmp.path().join("ba.json"));
+    assert_eq!(facts(&ab), facts(&ba));
+    // And with one thread instead of the machine's.
+    let out = run(bin()
+        .env("RAYON_NUM_THREADS", "1")
+        .arg("classify")
+        .arg(&a)
+        .arg(&b)
+        .args(["--quiet", "--json"])
+        .arg(tmp.path().join("one.json")));
+    assert!(out.status.success());
+    let one = Classification::load(&tmp.path().join("one.json")).unwrap();
+    assert_eq!(facts(&ab), facts(&one));
+    // eval takes one labels file per capture and refuses a wrong count or a wrong file.
+    let out = run(bin().arg("eval").arg(&json).arg(&la).arg(&lb));
+    assert!(out.status.success());
+    let text = String::from_utf8_lossy(&out.stdout);
+    assert!(text.contains("hungarian"), "{text}");
+    let out = run(bin().arg("eval").arg(&json).arg(&la));
+    assert!(!out.status.success());
+    assert!(String::from_utf8_lossy(&out.stderr).contains("one per capture"));
+}
+
+#[test]
+fn merging_chunk_results_gives_the_one_process_classes() {
+    let tmp = common::scratch("library-merge");
+    let dir = tmp.path();
+    let (a, _) = synthetic(dir, "a", 5, 50.0);
+    let (b, _) = synthetic(dir, "b", 6, 30.0);
+    let settings = ["--chunk-secs", "20", "--generations", "120", "--seed", "7"];
+    let mut args: Vec<&std::ffi::OsStr> = vec![a.as_os_str(), b.as_os_str()];
+    args.extend(settings.iter().map(std::ffi::OsStr::new));
+    let whole = classify(&args, &dir.join("whole.json"));
+    assert_eq!(whole.search.chunks.len(), 3 + 2);
+    // The first stage, one job per capture as a batch engine would run it.
+    let chunks = dir.join("chunks");
+    for capture in [&b, &a] {
+        let out = run(bin()
+            .arg("classify")
+            .arg(capture)
+            .args(settings)
+            .args(["--quiet", "--chunks-only", "--out"])
+            .arg(&chunks));
+        assert!(out.status.success());
+    }
+    let mut files: Vec<PathBuf> = std::fs::read_dir(&chunks)
+        .unwrap()
+        .map(|e| e.unwrap().path())
+        .collect();
+    assert_eq!(files.len(), 5, "{files:?}");
+    // Each records its capture and frame range.
+    let first = Classification::load(&files[0]).unwrap();
+    let chunk = first.search.chunk.unwrap();
+    assert!(chunk.end_frame > chunk.start_frame);
+    // `merge` sorts its inputs itself: give them backwards.
+    files.reverse();
+    let merged = dir.join("merged.json");
+    let out = run(bin()
+        .arg("merge")
+        .args(&files)
+        .args(["--quiet", "--json"])
+        .arg(&merged));
+    assert!(out.status.success());
+    let merged = Classification::load(&merged).unwrap();
+    assert_eq!(facts(&merged), facts(&whole));
+    assert_eq!(merged.sweep, whole.sweep);
+    assert_eq!(merged.search.chunks, whole.search.chunks);
+    // A missing chunk is named.
+    let out = run(bin()
+        .arg("merge")
+        .args(&files[1..])
+        .args(["--quiet", "--json"])
+        .arg(dir.join("partial.json")));
+    assert!(!out.status.success());
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.contains("do not cover it once each"), "{err}");
+    // K can be changed at the merge without repeating the run's settings.
+    let out = run(bin()
+        .arg("merge")
+        .args(&files)
+        .args(["--quiet", "--k", "3", "--json"])
+        .arg(dir.join("k3.json")));
+    assert!(out.status.success());
+    assert_eq!(Classification::load(&dir.join("k3.json")).unwrap().k, 3);
+}
+
+#[test]
+fn a_capture_with_other_joints_is_skipped_with_a_warning_naming_both() {
+    let tmp = common::scratch("library-skeleton");
+    let dir = tmp.path();
+    let (a, _) = synthetic(dir, "a", 8, 30.0);
+    let (b, _) = synthetic(dir, "b", 9, 30.0);
+    // The same capture with a joint renamed.
+    let text = std::fs::read_to_string(&b).unwrap();
+    let odd = dir.join("c.bvh");
+    std::fs::write(&odd, text.replacen("LeftArm", "LeftArmX", 1)).unwrap();
+    let json = dir.join("r.json");
+    let out = run(bin()
+        .arg("classify")
+        .arg(dir)
+        .args(["--quiet", "--generations", "60", "--json"])
+        .arg(&json));
+    assert!(out.status.success());
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        err.contains("c.bvh is skipped") && err.contains("a.bvh") && err.contains("LeftArmX"),
+        "{err}"
+    );
+    let c = Classification::load(&json).unwrap();
+    let names: Vec<&str> = c
+        .captures
+        .iter()
+        .map(|x| Path::new(&x.path).file_name().unwrap().to_str().unwrap())
+        .collect();
+    assert_eq!(names, ["a.bvh", "b.bvh"]);
+    // The direct search takes one capture only.
+    let out = run(bin()
+        .arg("classify")
+        .arg(&a)
+        .arg(&b)
+        .args(["--quiet", "--hierarchical", "off"]));
+    assert!(!out.status.success());
+    assert!(String::from_utf8_lossy(&out.stderr).contains("--hierarchical off"));
+}
+
+#[test]
+fn a_long_capture_takes_the_hierarchical_path_on_auto_and_a_short_one_does_not() {
+    let tmp = common::scratch("library-auto");
+    let (long, labels) = synthetic(tmp.path(), "long", 10, 100.0);
+    // 100 s is more than three 30 s chunks: hierarchical, in four chunks.
+    let json = tmp.path().join("long.json");
+    let c = classify(
+        &[
+            long.as_os_str(),
+            "--chunk-secs".as_ref(),
+            "30".as_ref(),
+            "--generations".as_ref(),
+            "150".as_ref(),
+        ],
+        &json,
+    );
+    assert_eq!(c.search.path, SearchPath::Hierarchical);
+    assert!(c.search.why.contains("more than the direct limit"), "{}", c.search.why);
+    assert_eq!(c.search.chunks.len(), 4);
+    // The chunks tile the capture; the segments tile it too (checked by load).
+    let ends: Vec<(usize, usize)> = c
+        .search
+        .chunks
+        .iter()
+        .map(|k| (k.start_frame, k.end_frame))
+        .collect();
+    assert_eq!(ends[0].0, 0);
+    assert_eq!(ends[3].1, c.captures[0].frames);
+    let scores = eval::score(
+        &c.frame_classes(),
+        &Labels::load(&labels).unwrap(),
+        1.0 / 30.0,
+    )
+    .unwrap();
+    assert!(scores.strict.purity >= 0.8, "purity {:.3}", scores.strict.purity);
+    let short = classify(
+        &[
+            common::sample().as_os_str(),
+            "--k".as_ref(),
+            "4".as_ref(),
+            "--generations".as_ref(),
+            "40".as_ref(),
+        ],
+        &tmp.path().join("short.json"),
+    );
+    assert_eq!(short.search.path, SearchPath::Direct);
+    assert!(short.search.chunks.is_empty());
+}
+
+#[test]
+fn ctrl_c_ends_a_run_at_once_and_writes_no_result() {
+    let tmp = common::scratch("library-ctrl-c");
+    let (long, _) = synthetic(tmp.path(), "long", 11, 240.0);
+    let json = tmp.path().join("never.json");
+    let mut child = bin()
+        .arg("classify")
+        .arg(&long)
+        .args(["--quiet", "--json"])
+        .arg(&json)
+        .spawn()
+        .unwrap();
+    std::thread::sleep(std::time::Duration::from_millis(1500));
+    let status = std::process::Command::new("kill")
+        .args(["-INT", &child.id().to_string()])
+        .status()
+        .unwrap();
+    assert!(status.success());
+    let sent = std::time::Instant::now();
+    let mut ended = None;
+    while sent.elapsed() < std::time::Duration::from_secs(10) {
+        if let Some(s) = child.try_wait().unwrap() {
+            ended = Some((s, sent.elapsed()));
+            break;
+        }
+        std::thread::sleep(std::time::Duration::from_millis(20));
+    }
+    // (How soon is measured by benches/scale.sh, not asserted here.)
+    let Some((status, _after)) = ended else {
+        let _ = child.kill();
+        panic!("the run went on for 10 s after Ctrl+C");
+    };
+    assert!(!status.success());
+    assert!(!json.exists());
+    // Nothing half-written either: only the capture and its labels are there.
+    let left: Vec<_> = std::fs::read_dir(tmp.path()).unwrap().collect();
+    assert_eq!(left.len(), 2, "{left:?}");
+}
