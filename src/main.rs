@@ -310,9 +310,7 @@ fn expand_paths(paths: &[PathBuf]) -> Result<Vec<PathBuf>> {
                 .with_context(|| format!("reading the folder {}", p.display()))?
                 .filter_map(|e| e.ok().map(|e| e.path()))
                 .filter(|f| {
-                    f.is_file()
-                        && f.extension()
-                            .is_some_and(|x| x.eq_ignore_ascii_case("bvh"))
+                    f.is_file() && f.extension().is_some_and(|x| x.eq_ignore_ascii_case("bvh"))
                 })
                 .collect();
             if found.is_empty() {
@@ -375,7 +373,10 @@ fn load_captures(paths: &[PathBuf]) -> Result<Vec<Capture>> {
 }
 
 /// The callback of a command-line run: the progress bar over every stage, and the warnings.
-fn reporter<'a>(bar: &'a ProgressBar, first: &'a Path) -> impl FnMut(Report) -> Control + Send + 'a {
+fn reporter<'a>(
+    bar: &'a ProgressBar,
+    first: &'a Path,
+) -> impl FnMut(Report) -> Control + Send + 'a {
     move |report: Report| {
         match report {
             Report::Prepared(ready) => {
@@ -392,7 +393,10 @@ fn reporter<'a>(bar: &'a ProgressBar, first: &'a Path) -> impl FnMut(Report) -> 
                     run::Stage::Direct => String::new(),
                     other => format!("{other}: "),
                 };
-                bar.set_message(format!("{stage}K={} best F={:.4}", p.k, p.report.best_fitness));
+                bar.set_message(format!(
+                    "{stage}K={} best F={:.4}",
+                    p.k, p.report.best_fitness
+                ));
             }
             Report::Stage(stage) => {
                 bar.set_length(1000);
@@ -540,7 +544,10 @@ fn merge_cmd(args: &MergeArgs) -> Result<()> {
     for (_, c) in &chunks {
         for info in &c.captures {
             let p = PathBuf::from(&info.path);
-            if !paths.iter().any(|q| repertoire::files::same_file(q, &p) || *q == p) {
+            if !paths
+                .iter()
+                .any(|q| repertoire::files::same_file(q, &p) || *q == p)
+            {
                 paths.push(p);
             }
         }
@@ -591,11 +598,7 @@ fn print_summary(c: &Classification, distinct: usize) {
     } else {
         format!(", {} chunks", c.search.chunks.len())
     };
-    say!(
-        "path: {}{chunks} ({})",
-        c.search.path.name(),
-        c.search.why
-    );
+    say!("path: {}{chunks} ({})", c.search.path.name(), c.search.why);
     say!(
         "K = {}  F = {:.4}  R = {:.4}  E' = {:.4}  segments = {}  stop: {}  strings evaluated: {}",
         c.k,
@@ -810,7 +813,11 @@ fn captures_and_result(
     let mut captures = Vec::with_capacity(paths.len());
     for (path, info) in paths.iter().zip(&classification.captures) {
         let loaded = bvh::load(path).with_context(|| {
-            format!("{}: reading its capture {}", result.display(), path.display())
+            format!(
+                "{}: reading its capture {}",
+                result.display(),
+                path.display()
+            )
         })?;
         if info.frames != loaded.motion.len_frames() {
             bail!(

@@ -453,7 +453,7 @@ impl Classification {
         let whole = 0..self.captures.get(capture).map_or(0, |c| c.frames);
         if let Some(chunk) = self.search.chunk {
             return if chunk.capture == capture {
-                vec![chunk.start_frame..chunk.end_frame]
+                std::iter::once(chunk.start_frame..chunk.end_frame).collect()
             } else {
                 Vec::new()
             };
@@ -656,8 +656,9 @@ impl Classification {
                 found: crate::files::excerpt(found, 80),
             });
         }
-        // A schema 2 file is read from its text, so that a wrong field names its line.
-        let c: Self = if found == SCHEMA {
+        // A schema 2 file is read from its text, so that a wrong field names its line; one from
+        // before `captures` goes through the upgrade first.
+        let c: Self = if found == SCHEMA && value.get("captures").is_some() {
             let mut de = serde_json::Deserializer::from_str(text);
             Self::deserialize(&mut de).and_then(|c| de.end().map(|()| c))
         } else {
@@ -726,7 +727,9 @@ impl Classification {
                 while at < range.end
                     && let Some(s) = self.segments.get(index).filter(|s| s.capture == capture)
                 {
-                    if s.start_frame != at || s.end_frame <= s.start_frame || s.end_frame > range.end
+                    if s.start_frame != at
+                        || s.end_frame <= s.start_frame
+                        || s.end_frame > range.end
                     {
                         return Err(index);
                     }
@@ -1082,6 +1085,120 @@ mod tests {
             .to_string();
         assert!(e.len() < 400, "{} bytes", e.len());
         assert!(!e.contains('\u{1b}'), "{e:?}");
+    }
+
+    /// `one` (a schema 1 classification read) as a classification of two captures: the same
+    /// segments twice, once in each.
+    fn two_captures(one: &Classification, dir: &Path) -> Classification {
+        let mut c = one.clone();
+        let second = CaptureInfo {
+            path: dir.join("sub/b.bvh").display().to_string(),
+            ..one.captures[0].clone()
+        };
+        c.captures[0].path = dir.join("a.bvh").display().to_string();
+        c.captures.push(second);
+        let n = c.segments.len();
+        let more: Vec<SegmentOut> = c
+            .segments
+            .iter()
+            .map(|s| SegmentOut { capture: 1, ..*s })
+            .collect();
+        c.segments.extend(more);
+        for class in &mut c.classes {
+            let extra: Vec<usize> = class.members.iter().map(|m| m + n).collect();
+            class.members.extend(extra);
+        }
+        c
+    }
+
+    #[test]
+    fn several_captures_round_trip_with_paths_relative_to_the_file() {
+        let tmp = tempfile::tempdir().unwrap();
+        let dir = tmp.path();
+        let one = Classification::parse(&v1("{}", "generations"), "c.json").unwrap();
+        let c = two_captures(&one, dir);
+        assert_eq!(c.check_segments(), Ok(()));
+        assert_eq!(c.check_classes(), Ok(()));
+        assert_eq!(c.segments_of(1), 2..4);
+        assert_eq!(c.capture_frame_classes(1), vec![0, 0, 1, 1]);
+        assert_eq!(c.frame_classes().len(), 8);
+        let out = dir.join("r.json");
+        c.save(&out).unwrap();
+        let raw: serde_json::Value =
+            serde_json::from_str(&std::fs::read_to_string(&out).unwrap()).unwrap();
+        assert_eq!(raw["captures"][0]["path"], "a.bvh");
+        assert_eq!(raw["captures"][1]["path"], "sub/b.bvh");
+        assert_eq!(raw["segments"][2]["capture"], 1);
+        assert!(raw.get("capture").is_none());
+        // Read back from the file's folder, the paths lead to the captures again.
+        let back = Classification::load(&out).unwrap();
+        assert_eq!(back, c);
+        // A capture outside the file's folder is written absolute.
+        let elsewhere = tempfile::tempdir().unwrap();
+        let far = elsewhere.path().join("r.json");
+        c.save(&far).unwrap();
+        let raw: serde_json::Value =
+            serde_json::from_str(&std::fs::read_to_string(&far).unwrap()).unwrap();
+        assert!(Path::new(raw["captures"][0]["path"].as_str().unwrap()).is_absolute());
+        // Segments listed out of capture order, or a capture left untiled, are refused.
+        let mut bad = c.clone();
+        bad.segments.swap(1, 2);
+        assert!(bad.check_segments().is_err());
+        let mut short = c.clone();
+        short.segments.pop();
+        assert_eq!(short.check_segments(), Err(3));
+    }
+
+    #[test]
+    fn a_schema_2_file_of_one_capture_from_before_the_list_reads() {
+        // What classify --json wrote before captures were listed.
+        let one = Classification::parse(&v1("{}", "stalled"), "c.json").unwrap();
+        let mut value = serde_json::to_value(&one).unwrap();
+        let obj = value.as_object_mut().unwrap();
+        let capture = obj.remove("captures").unwrap()[0].clone();
+        obj.insert("capture".into(), capture);
+        obj.remove("search");
+        for s in obj["segments"].as_array_mut().unwrap() {
+            s.as_object_mut().unwrap().remove("capture");
+        }
+        let text = serde_json::to_string_pretty(&value).unwrap();
+        assert!(text.contains("\"capture\": {"));
+        let c = Classification::parse(&text, "old2.json").unwrap();
+        assert_eq!(c, one);
+        assert_eq!(c.search.path, SearchPath::Direct);
+    }
+
+    #[test]
+    fn a_running_hierarchical_result_may_lack_chunks_and_a_finished_one_may_not() {
+        let tmp = tempfile::tempdir().unwrap();
+        let one = Classification::parse(&v1("{}", "generations"), "c.json").unwrap();
+        let mut c = two_captures(&one, tmp.path());
+        let chunk = |capture, index, start_frame, end_frame| ChunkOut {
+            capture,
+            index,
+            of: 1,
+            start_frame,
+            end_frame,
+            k: 2,
+            seed: 1,
+            d_max: 1.0,
+        };
+        c.search.path = SearchPath::Hierarchical;
+        c.search.chunks = vec![chunk(0, 0, 0, 4), chunk(1, 0, 0, 4)];
+        assert_eq!(c.check_segments(), Ok(()));
+        assert!(c.is_complete());
+        // Only the first capture's chunk searched: its segments alone.
+        c.search.chunks.pop();
+        c.segments.truncate(2);
+        for class in &mut c.classes {
+            class.members.retain(|&m| m < 2);
+        }
+        assert!(!c.is_complete());
+        assert_eq!(c.check_segments(), Err(2));
+        c.stop_reason = StopReason::Running;
+        assert_eq!(c.check_segments(), Ok(()));
+        c.stop_reason = StopReason::Stopped;
+        assert_eq!(c.check_segments(), Ok(()));
     }
 
     #[test]

@@ -37,8 +37,11 @@ fn classify(args: &[&std::ffi::OsStr], json: &Path) -> Classification {
     Classification::load(json).unwrap()
 }
 
-/// The classes as comparable facts: per capture file name, the segments' frames and classes.
-fn facts(c: &Classification) -> (usize, Vec<(String, usize, usize, usize)>, u64) {
+/// A segment as a comparable fact: its capture's file name, its frames and its class.
+type Fact = (String, usize, usize, usize);
+
+/// The classes as comparable facts: K, every segment, and the fitness's bits.
+fn facts(c: &Classification) -> (usize, Vec<Fact>, u64) {
     let names: Vec<String> = c
         .captures
         .iter()
@@ -53,7 +56,14 @@ fn facts(c: &Classification) -> (usize, Vec<(String, usize, usize, usize)>, u64)
     let segments = c
         .segments
         .iter()
-        .map(|s| (names[s.capture].clone(), s.start_frame, s.end_frame, s.class))
+        .map(|s| {
+            (
+                names[s.capture].clone(),
+                s.start_frame,
+                s.end_frame,
+                s.class,
+            )
+        })
         .collect();
     (c.k, segments, c.fitness.to_bits())
 }
@@ -61,8 +71,9 @@ fn facts(c: &Classification) -> (usize, Vec<(String, usize, usize, usize)>, u64)
 #[test]
 fn two_captures_get_one_repertoire_whatever_their_order_and_the_labels_agree() {
     let tmp = common::scratch("library-two");
-    let (a, la) = synthetic(tmp.path(), "a", 3, 40.0);
-    let (b, lb) = synthetic(tmp.path(), "b", 4, 40.0);
+    // Two 90 s performances of the same six movements: three chunks each.
+    let (a, la) = synthetic(tmp.path(), "a", 3, 90.0);
+    let (b, lb) = synthetic(tmp.path(), "b", 4, 90.0);
     let json = tmp.path().join("ab.json");
     let ab = classify(&[a.as_os_str(), b.as_os_str()], &json);
     assert_eq!(ab.search.path, SearchPath::Hierarchical);
@@ -80,11 +91,8 @@ fn two_captures_get_one_repertoire_whatever_their_order_and_the_labels_agree() {
         .classes
         .iter()
         .filter(|cl| {
-            let of: std::collections::BTreeSet<usize> = cl
-                .members
-                .iter()
-                .map(|&m| ab.segments[m].capture)
-                .collect();
+            let of: std::collections::BTreeSet<usize> =
+                cl.members.iter().map(|&m| ab.segments[m].capture).collect();
             of.len() == 2
         })
         .count();
@@ -96,8 +104,9 @@ fn two_captures_get_one_repertoire_whatever_their_order_and_the_labels_agree() {
         .map(|i| (predicted[i].as_slice(), &labels[i], 1.0 / 30.0))
         .collect();
     let scores = eval::scores::score_captures(&parts).unwrap();
+    // (0.926 today; each capture searched alone directly gets 0.959 and 0.964.)
     assert!(
-        scores.strict.purity >= 0.8,
+        scores.strict.purity >= 0.85,
         "strict purity {:.3} over both captures",
         scores.strict.purity
     );
@@ -244,7 +253,11 @@ fn a_long_capture_takes_the_hierarchical_path_on_auto_and_a_short_one_does_not()
         &json,
     );
     assert_eq!(c.search.path, SearchPath::Hierarchical);
-    assert!(c.search.why.contains("more than the direct limit"), "{}", c.search.why);
+    assert!(
+        c.search.why.contains("more than the direct limit"),
+        "{}",
+        c.search.why
+    );
     assert_eq!(c.search.chunks.len(), 4);
     // The chunks tile the capture; the segments tile it too (checked by load).
     let ends: Vec<(usize, usize)> = c
@@ -261,7 +274,11 @@ fn a_long_capture_takes_the_hierarchical_path_on_auto_and_a_short_one_does_not()
         1.0 / 30.0,
     )
     .unwrap();
-    assert!(scores.strict.purity >= 0.8, "purity {:.3}", scores.strict.purity);
+    assert!(
+        scores.strict.purity >= 0.8,
+        "purity {:.3}",
+        scores.strict.purity
+    );
     let short = classify(
         &[
             common::sample().as_os_str(),
@@ -306,6 +323,7 @@ fn ctrl_c_ends_a_run_at_once_and_writes_no_result() {
     // (How soon is measured by benches/scale.sh, not asserted here.)
     let Some((status, _after)) = ended else {
         let _ = child.kill();
+        let _ = child.wait();
         panic!("the run went on for 10 s after Ctrl+C");
     };
     assert!(!status.success());

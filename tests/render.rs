@@ -291,7 +291,8 @@ fn the_class_sheet_on_gl_matches_the_default_device() {
     for (device, queue) in [device(), gl_device()] {
         let renderer = Renderer::new(&device).unwrap();
         pictures.push(
-            sheet::class_sheet(&renderer, &device, &queue, &[&capture.motion], &c, &layout).unwrap(),
+            sheet::class_sheet(&renderer, &device, &queue, &[&capture.motion], &c, &layout)
+                .unwrap(),
         );
     }
     let (default, gl) = (&pictures[0], &pictures[1]);

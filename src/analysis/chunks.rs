@@ -24,7 +24,7 @@ pub fn plan(motion: &Motion, chunk_secs: f64, stride: usize) -> Vec<Range<usize>
     // No chunk shorter than a few analysis frames.
     let count = count.min((frames / (4 * stride)).max(1));
     if count <= 1 {
-        return vec![0..frames];
+        return std::iter::once(0..frames).collect();
     }
     let activity = activity(motion);
     let even = frames as f64 / count as f64;
@@ -104,7 +104,11 @@ mod tests {
         for (i, c) in chunks.iter().enumerate().skip(1) {
             assert_eq!(c.start % 4, 0, "{chunks:?}");
             let off = (c.start as f64 - i as f64 * even).abs();
-            assert!(off <= even / 10.0 + 4.0, "cut {i} at {} is {off} off", c.start);
+            assert!(
+                off <= even / 10.0 + 4.0,
+                "cut {i} at {} is {off} off",
+                c.start
+            );
         }
         // One chunk when the capture fits in one; two when it is a little longer.
         assert_eq!(plan(motion, secs * 1.01, 4), vec![0..frames]);

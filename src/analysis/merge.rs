@@ -69,8 +69,12 @@ impl Source {
     /// The analysis frames of source frames `start..end`: every analysis frame whose source
     /// frame lies in the range, and at least one.
     pub fn analysis_range(&self, start: usize, end: usize) -> Range<usize> {
-        let a = start.div_ceil(self.stride).min(self.frames.saturating_sub(1));
-        let b = end.div_ceil(self.stride).clamp(a + 1, self.frames.max(a + 1));
+        let a = start
+            .div_ceil(self.stride)
+            .min(self.frames.saturating_sub(1));
+        let b = end
+            .div_ceil(self.stride)
+            .clamp(a + 1, self.frames.max(a + 1));
         a..b
     }
 }
@@ -149,26 +153,31 @@ impl Pool {
 }
 
 /// The symmetric set distance of segment `a` (frames of `ka`) and `b` (frames of `kb`):
-/// `½ (mean over a of the nearest frame of b + mean over b of the nearest frame of a)`, with a
-/// long `a` sampled at an even stride.
+/// `½ (mean over a of the nearest frame of b + mean over b of the nearest frame of a)`. A long
+/// segment is sampled at an even stride on both sides alike: the mean runs over its sampled
+/// frames, the nearest frame over the other's sampled frames (so a segment and its copy are at 0).
 fn chamfer(ka: &RowKernel, a: &Piece, kb: &RowKernel, b: &Piece) -> f64 {
-    let step = a.len().div_ceil(MAX_ROW_FRAMES).max(1);
+    let step_a = a.len().div_ceil(MAX_ROW_FRAMES).max(1);
+    let step_b = b.len().div_ceil(MAX_ROW_FRAMES).max(1);
     let mut row = vec![0f32; b.len()];
     let mut col_min = vec![f32::INFINITY; b.len()];
     let mut rows = 0usize;
     let mut row_sum = 0.0;
-    for f in (a.start..a.end).step_by(step) {
+    for f in (a.start..a.end).step_by(step_a) {
         ka.fill_range_against(kb, f, b.start..b.end, &mut row);
         let mut m = f32::INFINITY;
-        for (c, &v) in col_min.iter_mut().zip(&row) {
-            m = m.min(v);
+        for (j, (c, &v)) in col_min.iter_mut().zip(&row).enumerate() {
+            if j % step_b == 0 {
+                m = m.min(v);
+            }
             *c = c.min(v);
         }
         row_sum += m as f64;
         rows += 1;
     }
-    let col_sum: f64 = col_min.iter().map(|&v| v as f64).sum();
-    0.5 * (row_sum / rows.max(1) as f64 + col_sum / b.len().max(1) as f64)
+    let cols: Vec<f64> = col_min.iter().step_by(step_b).map(|&v| v as f64).collect();
+    let col_sum: f64 = cols.iter().sum();
+    0.5 * (row_sum / rows.max(1) as f64 + col_sum / cols.len().max(1) as f64)
 }
 
 /// A weighted K-medoids clustering of a few hundred items.
@@ -520,6 +529,52 @@ mod tests {
             }
         }
         d
+    }
+
+    #[test]
+    fn segments_of_two_captures_compare_by_their_frames_alone() {
+        use crate::motion::synth;
+        let capture = synth::generate(&synth::SynthParams::default()).unwrap();
+        let params = AnalysisParams {
+            segment_metric: SegmentMetric::Chamfer,
+            mirror: true,
+            ..AnalysisParams::default()
+        };
+        // The same motion as two captures: a segment matches its copy in the other exactly.
+        let pool = Pool {
+            sources: vec![
+                Source::new(&capture.motion, &params).unwrap(),
+                Source::new(&capture.motion, &params).unwrap(),
+            ],
+            metric: SegmentMetric::Chamfer,
+        };
+        let a = Piece {
+            capture: 0,
+            start: 100,
+            end: 160,
+        };
+        let copy = Piece { capture: 1, ..a };
+        assert_eq!(pool.distance(&a, &copy), 0.0);
+        // Another stretch is farther, the same both ways, and a long segment is sampled.
+        let b = Piece {
+            capture: 1,
+            start: 1500,
+            end: 1700,
+        };
+        let d = pool.distance(&a, &b);
+        assert!(d > 0.0);
+        assert_eq!(d, pool.distance(&b, &a));
+        // Eq. 1 between a segment and its copy is 0 as well.
+        let utw = Pool {
+            metric: SegmentMetric::Utw,
+            ..pool
+        };
+        assert_eq!(utw.distance(&a, &copy), 0.0);
+        assert!(utw.distance(&a, &b) > 0.0);
+        // Source frames map to analysis frames on the stride.
+        let s = &utw.sources[0];
+        assert_eq!(s.stride, 1);
+        assert_eq!(s.analysis_range(10, 20), 10..20);
     }
 
     #[test]

@@ -97,7 +97,7 @@ pub fn chunk_seed(seed: u64, name: &str, index: usize) -> u64 {
 }
 
 /// The captures in canonical order, checked to share the first one's joint hierarchy.
-fn ordered<'c>(captures: &'c [Capture]) -> Result<Vec<&'c Capture>, RunError> {
+fn ordered(captures: &[Capture]) -> Result<Vec<&Capture>, RunError> {
     let paths: Vec<&Path> = captures.iter().map(|c| c.path.as_path()).collect();
     let caps: Vec<&Capture> = canonical_order(&paths)
         .into_iter()
@@ -378,7 +378,12 @@ fn scoring(settings: &RunSettings, placed: &[Placed<'_>]) -> Scoring {
     let mut within = 0.0;
     let mut d_max: f64 = 0.0;
     for p in placed {
-        let secs: f64 = p.result.segments.iter().map(|s| p.result.segment_secs(s)).sum();
+        let secs: f64 = p
+            .result
+            .segments
+            .iter()
+            .map(|s| p.result.segment_secs(s))
+            .sum();
         total_secs += secs;
         within += p.result.reconstruction_error * p.chunk.d_max * secs;
         d_max = d_max.max(p.chunk.d_max);
@@ -719,9 +724,9 @@ pub(crate) fn hierarchical(
         if gi + 1 < of && due && !stopped {
             let quick_started = Instant::now();
             let placed = place(&done);
-            if let Ok(mut c) = merge_placed(
-                &pool, &caps, &placed, &medoids, settings, &why, false, None,
-            ) {
+            if let Ok(mut c) =
+                merge_placed(&pool, &caps, &placed, &medoids, settings, &why, false, None)
+            {
                 c.stop_reason = StopReason::Running;
                 if progress(Report::Best(Arc::new(c))) == Control::Stop {
                     stopped = true;
@@ -834,7 +839,10 @@ pub fn merge(
             .collect();
         let of = mine.first().map_or(0, |c| c.of);
         let tiles = !mine.is_empty()
-            && mine.iter().enumerate().all(|(i, c)| c.index == i && c.of == of)
+            && mine
+                .iter()
+                .enumerate()
+                .all(|(i, c)| c.index == i && c.of == of)
             && mine.len() == of
             && mine.windows(2).all(|w| w[0].end_frame == w[1].start_frame)
             && mine[0].start_frame == 0
