@@ -4,7 +4,7 @@
 //!
 //! The first stage is independent per chunk: [`classify_chunks`] runs it alone and returns one
 //! result per chunk, which `classify --chunks-only` writes, so that a batch engine can run the
-//! chunks anywhere; [`merge`] does the rest from those results and the captures. The one-process
+//! chunks anywhere; [`merge()`] does the rest from those results and the captures. The one-process
 //! run goes through the very same merge, so both give the same classes for the same seed.
 //!
 //! Order does not matter: captures are put in order of file name (then path) first, every chunk's
