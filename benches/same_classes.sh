@@ -37,8 +37,10 @@ for bvh in "${captures[@]}"; do
                 [[ -s $json && $side == old ]] ||
                     "$bin" classify "$bvh" $flag --seed "$seed" --quiet --json "$json" >/dev/null
             done
-            a=$(jq -c '[.k, .segments, .classes]' "target/same-classes/old/$tag.json")
-            b=$(jq -c '[.k, .segments, .classes]' "target/same-classes/new/$tag.json")
+            # Segments as frames and class: results before several captures name no capture.
+            shape='[.k, (.segments | map({start_frame, end_frame, class})), .classes]'
+            a=$(jq -c "$shape" "target/same-classes/old/$tag.json")
+            b=$(jq -c "$shape" "target/same-classes/new/$tag.json")
             if [[ $a == "$b" ]]; then
                 echo "same     $tag (K = $(jq .k "target/same-classes/new/$tag.json"))"
             else
