@@ -452,10 +452,14 @@ pub fn assign_all(pool: &Pool, segments: &mut [Assigned], medoids: &[Piece]) {
 /// sampled at an even stride.
 const MAX_REFINE_MEMBERS: usize = 96;
 
+/// The most members of a class [`refine`] tries as its medoid, besides the chunk medoids in it,
+/// spread evenly over the class.
+const MAX_REFINE_OPTIONS: usize = 16;
+
 /// Refines a merged classification: for each class, the candidate medoid (among `candidates`,
-/// the chunk medoids, that sit in the class) with the least length-weighted distance to the
-/// class's members (sampled evenly when many) replaces the medoid; then every segment is assigned
-/// again. Returns whether a medoid changed.
+/// the chunk medoids, that sit in the class, and up to [`MAX_REFINE_OPTIONS`] members spread over
+/// it) with the least length-weighted distance to the class's members (sampled evenly when many)
+/// replaces the medoid; then every segment is assigned again. Returns whether a medoid changed.
 pub fn refine(
     pool: &Pool,
     segments: &mut [Assigned],
@@ -475,10 +479,15 @@ pub fn refine(
                 .copied()
                 .filter(|p| members.iter().any(|s| s.piece == *p))
                 .collect();
+            // And members spread over the class: a chunk's medoid may be a short stretch, which
+            // the set distance finds inside many movements; a longer member may lead better.
+            let step = members.len().div_ceil(MAX_REFINE_OPTIONS).max(1);
+            options.extend(members.iter().step_by(step).map(|s| s.piece));
             if !options.contains(&medoids[c]) {
                 options.push(medoids[c]);
             }
             options.sort();
+            options.dedup();
             let cost = |m: &Piece| -> f64 {
                 sample
                     .iter()
