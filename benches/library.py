@@ -269,7 +269,7 @@ def main():
 
     hier = [r for r in runs if r["table"] == "hier"]
     if hier:
-        print("## Hierarchical (`--hierarchical on --chunk-secs 30`) against direct "
+        print("## Hierarchical (`--hierarchical on --chunk-secs S`) against direct "
               "(`--hierarchical off`), one capture at K = its labels")
         print()
         print("| capture | K | search | path | chunks | strict Hungarian, seeds | "

@@ -5,10 +5,13 @@
 # Hungarian accuracy and purity over all frames, the smallest cross-capture consistency, and each
 # capture's strict Hungarian accuracy under the joint classes. Then, on 86_01, 13_29 and 14_14
 # alone at K = that capture's number of labels, the hierarchical search (`--hierarchical on
-# --chunk-secs 30`) against the direct one (`--hierarchical off`), seeds 1-3.
+# --chunk-secs 30`, and 15) against the direct one (`--hierarchical off`), seeds 1-3.
 #
 # Usage: benches/library.sh BINARY [joint|hier]   (default both tables)
 #   LIBRARY_SEEDS     the seeds (default "1 2 3")
+#   LIBRARY_CHUNK_SECS  the chunk lengths of the hierarchical rows (default "30 15"). The captures
+#                     are 20-39 s long and a capture is cut into round(length / chunk) chunks, so
+#                     30 s makes one chunk of each; 15 s makes two or three
 #   LIBRARY_REUSE=1   keep a result already in target/library/ rather than classify again
 #   REPERTOIRE_DATA   the data folder (default tests/data)
 # Needs python3 (benches/library.py prints the tables and checks eval's figures against the
@@ -26,6 +29,7 @@ command -v python3 >/dev/null || { echo "$0: needs python3" >&2; exit 2; }
 cd "$(dirname "$0")/.."
 data=${REPERTOIRE_DATA:-tests/data}
 seeds=${LIBRARY_SEEDS:-1 2 3}
+chunk_secs=${LIBRARY_CHUNK_SECS:-30 15}
 out=target/library
 mkdir -p "$out"
 # A copy, so that a rebuild while this runs cannot change the binary under it.
@@ -41,6 +45,25 @@ for c in "${captures[@]}"; do
     done
 done
 label_names() { tail -q -n +2 "$@" | cut -d, -f3 | tr -d '\r ' | grep -v '^~' | grep -v '^$' | sort -u; }
+
+# ordered_labels RESULT LABELS: LABELS (comma-separated) reordered to the result's captures,
+# capture X.bvh taking X.labels.csv.
+ordered_labels() {
+    python3 - "$1" "$2" <<'EOF'
+import json, os, sys
+result = json.load(open(sys.argv[1]))
+given = {os.path.basename(l)[: -len(".labels.csv")]: l for l in sys.argv[2].split(",")}
+out = []
+for c in result["captures"]:
+    stem = os.path.splitext(os.path.basename(c["path"]))[0]
+    if stem not in given:
+        sys.exit(f"{sys.argv[1]}: capture {c['path']} has no labels file among {sys.argv[2]}")
+    out.append(given.pop(stem))
+if given:
+    sys.exit(f"{sys.argv[1]}: no capture for {', '.join(given.values())}")
+print(",".join(out))
+EOF
+}
 
 # classify TABLE GROUP SEED TAG LABELS CLASSIFY_ARGS...: one run, its eval, one manifest line.
 classify() {
@@ -60,10 +83,16 @@ classify() {
         ((rc == 0)) || status="failed($rc)"
     fi
     if [[ $status == ok ]]; then
-        local -a lf
-        IFS=, read -r -a lf <<<"$labels"
-        "$bin" eval "$json" "${lf[@]}" --json >"$out/$tag.eval.json" 2>"$out/$tag.eval.err" ||
-            : >"$out/$tag.eval.json"
+        # The result lists its captures in its own order (classify sorts them by file name), and
+        # eval takes one labels file per capture in that order: match them up by file name.
+        if labels=$(ordered_labels "$json" "$labels" 2>>"$out/$tag.err"); then
+            local -a lf
+            IFS=, read -r -a lf <<<"$labels"
+            "$bin" eval "$json" "${lf[@]}" --json >"$out/$tag.eval.json" 2>"$out/$tag.eval.err" ||
+                : >"$out/$tag.eval.json"
+        else
+            status="unmatched-captures"
+        fi
     fi
     printf '%s\t%s\t%s\t%s\t%s\t%s\t%s\n' "$table" "$group" "$seed" "$tag" "$wall" "$status" \
         "$labels" >>"$manifest"
@@ -94,8 +123,11 @@ if [[ $part != joint ]]; then
         name=$(basename "$c")
         k=$(label_names "$data/$c.labels.csv" | wc -l)
         for seed in $seeds; do
-            classify hier "$name|$k|hierarchical, 30 s chunks" "$seed" "${name}_hier_$seed" \
-                "$data/$c.labels.csv" "$data/$c.bvh" --k "$k" --hierarchical on --chunk-secs 30
+            for secs in $chunk_secs; do
+                classify hier "$name|$k|hierarchical, $secs s chunks" "$seed" \
+                    "${name}_hier${secs}_$seed" "$data/$c.labels.csv" "$data/$c.bvh" --k "$k" \
+                    --hierarchical on --chunk-secs "$secs"
+            done
             classify hier "$name|$k|direct" "$seed" "${name}_direct_$seed" \
                 "$data/$c.labels.csv" "$data/$c.bvh" --k "$k" --hierarchical off
         done
