@@ -2,9 +2,9 @@
 # How a classification scales with the length of the capture: CMU 86_01 alone, then its motion
 # repeated end to end (benches/make_long.sh) to about 2.5, 5, 10, 20 and 30 minutes, each
 # classified with the default settings (automatic K, `--hierarchical auto`) under
-# `/usr/bin/time -v`. Prints a markdown table: minutes, repeats, frames, wall seconds, peak RSS,
-# the path the search took and its chunks (`search` in the result), the chosen K, and each wall
-# time over the previous row's.
+# `/usr/bin/time -v`. Prints a markdown table: minutes, repeats, frames, wall seconds (and per
+# minute of capture), peak RSS, the path the search took and its chunks (`search` in the result),
+# the chosen K, and each wall time over the previous row's.
 #
 # Usage: benches/scale.sh BINARY [k8]
 #   k8                also time `--k 8` at every length, in columns of its own
@@ -100,12 +100,12 @@ echo "binary: $bin_given; $(nproc) cores; $(date -u '+%Y-%m-%d %H:%M UTC')"
 echo "load before: $(cut -d' ' -f1-3 /proc/loadavg)"
 echo "source: $src, $src_frames frames at $(awk -v t="$frame_time" 'BEGIN { printf "%.0f", 1 / t }') fps ($src_secs s)"
 echo
-header='| minutes | repeats | frames | wall s | peak RSS GiB | path | chunks | K | time / previous |'
-rule='|---|---|---|---|---|---|---|---|---|'
+header='| minutes | repeats | frames | wall s | wall s per capture minute | peak RSS GiB | path | chunks | K | time / previous |'
+rule='|---|---|---|---|---|---|---|---|---|---|'
 if [[ -n $k8 ]]; then
     # shellcheck disable=SC2016  # the backquotes are markdown
-    header+=' `--k 8` wall s | `--k 8` peak RSS GiB | `--k 8` path | `--k 8` chunks | `--k 8` time / previous |'
-    rule+='---|---|---|---|---|'
+    header+=' `--k 8` wall s | `--k 8` s per minute | `--k 8` peak RSS GiB | `--k 8` path | `--k 8` chunks | `--k 8` time / previous |'
+    rule+='---|---|---|---|---|---|'
 fi
 echo "$header"
 echo "$rule"
@@ -113,14 +113,21 @@ echo "$rule"
 notes=()
 prev=""
 prev8=""
+per_minute() {
+    awk -v w="$1" -v m="$2" 'BEGIN { if (w + 0 > 0 && m + 0 > 0) printf "%.1f", w / m; else printf "-" }'
+}
+
+# row LABEL REPEATS FRAMES FILE: one row of the table (and, with k8, its `--k 8` columns).
 row() {
     local minutes=$1 repeats=$2 frames=$3 file=$4 status
+    local mins
+    mins=$(awk -v f="$frames" -v t="$frame_time" 'BEGIN { printf "%.4f", f * t / 60 }')
     local a why
     { read -r a; read -r why; } < <(run "$file")
     # shellcheck disable=SC2086
     set -- $a
     local line
-    line="| $minutes | $repeats | $frames | $1 | $2 | $3 | $4 | $5 | $(ratio "$prev" "$1") |"
+    line="| $minutes | $repeats | $frames | $1 | $(per_minute "$1" "$mins") | $2 | $3 | $4 | $5 | $(ratio "$prev" "$1") |"
     status=$6
     [[ $status == ok ]] && prev=$1 || prev=""
     notes+=("$minutes min: $status; why: $why")
@@ -128,7 +135,7 @@ row() {
         { read -r a; read -r why; } < <(run "$file" --k 8)
         # shellcheck disable=SC2086
         set -- $a
-        line+=" $1 | $2 | $3 | $4 | $(ratio "$prev8" "$1") |"
+        line+=" $1 | $(per_minute "$1" "$mins") | $2 | $3 | $4 | $(ratio "$prev8" "$1") |"
         [[ $6 == ok ]] && prev8=$1 || prev8=""
         notes+=("$minutes min, --k 8: $6; why: $why")
     fi
