@@ -405,3 +405,69 @@ fn the_sheet_command_renders_a_saved_classification() {
     assert!(!dir.join("no.png").exists());
     tmp.close().unwrap();
 }
+
+#[test]
+fn the_sheet_of_several_captures_finds_them_through_the_result() {
+    let tmp = common::scratch("render-sheet-two");
+    let dir = tmp.path().to_path_buf();
+    let bin = env!("CARGO_BIN_EXE_repertoire");
+    let mut paths = Vec::new();
+    for (name, seed, secs) in [("a", 7, 24.0), ("b", 8, 40.0)] {
+        let capture = synth::generate(&synth::SynthParams {
+            seed,
+            fps: 30.0,
+            duration_secs: secs,
+        })
+        .unwrap();
+        let p = dir.join(format!("{name}.bvh"));
+        repertoire::motion::bvh::save(&capture.motion, &p).unwrap();
+        paths.push(p);
+    }
+    let json = dir.join("ab.json");
+    let status = std::process::Command::new(bin)
+        .arg("classify")
+        .args(&paths)
+        .args(["--k", "4", "--generations", "20", "--quiet", "--json"])
+        .arg(&json)
+        .status()
+        .unwrap();
+    assert!(status.success());
+    let c = repertoire::report::Classification::load(&json).unwrap();
+    // Some class's medoid lies in the second, longer capture, past the first one's end: drawn
+    // from the wrong capture, its frames would not exist.
+    assert!(c.classes.iter().any(|cl| {
+        let m = c.segments[cl.medoid_segment];
+        m.capture == 1 && m.end_frame > c.captures[0].frames
+    }));
+    let out = dir.join("sheet.png");
+    let run = std::process::Command::new(bin)
+        .args(["sheet", "--result"])
+        .arg(&json)
+        .arg("--out")
+        .arg(&out)
+        .output()
+        .unwrap();
+    assert!(
+        run.status.success(),
+        "{}",
+        String::from_utf8_lossy(&run.stderr)
+    );
+    let decoder = png::Decoder::new(std::io::BufReader::new(std::fs::File::open(&out).unwrap()));
+    let info = decoder.read_info().unwrap().info().clone();
+    assert_eq!(
+        (info.width, info.height),
+        sheet::SheetLayout::default().size(c.classes.len())
+    );
+    // Naming one capture for a result of two is refused.
+    let refused = std::process::Command::new(bin)
+        .arg("sheet")
+        .arg(&paths[0])
+        .arg("--result")
+        .arg(&json)
+        .arg("--out")
+        .arg(dir.join("no.png"))
+        .output()
+        .unwrap();
+    assert!(!refused.status.success());
+    assert!(String::from_utf8_lossy(&refused.stderr).contains("leave out the capture"));
+}
