@@ -524,6 +524,86 @@ pub fn refine(
     changed
 }
 
+/// How far [`recut`] moves a cut, in analysis frames either way, and in what steps.
+const RECUT_SHIFTS: [isize; 6] = [-6, -4, -2, 2, 4, 6];
+
+/// Moves cuts where that lowers the objective: each cut between two segments of one capture in
+/// different classes (neither a medoid) tries the shifts of [`RECUT_SHIFTS`] (a fifth of a
+/// second either way at 30 fps, both segments keeping at least 4 frames), and takes the one
+/// that most lowers the two segments' length-weighted distances to their medoids. One pass, in
+/// parallel over every other cut and then the rest, so that no two moves touch one segment.
+/// `strides` gives each capture's source frames per analysis frame. Returns the cuts moved.
+pub fn recut(
+    pool: &Pool,
+    segments: &mut [Assigned],
+    medoids: &[Piece],
+    strides: &[usize],
+) -> usize {
+    let mut moved = 0;
+    for parity in [0, 1] {
+        let cuts: Vec<usize> = (1..segments.len())
+            .filter(|&i| i % 2 == parity)
+            .filter(|&i| {
+                let (a, b) = (&segments[i - 1], &segments[i]);
+                a.piece.capture == b.piece.capture
+                    && a.piece.end == b.piece.start
+                    && a.class != b.class
+                    && !medoids.contains(&a.piece)
+                    && !medoids.contains(&b.piece)
+            })
+            .collect();
+        let moves: Vec<Option<(usize, isize, f64, f64)>> = cuts
+            .par_iter()
+            .map(|&i| {
+                let (a, b) = (segments[i - 1], segments[i]);
+                let (ma, mb) = (medoids[a.class], medoids[b.class]);
+                let cost = |pa: &Piece, pb: &Piece| {
+                    let (da, db) = (pool.distance(pa, &ma), pool.distance(pb, &mb));
+                    (pa.len() as f64 * da + pb.len() as f64 * db, da, db)
+                };
+                let now = a.piece.len() as f64 * a.distance + b.piece.len() as f64 * b.distance;
+                let mut best: Option<(usize, isize, f64, f64)> = None;
+                let mut best_cost = now;
+                for &shift in &RECUT_SHIFTS {
+                    let cut = a.piece.end as isize + shift;
+                    if cut < a.piece.start as isize + 4 || cut > b.piece.end as isize - 4 {
+                        continue;
+                    }
+                    let cut = cut as usize;
+                    let pa = Piece {
+                        end: cut,
+                        ..a.piece
+                    };
+                    let pb = Piece {
+                        start: cut,
+                        ..b.piece
+                    };
+                    let (c, da, db) = cost(&pa, &pb);
+                    if c < best_cost - 1e-12 * best_cost.abs() {
+                        best_cost = c;
+                        best = Some((i, shift, da, db));
+                    }
+                }
+                best
+            })
+            .collect();
+        for (i, shift, da, db) in moves.into_iter().flatten() {
+            let stride = strides.get(segments[i].piece.capture).copied().unwrap_or(1);
+            let cut = (segments[i - 1].piece.end as isize + shift) as usize;
+            segments[i - 1].piece.end = cut;
+            segments[i - 1].distance = da;
+            segments[i].piece.start = cut;
+            segments[i].distance = db;
+            // The source frame of an analysis frame is its stride's multiple.
+            let source = cut * stride;
+            segments[i - 1].frames.1 = source;
+            segments[i].frames.0 = source;
+            moved += 1;
+        }
+    }
+    moved
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -584,6 +664,52 @@ mod tests {
         let s = &utw.sources[0];
         assert_eq!(s.stride, 1);
         assert_eq!(s.analysis_range(10, 20), 10..20);
+    }
+
+    #[test]
+    fn a_cut_moves_to_where_the_poses_change() {
+        use crate::motion::synth;
+        // Two held poses: frames 0..100 of one, 100..200 of the other, at 30 fps (stride 1).
+        let capture = synth::generate(&synth::SynthParams::default()).unwrap();
+        let m = &capture.motion;
+        let poses: Vec<_> = (0..200)
+            .map(|f| m.poses()[if f < 100 { 0 } else { 700 }].clone())
+            .collect();
+        let held = Motion::new(m.skeleton().clone(), m.frame_time_secs(), poses).unwrap();
+        let mut params = AnalysisParams {
+            segment_metric: SegmentMetric::Chamfer,
+            ..AnalysisParams::default()
+        };
+        // Poses alone: the jump between the two poses has no speed to count.
+        params.features.velocity_weight = 0.0;
+        let pool = Pool {
+            sources: vec![Source::new(&held, &params).unwrap()],
+            metric: SegmentMetric::Chamfer,
+        };
+        let piece = |start, end| Piece {
+            capture: 0,
+            start,
+            end,
+        };
+        let medoids = [piece(0, 40), piece(160, 200)];
+        let mut segments: Vec<Assigned> = [(0, 40, 0), (40, 96, 0), (96, 160, 1), (160, 200, 1)]
+            .iter()
+            .map(|&(a, b, class)| Assigned {
+                piece: piece(a, b),
+                frames: (a, b),
+                chunk: 0,
+                class,
+                distance: pool.distance(&piece(a, b), &medoids[class]),
+            })
+            .collect();
+        assert!(segments[2].distance > 0.0);
+        assert_eq!(recut(&pool, &mut segments, &medoids, &[1]), 1);
+        assert_eq!(segments[1].piece.end, 100);
+        assert_eq!(segments[2].piece.start, 100);
+        assert_eq!((segments[1].frames.1, segments[2].frames.0), (100, 100));
+        assert_eq!(segments[2].distance, 0.0);
+        // At the true cut, nothing moves again.
+        assert_eq!(recut(&pool, &mut segments, &medoids, &[1]), 0);
     }
 
     #[test]

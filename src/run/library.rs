@@ -446,6 +446,8 @@ fn merged(
                 break;
             }
         }
+        let strides: Vec<usize> = pool.sources.iter().map(|s| s.stride).collect();
+        merge::recut(pool, &mut segments, &finals, &strides);
     } else {
         for (s, &item) in segments.iter_mut().zip(&item_of_segment) {
             s.class = run.clustering.assignment[item];
