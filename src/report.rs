@@ -712,6 +712,13 @@ impl Classification {
                     chunk.index, chunk.capture, chunk.start_frame, chunk.end_frame
                 ));
             }
+            if chunk.index >= chunk.of || !(chunk.d_max.is_finite() && chunk.d_max >= 0.0) {
+                return Err(format!(
+                    "chunk {} of {} of capture {} has a largest distance of {}, or an index past \
+                     its count",
+                    chunk.index, chunk.of, chunk.capture, chunk.d_max
+                ));
+            }
         }
         Ok(())
     }

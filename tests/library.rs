@@ -187,6 +187,21 @@ fn merging_chunk_results_gives_the_one_process_classes() {
     assert!(!out.status.success());
     let err = String::from_utf8_lossy(&out.stderr);
     assert!(err.contains("do not cover it once each"), "{err}");
+    // A chunk file with a number out of its bounds is refused, naming the file.
+    let text = std::fs::read_to_string(&files[0]).unwrap();
+    let mut value: serde_json::Value = serde_json::from_str(&text).unwrap();
+    value["search"]["chunk"]["d_max"] = serde_json::json!(-1.0);
+    let bad = dir.join("bad.json");
+    std::fs::write(&bad, serde_json::to_string(&value).unwrap()).unwrap();
+    let out = run(bin()
+        .arg("merge")
+        .arg(&bad)
+        .args(&files[1..])
+        .args(["--quiet", "--json"])
+        .arg(dir.join("bad-out.json")));
+    assert!(!out.status.success());
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.contains("bad.json") && err.contains("largest distance"), "{err}");
     // K can be changed at the merge without repeating the run's settings.
     let out = run(bin()
         .arg("merge")
