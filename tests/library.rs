@@ -201,7 +201,10 @@ fn merging_chunk_results_gives_the_one_process_classes() {
         .arg(dir.join("bad-out.json")));
     assert!(!out.status.success());
     let err = String::from_utf8_lossy(&out.stderr);
-    assert!(err.contains("bad.json") && err.contains("largest distance"), "{err}");
+    assert!(
+        err.contains("bad.json") && err.contains("largest distance"),
+        "{err}"
+    );
     // K can be changed at the merge without repeating the run's settings.
     let out = run(bin()
         .arg("merge")
@@ -209,7 +212,21 @@ fn merging_chunk_results_gives_the_one_process_classes() {
         .args(["--quiet", "--k", "3", "--json"])
         .arg(dir.join("k3.json")));
     assert!(out.status.success());
-    assert_eq!(Classification::load(&dir.join("k3.json")).unwrap().k, 3);
+    let k3 = Classification::load(&dir.join("k3.json")).unwrap();
+    assert_eq!(k3.k, 3);
+    // A chunk does not depend on --k: the one-process run at --k 3 is the same merge.
+    let mut args3 = args.clone();
+    args3.extend(["--k", "3"].iter().map(std::ffi::OsStr::new));
+    let whole3 = classify(&args3, &dir.join("whole3.json"));
+    assert_eq!(facts(&k3), facts(&whole3));
+    // More classes than the chunks found is refused with what to do.
+    let out = run(bin()
+        .arg("merge")
+        .args(&files)
+        .args(["--quiet", "--k", "200", "--json"])
+        .arg(dir.join("k200.json")));
+    assert!(!out.status.success());
+    assert!(String::from_utf8_lossy(&out.stderr).contains("fewer than K = 200"));
 }
 
 #[test]

@@ -204,7 +204,7 @@ pub enum RunError {
     /// The chunks found fewer classes than K asks for.
     #[error(
         "the chunks' searches found {found} classes in all, fewer than K = {k}: give a smaller \
-         --k, or longer chunks (--chunk-secs)"
+         --k, or shorter chunks (--chunk-secs), so that more chunks bring classes of their own"
     )]
     TooFewClasses {
         /// K asked for.
@@ -265,7 +265,7 @@ pub fn classify(
     let (path, why) = super::library::choose_path(captures, settings)?;
     match path {
         SearchPath::Direct => {
-            let mut direct = direct(&captures[0], settings, Pick::Chosen, progress)?;
+            let mut direct = direct(&captures[0], settings, progress)?;
             if let Some(c) = &mut direct.outcome.classification {
                 c.search.why = why;
             }
@@ -273,16 +273,6 @@ pub fn classify(
         }
         SearchPath::Hierarchical => super::library::hierarchical(captures, settings, why, progress),
     }
-}
-
-/// Which of a sweep's runs a direct search returns.
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub(crate) enum Pick {
-    /// The one the K rule chooses.
-    Chosen,
-    /// The one the K rule chooses if its K is at least this, else the smallest run of at least
-    /// this K (else the largest run).
-    AtLeast(usize),
 }
 
 /// A direct search's outcome and what the hierarchical path needs besides.
@@ -293,12 +283,11 @@ pub(crate) struct Direct {
     pub d_max: f64,
 }
 
-/// The direct search: one table over `capture`, the sweep (or K), the classification `pick`
-/// says.
+/// The direct search: one table over `capture`, the sweep (or K), the classification the K rule
+/// chooses.
 pub(crate) fn direct(
     capture: &Capture,
     settings: &RunSettings,
-    pick: Pick,
     progress: &mut Callback<'_>,
 ) -> Result<Direct, RunError> {
     let path = capture.path.display().to_string();
@@ -372,16 +361,7 @@ pub(crate) fn direct(
         })?;
     timings.search = searching.elapsed();
     let classification = result.map(|r| {
-        let chosen = match pick {
-            Pick::Chosen => r.chosen(),
-            Pick::AtLeast(k) if r.chosen().k < k => r
-                .best_per_k
-                .iter()
-                .find(|run| run.k >= k)
-                .or(r.best_per_k.last())
-                .unwrap_or(r.chosen()),
-            Pick::AtLeast(_) => r.chosen(),
-        };
+        let chosen = r.chosen();
         let mut c = search.classification(chosen, r.curve());
         if stopped {
             c.stop_reason = StopReason::Stopped;

@@ -19,7 +19,7 @@ use std::time::{Duration, Instant};
 use rayon::prelude::*;
 
 use super::classify::{
-    Callback, Capture, Control, Outcome, Pick, Ready, Report, RunError, Stage, Timings, direct,
+    Callback, Capture, Control, Outcome, Ready, Report, RunError, Stage, Timings, direct,
 };
 use super::settings::{Hierarchical, RunSettings};
 use crate::analysis::fitness::Objective;
@@ -174,18 +174,16 @@ fn seed_name(path: &Path) -> String {
 
 /// Searches one chunk and returns its chunk result (or `None` when stopped before any
 /// generation), with whether it was stopped and its timings.
-/// The largest K a chunk's own sweep goes to (unless `--k` needs more of each chunk): a chunk
-/// of a minute or less seldom holds more movements, and every K costs a GA run.
+/// The largest K a chunk's own sweep goes to: a chunk of half a minute seldom holds more
+/// movements, and every K costs a GA run.
 pub const CHUNK_K_MAX: usize = 10;
 
-/// Searches one chunk (one of `chunks_total`) and returns its chunk result (or `None` when
-/// stopped before any generation), with whether it was stopped and its timings. The chunk
-/// sweeps K over the run's range up to [`CHUNK_K_MAX`] with the run's K rule, taking at least
-/// its share of `--k`.
+/// Searches one chunk and returns its chunk result (or `None` when stopped before any
+/// generation), with whether it was stopped and its timings. The chunk sweeps K over the run's
+/// range up to [`CHUNK_K_MAX`] and keeps the K the run's K rule chooses.
 fn search_chunk(
     cap: &Capture,
     chunk: &PlannedChunk,
-    chunks_total: usize,
     stage: Stage,
     settings: &RunSettings,
     progress: &mut Callback<'_>,
@@ -199,14 +197,14 @@ fn search_chunk(
     own.seed = seed;
     own.k = None;
     let (a, b) = settings.k_range();
-    let at_least = settings.k.map_or(1, |k| k.div_ceil(chunks_total.max(1)));
-    own.k_range = Some((a, b.min(CHUNK_K_MAX).max(a).max(at_least)));
+    // The chunk's own K rule decides, whatever `--k` the merge will take: a chunk's result
+    // must not depend on the other chunks of the run, which a batch job does not see.
+    own.k_range = Some((a, b.min(CHUNK_K_MAX).max(a)));
     own.hierarchical = Hierarchical::Off;
     let capture = Capture {
         path: cap.path.clone(),
         motion: Arc::new(piece),
     };
-    let pick = Pick::AtLeast(at_least);
     let mut forward = |r: Report| match r {
         Report::Preparing(f) => progress(Report::Preparing(f)),
         Report::Generation(mut p) => {
@@ -217,7 +215,7 @@ fn search_chunk(
             Control::Continue
         }
     };
-    let d = direct(&capture, &own, pick, &mut forward)?;
+    let d = direct(&capture, &own, &mut forward)?;
     let stopped = d.outcome.stopped;
     let result = d.outcome.classification.map(|mut c| {
         c.captures = vec![CaptureInfo::of(&cap.path, motion)];
@@ -278,7 +276,7 @@ pub fn classify_chunks(
             break;
         }
         let (result, stopped, _, _) =
-            search_chunk(caps[chunk.capture], chunk, of, stage, settings, progress)?;
+            search_chunk(caps[chunk.capture], chunk, stage, settings, progress)?;
         out.extend(result);
         if stopped {
             break;
@@ -704,7 +702,7 @@ pub(crate) fn hierarchical(
             break;
         }
         let (result, chunk_stopped, t, d) =
-            search_chunk(caps[chunk.capture], chunk, of, stage, settings, progress)?;
+            search_chunk(caps[chunk.capture], chunk, stage, settings, progress)?;
         timings.features += t.features;
         timings.table += t.table;
         timings.search += t.search;
