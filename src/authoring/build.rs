@@ -15,13 +15,20 @@
 //! sample and CMU 86_01 (`tests/authoring.rs`): with fixed 0.25 s smoothstep windows the worst
 //! junction turned a joint 18 % faster than anything inside the clips; with the search, none
 //! does.
+//!
+//! Several captures: clips may come from any capture with the first clip's joint hierarchy and
+//! frame rate ([`build_from`]). The motion built has the first clip's skeleton; a clip of another
+//! capture plays its rotations on it, with its root translation scaled by the ratio of the two
+//! figures' leg lengths, so a step of a shorter performer covers the first figure's stride.
+
+use std::borrow::Cow;
 
 use glam::{DQuat, DVec3};
 use thiserror::Error;
 
 use super::timeline::Timeline;
 use crate::motion::rotation::split_heading;
-use crate::motion::{Motion, MotionError, Pose};
+use crate::motion::{Motion, MotionError, Pose, Skeleton};
 
 /// Building failures.
 #[derive(Debug, Error, PartialEq)]
@@ -29,17 +36,61 @@ pub enum BuildError {
     /// No clips.
     #[error("the timeline is empty: add a class to it first")]
     Empty,
-    /// A clip outside the capture.
-    #[error("clip {index} plays frames {start}..{end}, but the capture has {frames}")]
+    /// A clip outside its capture.
+    #[error("clip {index} plays frames {start}..{end}, but its capture ({capture}) has {frames}")]
     OutOfRange {
         /// The clip's index on the timeline.
         index: usize,
+        /// Its capture.
+        capture: usize,
         /// Its first frame.
         start: usize,
         /// Its end frame.
         end: usize,
         /// The capture's frames.
         frames: usize,
+    },
+    /// A clip of a capture that is not open.
+    #[error("clip {index} plays capture {capture}, but {captures} are open")]
+    NoCapture {
+        /// The clip's index on the timeline.
+        index: usize,
+        /// Its capture.
+        capture: usize,
+        /// Captures given.
+        captures: usize,
+    },
+    /// A clip of a capture whose joint hierarchy differs from the first clip's.
+    #[error(
+        "clip {index} plays capture {capture}, whose joint hierarchy differs from capture \
+         {first}'s (clip 0): {difference}"
+    )]
+    Hierarchy {
+        /// The clip's index on the timeline.
+        index: usize,
+        /// Its capture.
+        capture: usize,
+        /// The first clip's capture.
+        first: usize,
+        /// How the hierarchies differ.
+        difference: String,
+    },
+    /// A clip of a capture whose frame rate differs from the first clip's.
+    #[error(
+        "clip {index} plays capture {capture} at {fps:.3} fps, but capture {first} (clip 0) runs \
+         at {first_fps:.3} fps: clips of one timeline share a frame rate"
+    )]
+    FrameRate {
+        /// The clip's index on the timeline.
+        index: usize,
+        /// Its capture.
+        capture: usize,
+        /// Its capture's frame rate.
+        fps: f64,
+        /// The first clip's capture.
+        first: usize,
+        /// That capture's frame rate.
+        first_fps: f64,
     },
     /// The timeline has more plays than [`MAX_PLAYS`].
     #[error("the timeline plays {plays} clips (repeats unrolled), more than the limit of {limit}")]
@@ -215,6 +266,135 @@ pub fn junction_blends(source: &Motion, timeline: &Timeline) -> Vec<usize> {
         .collect()
 }
 
+/// A clip's frames as the built motion plays them: in the skeleton of the first clip's capture
+/// (see [`build_from`]), with the frame before the clip when there is one, for the speed limit.
+struct Piece<'a> {
+    poses: Cow<'a, [Pose]>,
+    /// 1 when `poses` starts with the frame before the clip, else 0.
+    lead: usize,
+}
+
+impl Piece<'_> {
+    /// The clip's own frames.
+    fn clip(&self) -> &[Pose] {
+        &self.poses[self.lead..]
+    }
+
+    /// The fastest any joint turns inside the clip (from the frame before it), in radians per
+    /// second: what [`max_angular_speed`] says of the clip's range in its capture.
+    fn max_speed(&self, fps: f64) -> f64 {
+        peak_angular_speed(&self.poses, fps)
+    }
+}
+
+/// The motion the first clip plays (whose skeleton and frame time the built motion takes), and
+/// every clip's frames fitted to it: a clip of another capture gets the first one's bone offsets
+/// and its joints with position channels (the root) scaled by the ratio of the two leg lengths
+/// ([`crate::analysis::features::leg_length`] on each capture's first frame). Refuses an empty
+/// timeline, a clip of a capture not given or outside its capture, and a clip of a capture whose
+/// joint hierarchy or frame time differs from the first clip's.
+fn pieces<'a>(
+    sources: &[&'a Motion],
+    timeline: &Timeline,
+) -> Result<(&'a Motion, Vec<Piece<'a>>), BuildError> {
+    let first = timeline.clips.first().ok_or(BuildError::Empty)?;
+    let source_of = |index: usize, capture: usize| {
+        sources.get(capture).copied().ok_or(BuildError::NoCapture {
+            index,
+            capture,
+            captures: sources.len(),
+        })
+    };
+    let target = source_of(0, first.capture)?;
+    let target_leg = leg_of(target);
+    let mut out = Vec::with_capacity(timeline.clips.len());
+    for (index, c) in timeline.clips.iter().enumerate() {
+        let source = source_of(index, c.capture)?;
+        let frames = source.len_frames();
+        if c.len_frames() == 0 || c.end_frame > frames {
+            return Err(BuildError::OutOfRange {
+                index,
+                capture: c.capture,
+                start: c.start_frame,
+                end: c.end_frame,
+                frames,
+            });
+        }
+        let lead = usize::from(c.start_frame > 0);
+        let range = &source.poses()[c.start_frame - lead..c.end_frame];
+        if c.capture == first.capture {
+            out.push(Piece {
+                poses: Cow::Borrowed(range),
+                lead,
+            });
+            continue;
+        }
+        if let Some(difference) = target.skeleton().hierarchy_difference(source.skeleton()) {
+            return Err(BuildError::Hierarchy {
+                index,
+                capture: c.capture,
+                first: first.capture,
+                difference,
+            });
+        }
+        let (a, b) = (source.frame_time_secs(), target.frame_time_secs());
+        if (a - b).abs() > 1e-6 * b {
+            return Err(BuildError::FrameRate {
+                index,
+                capture: c.capture,
+                fps: source.fps(),
+                first: first.capture,
+                first_fps: target.fps(),
+            });
+        }
+        let ratio = target_leg / leg_of(source);
+        let skeleton = target.skeleton();
+        let fitted = range.iter().map(|p| fit(p, skeleton, ratio)).collect();
+        out.push(Piece {
+            poses: Cow::Owned(fitted),
+            lead,
+        });
+    }
+    Ok((target, out))
+}
+
+/// The leg length of a motion's figure, in its file units, on its first frame (as the pose
+/// features measure it); 1 for a motion without frames.
+fn leg_of(motion: &Motion) -> f64 {
+    let leg = motion.poses().first().map_or(1.0, |p| {
+        crate::analysis::features::leg_length(motion.skeleton(), p)
+    });
+    if leg.is_finite() && leg > 0.0 {
+        leg
+    } else {
+        1.0
+    }
+}
+
+/// A pose of another capture with the same joint hierarchy, fitted to `skeleton`: its bone
+/// offsets, and the translations of joints with position channels scaled by `ratio`.
+fn fit(pose: &Pose, skeleton: &Skeleton, ratio: f64) -> Pose {
+    let mut p = pose.clone();
+    for (t, joint) in p.translations.iter_mut().zip(skeleton.joints()) {
+        *t = if joint.has_position_channels() {
+            *t * ratio
+        } else {
+            joint.offset
+        };
+    }
+    p
+}
+
+/// The clip each play of the timeline plays (its index in `timeline.clips`).
+fn play_clips(timeline: &Timeline) -> Vec<usize> {
+    timeline
+        .clips
+        .iter()
+        .enumerate()
+        .flat_map(|(i, c)| std::iter::repeat_n(i, c.repeat.max(1)))
+        .collect()
+}
+
 /// Each junction as built (one entry per play; the first is a 0-frame cut): the requested
 /// blend where that keeps every joint within the fastest it turns inside either clip; else the
 /// nearest window that does, trying longer ones first (up to half of either clip), then shorter
@@ -223,9 +403,41 @@ pub fn junction_blends(source: &Motion, timeline: &Timeline) -> Vec<usize> {
 /// does, the one that turns slowest, marked not [`Junction::within_limit`]. A requested 0 stays a
 /// hard cut.
 pub fn junctions(source: &Motion, timeline: &Timeline) -> Vec<Junction> {
+    junctions_from(&[source], timeline)
+}
+
+/// [`junctions`] of a timeline whose clips come from several captures (`sources`, indexed by
+/// each clip's `capture`), as [`build_from`] joins them. A timeline that cannot be built gets
+/// the requested blends.
+pub fn junctions_from(sources: &[&Motion], timeline: &Timeline) -> Vec<Junction> {
+    let plain = |fps: f64| {
+        timeline
+            .blend_frames(fps)
+            .into_iter()
+            .map(|frames| Junction {
+                frames,
+                profile: Profile::Smooth,
+                within_limit: true,
+            })
+            .collect()
+    };
+    match pieces(sources, timeline) {
+        Ok((target, pieces)) => junctions_of(&pieces, timeline, target.fps()),
+        Err(_) => plain(
+            timeline
+                .clips
+                .first()
+                .and_then(|c| sources.get(c.capture))
+                .map_or(30.0, |m| m.fps()),
+        ),
+    }
+}
+
+/// [`junctions`] on the clips' fitted frames, at `fps`.
+fn junctions_of(pieces: &[Piece<'_>], timeline: &Timeline, fps: f64) -> Vec<Junction> {
     let plays = timeline.plays();
-    let requested = timeline.blend_frames(source.fps());
-    let poses = source.poses();
+    let clip_of = play_clips(timeline);
+    let requested = timeline.blend_frames(fps);
     let mut out: Vec<Junction> = requested
         .iter()
         .map(|&frames| Junction {
@@ -239,9 +451,7 @@ pub fn junctions(source: &Motion, timeline: &Timeline) -> Vec<Junction> {
             continue;
         }
         let (a, b) = (&plays[i - 1], &plays[i]);
-        if a.end_frame > poses.len() || b.end_frame > poses.len() {
-            continue;
-        }
+        let (pa, pb) = (&pieces[clip_of[i - 1]], &pieces[clip_of[i]]);
         // The frames of `a` that the junction before it has not blended already: two windows
         // must not overlap, or the motion built would differ from the window measured here.
         let room = a
@@ -257,10 +467,9 @@ pub fn junctions(source: &Motion, timeline: &Timeline) -> Vec<Junction> {
             .min(b.len_frames() / 2)
             .max(wanted)
             .min(room);
-        let limit = max_angular_speed(source, a.start_frame..a.end_frame)
-            .max(max_angular_speed(source, b.start_frame..b.end_frame));
-        let tail = &poses[a.start_frame..a.end_frame];
-        let head = &poses[b.start_frame..b.end_frame];
+        let limit = pa.max_speed(fps).max(pb.max_speed(fps));
+        let tail = pa.clip();
+        let head = pb.clip();
         // The requested window first, then longer ones up to the cap, then shorter ones down
         // to half the request (which moves the window's first step off a spike in the clip).
         // At most 64 longer windows are tried, so a long clip's search stays short.
@@ -274,7 +483,7 @@ pub fn junctions(source: &Motion, timeline: &Timeline) -> Vec<Junction> {
                     profile,
                     within_limit: true,
                 };
-                let peak = window_peak(tail, head, j, source.fps());
+                let peak = window_peak(tail, head, j, fps);
                 if peak <= limit {
                     best = Some((peak, j));
                     break 'search;
@@ -325,10 +534,20 @@ fn peak_angular_speed(poses: &[Pose], fps: f64) -> f64 {
 }
 
 /// Builds the authored motion of `timeline` from `source`: same skeleton and frame time, the
-/// junctions blended over [`junction_blends`].
+/// junctions blended over [`junction_blends`]. The one-capture form of [`build_from`].
 pub fn build(source: &Motion, timeline: &Timeline) -> Result<Motion, BuildError> {
-    check_size(source, timeline)?;
-    build_with(source, timeline, &junctions(source, timeline))
+    build_from(&[source], timeline)
+}
+
+/// Builds the authored motion of a timeline whose clips come from several captures: `sources`
+/// are the captures, indexed by each clip's `capture`. The motion has the skeleton and frame
+/// time of the first clip's capture; a clip of another capture plays its joint rotations on that
+/// skeleton, its root translation scaled by the ratio of the two figures' leg lengths (so a
+/// shorter performer's steps grow to the first one's stride). A clip whose capture has another
+/// joint hierarchy or frame rate is refused, naming the clip and the difference.
+pub fn build_from(sources: &[&Motion], timeline: &Timeline) -> Result<Motion, BuildError> {
+    let joins = junctions_from(sources, timeline);
+    build_with_from(sources, timeline, &joins)
 }
 
 /// [`build`] with junctions already found by [`junctions`] for this timeline.
@@ -337,30 +556,35 @@ pub fn build_with(
     timeline: &Timeline,
     joins: &[Junction],
 ) -> Result<Motion, BuildError> {
-    check_size(source, timeline)?;
-    let frames = source.len_frames();
-    for (index, c) in timeline.clips.iter().enumerate() {
-        if c.len_frames() == 0 || c.end_frame > frames {
-            return Err(BuildError::OutOfRange {
-                index,
-                start: c.start_frame,
-                end: c.end_frame,
-                frames,
-            });
-        }
-    }
+    build_with_from(&[source], timeline, joins)
+}
+
+/// [`build_from`] with junctions already found by [`junctions_from`] for this timeline.
+pub fn build_with_from(
+    sources: &[&Motion],
+    timeline: &Timeline,
+    joins: &[Junction],
+) -> Result<Motion, BuildError> {
+    let first = timeline.clips.first().ok_or(BuildError::Empty)?;
+    let size_of = sources
+        .get(first.capture)
+        .copied()
+        .ok_or(BuildError::NoCapture {
+            index: 0,
+            capture: first.capture,
+            captures: sources.len(),
+        })?;
+    check_size(size_of, timeline)?;
+    let (target, pieces) = pieces(sources, timeline)?;
     let plays = timeline.plays();
-    if plays.is_empty() {
-        return Err(BuildError::Empty);
-    }
+    let clip_of = play_clips(timeline);
     let blends: Vec<usize> = joins.iter().map(|j| j.frames).collect();
-    if blends.len() != plays.len() {
+    if plays.is_empty() || blends.len() != plays.len() {
         return Err(BuildError::Empty);
     }
-    let poses = source.poses();
     let mut out: Vec<Pose> = Vec::with_capacity(timeline.len_frames_with(&blends));
-    for (i, play) in plays.iter().enumerate() {
-        let clip = &poses[play.start_frame..play.end_frame];
+    for (i, &c) in clip_of.iter().enumerate() {
+        let clip = pieces[c].clip();
         if i == 0 {
             out.extend(clip.iter().cloned());
             continue;
@@ -385,8 +609,8 @@ pub fn build_with(
         }
     }
     Ok(Motion::new(
-        source.skeleton().clone(),
-        source.frame_time_secs(),
+        target.skeleton().clone(),
+        target.frame_time_secs(),
         out,
     )?)
 }
@@ -535,6 +759,169 @@ mod tests {
             build(&m, &Timeline::default()),
             Err(BuildError::Empty)
         ));
+    }
+
+    /// A hip with position and rotation channels over one leg of two bones of `bone` units
+    /// each (a leg of `2 bone`), the leg's first joint named `upper`.
+    fn legged(bone: f64, upper: &str) -> Arc<Skeleton> {
+        use crate::motion::{Axis, Channel, ChannelKind};
+        let rot = |axis| Channel {
+            kind: ChannelKind::Rotation,
+            axis,
+        };
+        let pos = |axis| Channel {
+            kind: ChannelKind::Position,
+            axis,
+        };
+        let rotations = vec![rot(Axis::Z), rot(Axis::X), rot(Axis::Y)];
+        let joint = |name: &str, parent, offset, end_site| Joint {
+            name: name.into(),
+            parent,
+            offset,
+            channels: rotations.clone(),
+            end_site,
+        };
+        let mut hips = joint("Hips", None, DVec3::ZERO, None);
+        hips.channels = [pos(Axis::X), pos(Axis::Y), pos(Axis::Z)]
+            .into_iter()
+            .chain(rotations.clone())
+            .collect();
+        Arc::new(
+            Skeleton::new(vec![
+                hips,
+                joint(upper, Some(0), DVec3::new(0.1 * bone, 0.0, 0.0), None),
+                joint("LeftLeg", Some(1), DVec3::new(0.0, -bone, 0.0), None),
+                joint(
+                    "LeftFoot",
+                    Some(2),
+                    DVec3::new(0.0, -bone, 0.0),
+                    Some(DVec3::new(0.0, 0.0, 0.2 * bone)),
+                ),
+            ])
+            .unwrap(),
+        )
+    }
+
+    /// The figure of `legged` walking along +x at a tenth of its leg a frame, hips at leg height,
+    /// the knee bending, at `fps`.
+    fn legged_walk(skeleton: Arc<Skeleton>, frames: usize, fps: f64) -> Motion {
+        let leg = 2.0 * skeleton.joints()[2].offset.length();
+        let poses = (0..frames)
+            .map(|f| {
+                let mut p = skeleton.rest_pose();
+                p.translations[0] = DVec3::new(0.1 * leg * f as f64, leg, 0.0);
+                p.rotations[2] = DQuat::from_rotation_x(0.02 * f as f64);
+                p
+            })
+            .collect();
+        Motion::new(skeleton, 1.0 / fps, poses).unwrap()
+    }
+
+    /// Clips of `(capture, start, end)`, joined with hard cuts.
+    fn clips_of(clips: &[(usize, usize, usize)]) -> Timeline {
+        let mut t = Timeline::default();
+        for (at, &(capture, s, e)) in clips.iter().enumerate() {
+            let mut c = Clip::of_segment(0, 0, s, e).in_capture(capture);
+            c.blend_secs = 0.0;
+            t.apply(&Edit::Insert { at, clip: c }).unwrap();
+        }
+        t
+    }
+
+    #[test]
+    fn a_clip_of_a_taller_figure_walks_at_the_first_figures_scale() {
+        // Legs of 2 and of 5 units: the second capture's steps and hip height are 2.5 times
+        // the first's, and must come out at the first's.
+        let short = legged_walk(legged(1.0, "LeftUpLeg"), 20, 30.0);
+        let tall = legged_walk(legged(2.5, "LeftUpLeg"), 20, 30.0);
+        let t = clips_of(&[(0, 0, 10), (1, 0, 10), (0, 10, 20)]);
+        let built = build_from(&[&short, &tall], &t).unwrap();
+        assert_eq!(built.len_frames(), 30);
+        assert_eq!(built.skeleton(), short.skeleton());
+        let root = |f: usize| built.poses()[f].translations[0];
+        for f in 1..30 {
+            let step = root(f) - root(f - 1);
+            // A tenth of the short leg a frame (0 across each hard cut).
+            let expected = if f == 10 || f == 20 { 0.0 } else { 0.2 };
+            assert!((step.x - expected).abs() < 1e-9, "frame {f}: {step}");
+            assert!(
+                (root(f).y - 2.0).abs() < 1e-9,
+                "frame {f}: hips at {}",
+                root(f).y
+            );
+        }
+        // The tall clip's bones are the short figure's; its knee still bends as it did.
+        for f in 10..20 {
+            let p = &built.poses()[f];
+            assert_eq!(p.translations[2], DVec3::new(0.0, -1.0, 0.0));
+            let knee = tall.poses()[f - 10].rotations[2];
+            assert!(p.rotations[2].angle_between(knee) < 1e-9);
+        }
+        // The other way round, the tall figure sets the scale.
+        let t = clips_of(&[(1, 0, 10), (0, 0, 10)]);
+        let built = build_from(&[&short, &tall], &t).unwrap();
+        assert_eq!(built.skeleton(), tall.skeleton());
+        let step = built.poses()[15].translations[0] - built.poses()[14].translations[0];
+        assert!((step.x - 0.5).abs() < 1e-9, "{step}");
+        // One capture: `build` is `build_from` of it alone.
+        let t = clips_of(&[(0, 0, 10), (0, 5, 15)]);
+        let (a, b) = (
+            build(&short, &t).unwrap(),
+            build_from(&[&short], &t).unwrap(),
+        );
+        assert_eq!(a.poses(), b.poses());
+    }
+
+    #[test]
+    fn a_clip_of_another_hierarchy_or_frame_rate_is_refused_by_name() {
+        let first = legged_walk(legged(1.0, "LeftUpLeg"), 20, 30.0);
+        let renamed = legged_walk(legged(1.0, "LeftThigh"), 20, 30.0);
+        let faster = legged_walk(legged(1.0, "LeftUpLeg"), 20, 60.0);
+        let t = clips_of(&[(0, 0, 10), (0, 10, 20), (1, 0, 10)]);
+        let e = build_from(&[&first, &renamed], &t).unwrap_err();
+        assert!(
+            matches!(
+                &e,
+                BuildError::Hierarchy {
+                    index: 2,
+                    capture: 1,
+                    first: 0,
+                    ..
+                }
+            ),
+            "{e:?}"
+        );
+        let text = e.to_string();
+        assert!(
+            text.contains("clip 2") && text.contains("'LeftUpLeg'") && text.contains("'LeftThigh'"),
+            "{text}"
+        );
+        let e = build_from(&[&first, &faster], &t).unwrap_err();
+        assert!(matches!(e, BuildError::FrameRate { index: 2, .. }), "{e:?}");
+        assert!(e.to_string().contains("60.000 fps"), "{e}");
+        // A capture that is not given, and frames past a capture's end.
+        let e = build_from(&[&first], &t).unwrap_err();
+        assert_eq!(
+            e,
+            BuildError::NoCapture {
+                index: 2,
+                capture: 1,
+                captures: 1
+            }
+        );
+        let t = clips_of(&[(0, 0, 10), (1, 15, 25)]);
+        let e = build_from(&[&first, &first], &t).unwrap_err();
+        assert!(matches!(
+            e,
+            BuildError::OutOfRange {
+                index: 1,
+                capture: 1,
+                frames: 20,
+                ..
+            }
+        ));
+        // The junctions of a timeline that cannot be built are the requested ones.
+        assert_eq!(junctions_from(&[&first], &t).len(), 2);
     }
 
     #[test]

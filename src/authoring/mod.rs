@@ -53,19 +53,17 @@ pub enum SequenceError {
 /// ([`build::MAX_PLAYS`]).
 pub const MAX_SEQUENCE: usize = build::MAX_PLAYS;
 
-/// A clip of class `id`'s medoid segment.
+/// A clip of class `id`'s medoid segment, in the medoid's capture.
 pub fn medoid_clip(c: &Classification, id: usize) -> Result<Clip, NoSuchClass> {
     let class = c.classes.get(id).ok_or(NoSuchClass {
         id,
         classes: c.classes.len(),
     })?;
     let s = c.segments[class.medoid_segment];
-    Ok(Clip::of_segment(
-        id,
-        class.medoid_segment,
-        s.start_frame,
-        s.end_frame,
-    ))
+    Ok(
+        Clip::of_segment(id, class.medoid_segment, s.start_frame, s.end_frame)
+            .in_capture(s.capture),
+    )
 }
 
 /// A timeline of the medoids of `ids` in order, each junction blended over `blend_secs`.

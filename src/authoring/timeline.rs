@@ -1,5 +1,5 @@
-//! The timeline model: an ordered list of clips cut from the capture's classes, each with its in
-//! and out points, a repeat count and the blend window of the junction before it, and an undo
+//! The timeline model: an ordered list of clips cut from the classes of the open captures (each
+//! clip names its capture), each with its in and out points, a repeat count and the blend window of the junction before it, and an undo
 //! history of whole timelines (they are small, so a snapshot per edit is simpler and safer than
 //! inverse operations, as in Blender's undo stack).
 
@@ -9,9 +9,13 @@ use thiserror::Error;
 /// The default blend window at a junction, in seconds.
 pub const DEFAULT_BLEND_SECS: f64 = 0.25;
 
-/// One clip: frames `start_frame..end_frame` of the source capture.
+/// One clip: frames `start_frame..end_frame` of one of the open captures.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Clip {
+    /// The capture it plays, an index into the open captures (a classification's `captures`);
+    /// 0 in projects from before several captures.
+    #[serde(default)]
+    pub capture: usize,
     /// The class it came from.
     pub class: usize,
     /// The segment of the classification it came from (its medoid, or a member).
@@ -30,9 +34,10 @@ pub struct Clip {
 }
 
 impl Clip {
-    /// A clip of a whole segment, played once, with the default blend.
+    /// A clip of a whole segment of the first capture, played once, with the default blend.
     pub fn of_segment(class: usize, segment: usize, start_frame: usize, end_frame: usize) -> Self {
         Self {
+            capture: 0,
             class,
             segment,
             start_frame,
@@ -41,6 +46,11 @@ impl Clip {
             repeat: 1,
             blend_secs: DEFAULT_BLEND_SECS,
         }
+    }
+
+    /// The same clip, of capture `capture`.
+    pub fn in_capture(self, capture: usize) -> Self {
+        Self { capture, ..self }
     }
 
     /// Frames per play.
