@@ -79,12 +79,20 @@ pub enum Event {
 /// What a run needs.
 #[derive(Clone)]
 pub struct Job {
-    /// The capture.
-    pub motion: Arc<Motion>,
-    /// Where it came from, for the result's `capture.path`.
-    pub path: PathBuf,
+    /// The captures, in the order the result lists them.
+    pub captures: Vec<Capture>,
     /// The run's settings.
     pub settings: RunSettings,
+}
+
+impl Job {
+    /// A job of one capture, read from `path`.
+    pub fn one(motion: Arc<Motion>, path: PathBuf, settings: RunSettings) -> Self {
+        Self {
+            captures: vec![Capture { path, motion }],
+            settings,
+        }
+    }
 }
 
 /// A running worker. Dropping it stops the thread at its next generation.
@@ -120,7 +128,10 @@ impl Worker {
                     .build();
                 let tx = out.tx.clone();
                 let wake = out.wake.clone();
-                let path = job.path.clone();
+                let path = job
+                    .captures
+                    .first()
+                    .map_or_else(PathBuf::new, |c| c.path.clone());
                 // A panic in the search must not leave the UI waiting: it becomes a failure.
                 let outcome =
                     std::panic::catch_unwind(std::panic::AssertUnwindSafe(move || match pool {
@@ -223,10 +234,6 @@ struct Gone;
 /// Runs the job through [`run::classify`], turning its reports into events and the UI's commands
 /// into its answers: a paused worker waits inside the callback, and only there.
 fn run(job: &Job, commands: Receiver<Command>, cancel: &AtomicBool, out: &mut Outbox) {
-    let captures = [Capture {
-        path: job.path.clone(),
-        motion: job.motion.clone(),
-    }];
     // The callback may be called from the thread building the table, so it must be `Send`;
     // the command receiver is not `Sync`, so it is reached through a lock.
     let commands = Mutex::new(commands);
@@ -239,11 +246,11 @@ fn run(job: &Job, commands: Receiver<Command>, cancel: &AtomicBool, out: &mut Ou
                 if out.tx.try_send(Event::Preparing(f)).is_ok() {
                     (out.wake)();
                 }
-                // Commands wait until the search starts, as the table cannot stop midway.
-                return if cancel.load(Ordering::Relaxed) {
-                    Control::Stop
-                } else {
-                    Control::Continue
+                // The table cannot stop midway, but a Stop said now ends the run as soon as it
+                // is built (a chunk's table takes a moment); a pause waits for the search.
+                return match commands.lock() {
+                    Ok(commands) => obey_now(&commands, cancel, &mut paused, &mut gone),
+                    Err(_) => Control::Stop,
                 };
             }
             Report::Stage(stage) => out.must(Event::Stage(stage)),
@@ -261,7 +268,7 @@ fn run(job: &Job, commands: Receiver<Command>, cancel: &AtomicBool, out: &mut Ou
             Err(_) => Control::Stop,
         }
     };
-    let outcome = run::classify(&captures, &job.settings, &mut on_report);
+    let outcome = run::classify(&job.captures, &job.settings, &mut on_report);
     if gone {
         return;
     }
@@ -290,6 +297,33 @@ fn obey(
             commands.try_recv()
         };
         match command {
+            Ok(Command::Pause) => *paused = true,
+            Ok(Command::Resume) => *paused = false,
+            Ok(Command::Stop) => return Control::Stop,
+            Err(TryRecvError::Empty) => break,
+            Err(TryRecvError::Disconnected) => {
+                *gone = true;
+                return Control::Stop;
+            }
+        }
+    }
+    if cancel.load(Ordering::Relaxed) {
+        *gone = true;
+        return Control::Stop;
+    }
+    Control::Continue
+}
+
+/// Takes the commands waiting without holding for a pause (noted in `paused`, for the next
+/// [`obey`]): while the table is built, which cannot wait midway.
+fn obey_now(
+    commands: &Receiver<Command>,
+    cancel: &AtomicBool,
+    paused: &mut bool,
+    gone: &mut bool,
+) -> Control {
+    loop {
+        match commands.try_recv() {
             Ok(Command::Pause) => *paused = true,
             Ok(Command::Resume) => *paused = false,
             Ok(Command::Stop) => return Control::Stop,
@@ -426,8 +460,9 @@ pub mod gallery {
         }
     }
 
-    /// Frames each class of `a` shares with each class of `b` (both cover the same frames with
-    /// segments in time order): `overlap[class of a][class of b]`.
+    /// Frames each class of `a` shares with each class of `b`: `overlap[class of a][class of
+    /// b]`. Both list their segments capture by capture, in time order; either may leave frames
+    /// out (a hierarchical search still running holds only the chunks it has finished).
     pub fn overlap(a: &Classification, b: &Classification) -> Vec<Vec<usize>> {
         let mut table = vec![vec![0; b.classes.len()]; a.classes.len()];
         let (mut i, mut j) = (0, 0);
@@ -435,13 +470,14 @@ pub mod gallery {
             let (s, t) = (a.segments[i], b.segments[j]);
             let shared = s.end_frame.min(t.end_frame);
             let from = s.start_frame.max(t.start_frame);
-            if shared > from
+            if s.capture == t.capture
+                && shared > from
                 && let Some(row) = table.get_mut(s.class)
                 && let Some(cell) = row.get_mut(t.class)
             {
                 *cell += shared - from;
             }
-            if s.end_frame <= t.end_frame {
+            if (s.capture, s.end_frame) <= (t.capture, t.end_frame) {
                 i += 1;
             } else {
                 j += 1;
@@ -603,6 +639,77 @@ mod gallery_tests {
             sweep: Vec::new(),
             history: Vec::new(),
         }
+    }
+
+    /// A classification of two 60-frame captures holding the segments given, `(capture,
+    /// start, end, class)`: maybe not all of them, as a hierarchical search still running.
+    fn of_captures(segments: &[(usize, usize, usize, usize)], fitness: f64) -> Classification {
+        let mut c = classes(&[], fitness);
+        c.captures = vec![c.captures[0].clone(); 2];
+        for info in &mut c.captures {
+            info.frames = 60;
+        }
+        c.segments = segments
+            .iter()
+            .map(|&(capture, start_frame, end_frame, class)| SegmentOut {
+                capture,
+                start_frame,
+                end_frame,
+                class,
+            })
+            .collect();
+        c.k = segments.iter().map(|s| s.3 + 1).max().unwrap_or(0);
+        c.classes = (0..c.k)
+            .map(|id| {
+                let members: Vec<usize> = (0..segments.len())
+                    .filter(|&i| segments[i].3 == id)
+                    .collect();
+                ClassOut {
+                    id,
+                    medoid_segment: members[0],
+                    members,
+                }
+            })
+            .collect();
+        c
+    }
+
+    #[test]
+    fn frames_are_shared_only_within_a_capture_and_gaps_share_nothing() {
+        // Capture 0 frames 0..30 and capture 1 frames 0..30 are both "class 0" in `a`; `b`
+        // holds capture 1 only (its first chunk done), frames 0..30 there as class 1.
+        let a = of_captures(
+            &[(0, 0, 30, 0), (0, 30, 60, 1), (1, 0, 30, 0), (1, 30, 60, 1)],
+            1.0,
+        );
+        let b = of_captures(&[(1, 0, 20, 1), (1, 20, 30, 0)], 1.0);
+        assert_eq!(super::gallery::overlap(&a, &b), [[10, 20], [0, 0]]);
+        assert_eq!(super::gallery::overlap(&b, &a), [[10, 0], [20, 0]]);
+    }
+
+    #[test]
+    fn chunks_show_as_they_finish_and_the_merge_keeps_their_ids() {
+        let mut g = BestSoFar::new(KSelection::LogKnee);
+        // The first chunk (capture 0, frames 0..60) finishes: its classes show.
+        g.best(Arc::new(of_captures(&[(0, 0, 30, 0), (0, 30, 60, 1)], 1.0)));
+        assert_eq!(ids(g.shown().unwrap()), [0, 1]);
+        // The second chunk (capture 1) finishes: both chunks merged, numbered otherwise.
+        g.best(Arc::new(of_captures(
+            &[(0, 0, 30, 1), (0, 30, 60, 0), (1, 0, 60, 1)],
+            1.0,
+        )));
+        assert_eq!(ids(g.shown().unwrap()), [0, 1, 0]);
+        // The merge's K arrive at the end, numbered otherwise again: the ids stay.
+        let merged = Arc::new(of_captures(
+            &[(0, 0, 30, 1), (0, 30, 60, 0), (1, 0, 60, 1)],
+            2.0,
+        ));
+        g.k_finished(point(2, 2.0, 0.1), merged.clone());
+        let shown = g.shown().unwrap();
+        assert_eq!(ids(shown), [0, 1, 0]);
+        assert_eq!(shown.check_classes(), Ok(()));
+        g.finished(merged);
+        assert_eq!(ids(g.shown().unwrap()), [0, 1, 0]);
     }
 
     fn ids(c: &Classification) -> Vec<usize> {

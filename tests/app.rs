@@ -13,7 +13,7 @@ use std::time::{Duration, Instant};
 
 use eframe::egui;
 use egui_kittest::Harness;
-use egui_kittest::kittest::Queryable;
+use egui_kittest::kittest::{NodeT, Queryable};
 use repertoire::motion::bvh;
 use repertoire::ui::app::{Action, ReApp, RunStatus, Startup};
 
@@ -24,7 +24,7 @@ fn capture(dir: &Path) -> PathBuf {
 
 fn startup(dir: &Path, capture: PathBuf) -> Startup {
     Startup {
-        capture: Some(capture),
+        captures: vec![capture],
         screenshot: None,
         after_generations: 0,
         autorun: false,
@@ -167,7 +167,7 @@ fn recent_files_survive_a_restart() {
     {
         let mut harness = headless(startup(&dir, path.clone()));
         step_until(&mut harness, "the capture", |a| a.capture().is_some());
-        harness.state_mut().queue(Action::Open(other.clone()));
+        harness.state_mut().queue(Action::Open(vec![other.clone()]));
         step_until(&mut harness, "the second capture", |a| {
             a.capture().is_some_and(|c| c.path == other)
         });
@@ -586,5 +586,230 @@ fn one_drag_of_the_repeat_field_is_one_undo_step() {
     harness.run_steps(2);
     assert_eq!(repeat(&harness), dragged);
     drop(harness);
+    tmp.close().unwrap();
+}
+
+/// A classification of `captures` (each 900 frames at 30 fps) made by hand, as the search of
+/// several captures would make it: 60-frame segments, capture by capture, in 3 classes that
+/// each have members in every capture; class 1's medoid is in the second capture.
+fn two_capture_classification(captures: &[PathBuf]) -> repertoire::report::Classification {
+    use repertoire::report::{
+        CaptureInfo, ClassOut, Classification, RunParams, SCHEMA, SegmentOut, StopReason,
+    };
+    let mut segments = Vec::new();
+    for capture in 0..captures.len() {
+        for i in 0..15 {
+            segments.push(SegmentOut {
+                capture,
+                start_frame: i * 60,
+                end_frame: i * 60 + 60,
+                class: i % 3,
+            });
+        }
+    }
+    let classes = (0..3)
+        .map(|id| {
+            let members: Vec<usize> = (0..segments.len())
+                .filter(|&i| segments[i].class == id)
+                .collect();
+            let medoid_segment = if id == 1 {
+                *members.iter().find(|&&m| segments[m].capture == 1).unwrap()
+            } else {
+                members[0]
+            };
+            ClassOut {
+                id,
+                medoid_segment,
+                members,
+            }
+        })
+        .collect();
+    Classification {
+        schema: SCHEMA.into(),
+        captures: captures
+            .iter()
+            .map(|p| CaptureInfo {
+                path: p.display().to_string(),
+                frames: 900,
+                frame_time_secs: 1.0 / 30.0,
+            })
+            .collect(),
+        search: Default::default(),
+        params: RunParams::default(),
+        k: 3,
+        fitness: 1.0,
+        compression: 0.5,
+        reconstruction_error: 0.1,
+        stop_reason: StopReason::Generations,
+        segments,
+        classes,
+        sweep: Vec::new(),
+        history: Vec::new(),
+    }
+}
+
+/// A folder dropped on the window opens its captures together, leaving out (and naming) one
+/// whose skeleton differs; a project of two captures shows one band row per capture and classes
+/// with members in both; strips of both go onto the timeline, whose export joins them, and the
+/// project keeps both captures.
+#[test]
+fn two_captures_open_together_and_a_timeline_joins_clips_of_both() {
+    let tmp = common::scratch("app-two");
+    let dir = tmp.path().to_path_buf();
+    let folder = dir.join("takes");
+    std::fs::create_dir(&folder).unwrap();
+    let a = common::synthetic_capture(folder.join("a.bvh"), 5);
+    let b = common::synthetic_capture(folder.join("b.bvh"), 9);
+    // A third take with a joint named otherwise: not the same skeleton.
+    let text = std::fs::read_to_string(&a).unwrap();
+    let odd = text.replacen("JOINT LeftUpLeg", "JOINT LeftThigh", 1);
+    assert_ne!(odd, text);
+    std::fs::write(folder.join("odd.bvh"), odd).unwrap();
+
+    let mut harness = Harness::builder()
+        .with_size(egui::vec2(1280.0, 900.0))
+        .build_ui_state(
+            |ui, app: &mut ReApp| app.frame(ui),
+            ReApp::headless(startup(&dir, a.clone())),
+        );
+    step_until(&mut harness, "the first capture", |a| a.capture().is_some());
+    harness
+        .input_mut()
+        .dropped_files
+        .push(Arc::new(Dropped(folder.clone())));
+    step_until(&mut harness, "the folder's captures", |a| {
+        a.captures().len() == 2 && !a.is_loading()
+    });
+    let app = harness.state();
+    let paths: Vec<&Path> = app.captures().iter().map(|c| c.path.as_path()).collect();
+    assert_eq!(paths, [a.as_path(), b.as_path()]);
+    let message = app.message().cloned().unwrap();
+    assert!(message.warning && !message.error, "{message:?}");
+    for word in ["odd.bvh", "a.bvh", "'LeftUpLeg'", "'LeftThigh'"] {
+        assert!(message.text.contains(word), "{word}: {}", message.text);
+    }
+    harness.run_steps(2);
+    harness.get_by_label_contains("a.bvh + 1 more");
+    harness.get_by_label("capture band a.bvh");
+    harness.get_by_label("capture band b.bvh");
+
+    // A project of both captures with their classes (made by hand here: the search of several
+    // captures is tested in tests/engine.rs).
+    let project = dir.join("two.repertoire.json");
+    let c = two_capture_classification(&[a.clone(), b.clone()]);
+    repertoire::authoring::project::Project::new(
+        vec![a.clone(), b.clone()],
+        Default::default(),
+        Some(c.clone()),
+        Default::default(),
+    )
+    .save(&project)
+    .unwrap();
+    harness
+        .state_mut()
+        .queue(Action::OpenProject(project.clone()));
+    step_until(&mut harness, "the project", |a| {
+        a.run().is_some() && !a.is_loading()
+    });
+    harness.run_steps(3);
+    let shown = harness.state().shown().cloned().unwrap();
+    assert_eq!(shown.segments, c.segments);
+    // Every class has members in both captures, and says so.
+    for class in 0..3 {
+        let of: std::collections::BTreeSet<usize> = shown.classes[class]
+            .members
+            .iter()
+            .map(|&m| shown.segments[m].capture)
+            .collect();
+        assert_eq!(of.len(), 2, "class {class}");
+    }
+    assert_eq!(
+        harness
+            .query_all_by_label_contains("in 2 of 2 captures")
+            .count(),
+        3
+    );
+    // Class 1's medoid is of the second capture: its strip says so.
+    harness.get_by_label("class 1 medoid 60 of b.bvh");
+    let member_label = harness
+        .query_all_by_label_contains("class 0 member ")
+        .filter_map(|n| n.accesskit_node().label())
+        .find(|l| l.ends_with("of b.bvh"))
+        .unwrap();
+    let member_of_b = harness.get_by_label(&member_label).rect().center();
+
+    // Clicking it plays it from its own capture.
+    harness.get_by_label(&member_label).click();
+    harness.run_steps(2);
+    let playing = harness.state().playback().unwrap().clone();
+    assert_eq!(playing.capture(), 1);
+    assert!(playing.label().contains("of b.bvh"), "{}", playing.label());
+
+    // Class 0's medoid (of a.bvh), then class 1's (of b.bvh), then a member of class 0 of
+    // b.bvh, onto the timeline.
+    let track = harness.get_by_label("timeline track").rect();
+    let medoid0 = harness
+        .get_by_label_contains("class 0 medoid")
+        .rect()
+        .center();
+    drag(&mut harness, medoid0, track.center());
+    let medoid1 = harness
+        .get_by_label_contains("class 1 medoid")
+        .rect()
+        .center();
+    drag(
+        &mut harness,
+        medoid1,
+        track.right_center() - egui::vec2(20.0, 0.0),
+    );
+    drag(
+        &mut harness,
+        member_of_b,
+        track.right_center() - egui::vec2(20.0, 0.0),
+    );
+    let clips = harness.state().authoring().timeline().clips.clone();
+    let of: Vec<(usize, usize)> = clips.iter().map(|c| (c.class, c.capture)).collect();
+    assert_eq!(of, [(0, 0), (1, 1), (0, 1)]);
+    harness.run_steps(2);
+    harness.get_by_label_contains("3 clips");
+
+    // The export has a's skeleton and ends on b's frames.
+    let out = dir.join("joined.bvh");
+    harness.state_mut().queue(Action::ExportBvh(out.clone()));
+    harness.step();
+    let message = harness.state().message().cloned().unwrap();
+    assert!(!message.error, "{}", message.text);
+    let exported = bvh::load(&out).unwrap().motion;
+    let built = harness.state().authoring().motion().unwrap().clone();
+    assert_eq!(exported.len_frames(), built.len_frames());
+    let source_a = bvh::load(&a).unwrap().motion;
+    let source_b = bvh::load(&b).unwrap().motion;
+    assert_eq!(exported.skeleton(), source_a.skeleton());
+    let last = exported.poses().last().unwrap();
+    let from_b = &source_b.poses()[clips[2].end_frame - 1];
+    for j in 1..last.rotations.len() {
+        let angle = repertoire::motion::rotation::rotation_angle_between(
+            last.rotations[j],
+            from_b.rotations[j],
+        );
+        assert!(angle < 1e-3, "joint {j} is {angle} rad off b.bvh's pose");
+    }
+
+    // The project keeps both captures and the clips' captures.
+    let saved = dir.join("joined.repertoire.json");
+    harness
+        .state_mut()
+        .queue(Action::SaveProject(saved.clone()));
+    harness.step();
+    drop(harness);
+    let back = repertoire::authoring::project::Project::load(&saved).unwrap();
+    assert_eq!(back.captures.len(), 2);
+    assert_eq!(back.timeline.clips, clips);
+    let mut again = headless(startup(&dir, saved));
+    step_until(&mut again, "the saved project", |a| {
+        a.captures().len() == 2 && a.run().is_some()
+    });
+    assert_eq!(again.state().authoring().timeline().clips, clips);
+    drop(again);
     tmp.close().unwrap();
 }

@@ -22,10 +22,10 @@ fn job(k: Option<usize>, generations: usize, patience: usize) -> Job {
         duration_secs: 30.0,
     })
     .unwrap();
-    Job {
-        motion: Arc::new(capture.motion),
-        path: PathBuf::from("synth-30s.bvh"),
-        settings: RunSettings {
+    Job::one(
+        Arc::new(capture.motion),
+        PathBuf::from("synth-30s.bvh"),
+        RunSettings {
             k,
             k_range: Some((2, 4)),
             population: 20,
@@ -35,7 +35,7 @@ fn job(k: Option<usize>, generations: usize, patience: usize) -> Job {
             seed: 7,
             ..Default::default()
         },
-    }
+    )
 }
 
 fn generations(events: &[Event]) -> Vec<Progress> {
@@ -217,7 +217,8 @@ fn a_sweep_reports_every_k_and_matches_the_engine_sweep() {
 
     // The same search through the engine's own sweep gives the same classes.
     let s = &job.settings;
-    let prepared = repertoire::analysis::prepare(&job.motion, &s.analysis_params()).unwrap();
+    let prepared =
+        repertoire::analysis::prepare(&job.captures[0].motion, &s.analysis_params()).unwrap();
     let direct = sweep::sweep(
         &prepared.problem,
         s.fitness_template(),

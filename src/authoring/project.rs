@@ -1,7 +1,9 @@
-//! A saved session (`repertoire.project/1`): the capture's path, the run settings, the
+//! A saved session (`repertoire.project/1`): the captures' paths, the run settings, the
 //! classification and the timeline. Opening one restores the gallery and the timeline without
-//! rerunning the search. The capture path is stored as given and, when relative, read relative to
-//! the project file's folder.
+//! rerunning the search. A capture path is written relative to the project file's folder when
+//! the capture lies under it (else absolute), and a relative one is read relative to that folder,
+//! so a project moved with its captures still opens. Projects from before several captures, with
+//! one `capture`, still read.
 
 use std::path::{Path, PathBuf};
 
@@ -24,17 +26,51 @@ pub const PROJECT_SCHEMA: &str = "repertoire.project/1";
 
 /// A saved session.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(try_from = "ProjectFile")]
 pub struct Project {
     /// Always [`PROJECT_SCHEMA`].
     pub schema: String,
-    /// The capture file.
-    pub capture: PathBuf,
+    /// The capture files, in the order the classification and the clips number them.
+    pub captures: Vec<PathBuf>,
     /// The settings of the run.
     pub settings: RunSettings,
     /// The classification, if a run had produced one.
     pub classification: Option<Classification>,
     /// The timeline.
     pub timeline: Timeline,
+}
+
+/// A project as a file holds it: `captures`, or one `capture` in projects from before several.
+#[derive(Deserialize)]
+struct ProjectFile {
+    schema: String,
+    #[serde(default)]
+    captures: Vec<PathBuf>,
+    #[serde(default)]
+    capture: Option<PathBuf>,
+    settings: RunSettings,
+    classification: Option<Classification>,
+    timeline: Timeline,
+}
+
+impl TryFrom<ProjectFile> for Project {
+    type Error = String;
+
+    fn try_from(f: ProjectFile) -> Result<Self, String> {
+        let captures = match (f.captures, f.capture) {
+            (captures, None) if !captures.is_empty() => captures,
+            (captures, Some(one)) if captures.is_empty() => vec![one],
+            (_, None) => return Err("the project lists no capture".into()),
+            (_, Some(_)) => return Err("the project has both `captures` and `capture`".into()),
+        };
+        Ok(Self {
+            schema: f.schema,
+            captures,
+            settings: f.settings,
+            classification: f.classification,
+            timeline: f.timeline,
+        })
+    }
 }
 
 /// Problems opening a project.
@@ -89,28 +125,39 @@ pub enum ProjectError {
 impl Project {
     /// A project of the current version.
     pub fn new(
-        capture: PathBuf,
+        captures: Vec<PathBuf>,
         settings: RunSettings,
         classification: Option<Classification>,
         timeline: Timeline,
     ) -> Self {
         Self {
             schema: PROJECT_SCHEMA.to_string(),
-            capture,
+            captures,
             settings,
             classification,
             timeline,
         }
     }
 
-    /// Checks the run settings (their bounds), the classification (its capture's numbers,
-    /// segments tile its capture, classes point at them) and every clip (a non-empty range inside
-    /// its segment, at most [`MAX_REPEAT`] repeats, a finite blend of at least 0).
+    /// Checks the run settings (their bounds), the classification (one capture for each of the
+    /// project's, its captures' numbers, segments tile its captures, classes point at them) and
+    /// every clip (one of the project's captures, a non-empty range inside its segment, at most
+    /// [`MAX_REPEAT`] repeats, a finite blend of at least 0).
     pub fn check(&self) -> Result<(), String> {
         self.settings
             .check()
             .map_err(|e| format!("the run settings: {e}"))?;
+        if self.captures.is_empty() {
+            return Err("the project lists no capture".into());
+        }
         if let Some(c) = &self.classification {
+            if c.captures.len() != self.captures.len() {
+                return Err(format!(
+                    "the classification covers {} captures, the project lists {}",
+                    c.captures.len(),
+                    self.captures.len()
+                ));
+            }
             c.check_capture()?;
             c.check_segments().map_err(|index| {
                 format!(
@@ -120,6 +167,13 @@ impl Project {
             c.check_classes()?;
         }
         for (i, clip) in self.timeline.clips.iter().enumerate() {
+            if clip.capture >= self.captures.len() {
+                return Err(format!(
+                    "timeline clip {i} plays capture {}, but the project lists {}",
+                    clip.capture,
+                    self.captures.len()
+                ));
+            }
             let (lo, hi) = clip.segment_range;
             if !(lo <= clip.start_frame
                 && clip.start_frame < clip.end_frame
@@ -146,18 +200,31 @@ impl Project {
         Ok(())
     }
 
-    /// Writes the project atomically.
+    /// Writes the project atomically, each capture path (the project's and its classification's)
+    /// relative to the project's folder when the capture lies under it, else absolute.
     pub fn save(&self, path: &Path) -> Result<(), ProjectError> {
         let io = |cause| ProjectError::Io {
             path: path.display().to_string(),
             cause,
         };
-        let text = serde_json::to_string_pretty(self).map_err(|e| io(std::io::Error::other(e)))?;
+        let dir = path.parent().unwrap_or(Path::new(""));
+        let mut file = self.clone();
+        for capture in &mut file.captures {
+            *capture = path_for(capture, dir);
+        }
+        if let Some(c) = &mut file.classification {
+            for capture in &mut c.captures {
+                capture.path = path_for(Path::new(&capture.path), dir)
+                    .display()
+                    .to_string();
+            }
+        }
+        let text = serde_json::to_string_pretty(&file).map_err(|e| io(std::io::Error::other(e)))?;
         crate::files::write_atomic(path, text.as_bytes()).map_err(io)
     }
 
-    /// Reads a project and checks its version and that its capture exists; the returned
-    /// project's `capture` is the resolved path.
+    /// Reads a project and checks its version and that its captures exist; the returned
+    /// project's `captures` (and its classification's) are the resolved paths.
     pub fn load(path: &Path) -> Result<Self, ProjectError> {
         let shown = path.display().to_string();
         let bytes = crate::files::read_capped(path, MAX_PROJECT_BYTES, &|_| {})?;
@@ -186,18 +253,45 @@ impl Project {
             path: shown.clone(),
             message,
         })?;
-        if project.capture.is_relative()
-            && let Some(dir) = path.parent()
-        {
-            project.capture = dir.join(&project.capture);
+        let dir = path.parent().unwrap_or(Path::new(""));
+        for capture in &mut project.captures {
+            if capture.is_relative() && !dir.as_os_str().is_empty() {
+                *capture = dir.join(&*capture);
+            }
         }
-        if !project.capture.is_file() {
+        if let Some(c) = &mut project.classification {
+            c.resolve_paths(dir);
+        }
+        if let Some(missing) = project.captures.iter().find(|c| !c.is_file()) {
             return Err(ProjectError::MissingCapture {
                 path: shown,
-                capture: crate::files::excerpt(&project.capture.display().to_string(), 200),
+                capture: crate::files::excerpt(&missing.display().to_string(), 200),
             });
         }
         Ok(project)
+    }
+}
+
+/// The path a project in `dir` records for the capture at `capture`: relative to `dir` when the
+/// capture lies under it, else absolute (both made canonical when they exist), as a result file
+/// records its captures.
+fn path_for(capture: &Path, dir: &Path) -> PathBuf {
+    let absolute = |p: &Path| {
+        p.canonicalize().unwrap_or_else(|_| {
+            std::env::current_dir()
+                .map(|d| d.join(p))
+                .unwrap_or_else(|_| p.to_path_buf())
+        })
+    };
+    let dir = if dir.as_os_str().is_empty() {
+        Path::new(".")
+    } else {
+        dir
+    };
+    let (capture, dir) = (absolute(capture), absolute(dir));
+    match capture.strip_prefix(&dir) {
+        Ok(rel) if !rel.as_os_str().is_empty() => rel.to_path_buf(),
+        _ => capture,
     }
 }
 
@@ -219,12 +313,20 @@ mod tests {
                 clip: Clip::of_segment(1, 3, 10, 40),
             })
             .unwrap();
-        let p = Project::new("c.bvh".into(), RunSettings::default(), None, timeline);
+        let p = Project::new(
+            vec![dir.join("c.bvh")],
+            RunSettings::default(),
+            None,
+            timeline,
+        );
         let path = dir.join("p.json");
         p.save(&path).unwrap();
+        // The capture beside the project is written relative to it.
+        let text = std::fs::read_to_string(&path).unwrap();
+        assert!(text.contains("\"c.bvh\""), "{text}");
         let back = Project::load(&path).unwrap();
         assert_eq!(back.timeline, p.timeline);
-        assert_eq!(back.capture, dir.join("c.bvh"));
+        assert_eq!(back.captures, [dir.join("c.bvh")]);
 
         std::fs::remove_file(dir.join("c.bvh")).unwrap();
         let missing = Project::load(&path).unwrap_err().to_string();
@@ -251,5 +353,62 @@ mod tests {
         let json = Project::load(&path).unwrap_err().to_string();
         assert!(json.contains("p.json:2:"), "{json}");
         std::fs::remove_dir_all(&dir).unwrap();
+    }
+
+    /// Two captures, one beside the project and one elsewhere, and a clip of each; a project of
+    /// one `capture`, as written before several, still reads.
+    #[test]
+    fn a_project_keeps_every_capture_and_old_projects_read() {
+        let dir = tempfile::tempdir().unwrap();
+        let elsewhere = tempfile::tempdir().unwrap();
+        let (a, b) = (dir.path().join("a.bvh"), elsewhere.path().join("b.bvh"));
+        for c in [&a, &b] {
+            std::fs::write(c, "not read here").unwrap();
+        }
+        let mut timeline = Timeline::default();
+        for (at, capture) in [0, 1].into_iter().enumerate() {
+            let clip = Clip::of_segment(0, 0, 10, 40).in_capture(capture);
+            timeline.apply(&Edit::Insert { at, clip }).unwrap();
+        }
+        let p = Project::new(
+            vec![a.clone(), b.clone()],
+            RunSettings::default(),
+            None,
+            timeline,
+        );
+        let path = dir.path().join("p.json");
+        p.save(&path).unwrap();
+        let text = std::fs::read_to_string(&path).unwrap();
+        let b_written = b.canonicalize().unwrap().display().to_string();
+        assert!(text.contains("\"a.bvh\""), "{text}");
+        assert!(text.contains(&b_written), "{text}");
+        let back = Project::load(&path).unwrap();
+        assert_eq!(back.captures[0], a);
+        assert_eq!(
+            back.captures[1].canonicalize().unwrap(),
+            b.canonicalize().unwrap()
+        );
+        assert_eq!(back.timeline.clips[1].capture, 1);
+
+        // A clip of a capture the project does not list.
+        let mut bad = p.clone();
+        bad.captures.pop();
+        bad.save(&path).unwrap();
+        let e = Project::load(&path).unwrap_err().to_string();
+        assert!(e.contains("clip 1 plays capture 1"), "{e}");
+
+        // The old form: one `capture`, clips without `capture`.
+        let old = text
+            .replace(
+                &format!("\"captures\": [\n    \"a.bvh\",\n    \"{b_written}\"\n  ]"),
+                "\"capture\": \"a.bvh\"",
+            )
+            .replace("\"capture\": 1,", "")
+            .replace("\"capture\": 0,", "");
+        assert!(!old.contains("captures"), "{old}");
+        std::fs::write(&path, old).unwrap();
+        let back = Project::load(&path).unwrap();
+        assert_eq!(back.captures, [a]);
+        assert!(back.timeline.clips.iter().all(|c| c.capture == 0));
     }
 }

@@ -1,4 +1,4 @@
-//! The app: it owns the rooms (the capture, the run view and its worker, playback, dialogs, the
+//! The app: it owns the rooms (the captures, the run view and its worker, playback, dialogs, the
 //! timeline, the screenshot) and runs the frame loop: drain the worker's, loader's and dialog's
 //! results, draw the panels from a read-only view, then apply the actions they asked for after
 //! the pass (rerun's `SystemCommand` pattern).
@@ -9,12 +9,13 @@ use std::time::{Duration, Instant};
 
 use eframe::egui;
 
-use super::commands::{self, Loading};
+use super::commands::{self, Loading, Opened, file_name};
 use super::dialogs::{Answer, Dialog, DialogPurpose, PathAnswer, PathDialog};
 use super::panels::{self, View};
 use super::pictures::Pictures;
 use super::screenshot::{self, Screenshot};
 use super::settings::{self, Persisted};
+use crate::authoring::build::BuildError;
 use crate::authoring::project::Project;
 use crate::authoring::timeline::{Edit, History, Timeline};
 use crate::motion::Motion;
@@ -31,8 +32,9 @@ pub use super::screenshot::FrameTimes;
 /// How the app was started.
 #[derive(Clone, Debug, Default)]
 pub struct Startup {
-    /// The capture to open (else the bundled sample).
-    pub capture: Option<PathBuf>,
+    /// The captures to open, files or folders (none: the bundled sample); one `.json` file is a
+    /// project.
+    pub captures: Vec<PathBuf>,
     /// Write a screenshot here and exit.
     pub screenshot: Option<PathBuf>,
     /// ... once this many generation reports have arrived (or the run has ended).
@@ -90,24 +92,33 @@ impl Authoring {
         }
     }
 
-    /// Rebuilds the authored motion if the timeline changed since the last build.
-    pub fn refresh(&mut self, source: &Motion) {
+    /// Rebuilds the authored motion from the open captures if the timeline changed since the
+    /// last build (a build error names the files of the clips it is about).
+    pub fn refresh(&mut self, captures: &[Capture]) {
         let current = &self.history.current;
         if self.built_from.as_ref() == Some(current) {
             return;
         }
-        let joins = crate::authoring::build::junctions(source, current);
+        let sources: Vec<&Motion> = captures.iter().map(|c| &*c.motion).collect();
+        let joins = crate::authoring::build::junctions_from(&sources, current);
         self.blends = joins.iter().map(|j| j.frames).collect();
         self.built = if current.clips.is_empty() {
             None
         } else {
             Some(
-                crate::authoring::build::build_with(source, current, &joins)
+                crate::authoring::build::build_with_from(&sources, current, &joins)
                     .map(Arc::new)
-                    .map_err(|e| e.to_string()),
+                    .map_err(|e| describe_build_error(&e, captures)),
             )
         };
         self.built_from = Some(current.clone());
+    }
+
+    /// The capture whose skeleton and frame rate the authored motion takes: the first clip's
+    /// (the first capture while the timeline is empty), if open.
+    pub fn target<'c>(&self, captures: &'c [Capture]) -> Option<&'c Capture> {
+        let first = self.timeline().clips.first().map_or(0, |c| c.capture);
+        captures.get(first).or(captures.first())
     }
 
     /// The authored motion, if it built.
@@ -198,8 +209,9 @@ impl Authoring {
 
 /// The app.
 pub struct ReApp {
-    capture: Option<Capture>,
-    /// A capture being loaded in the background.
+    /// The open captures, in the order a run lists them (empty: none open).
+    captures: Vec<Capture>,
+    /// Captures being loaded in the background.
     loading: Option<Loading>,
     /// The file dialog open on its own thread.
     dialog: Option<Dialog>,
@@ -225,7 +237,7 @@ pub struct ReApp {
     /// Actions queued from outside a pass (dialogs, start-up, tests).
     pending: Vec<Action>,
     authoring: Authoring,
-    /// A project waiting for its capture to load.
+    /// A project waiting for its captures to load.
     pending_project: Option<Project>,
 }
 
@@ -259,25 +271,28 @@ impl ReApp {
             Some(dir) => settings::load(dir),
             None => (Persisted::default(), None),
         };
-        let capture = startup
-            .capture
-            .clone()
-            .unwrap_or_else(|| PathBuf::from(SAMPLE));
+        let captures = if startup.captures.is_empty() {
+            vec![PathBuf::from(SAMPLE)]
+        } else {
+            startup.captures.clone()
+        };
         let screenshot = startup
             .screenshot
             .clone()
             .map(|out| Screenshot::new(out, startup.after_generations));
-        // A project given on the command line opens with its capture, classes and timeline.
-        let is_project = capture
-            .extension()
-            .is_some_and(|e| e.eq_ignore_ascii_case("json"));
-        let first = if is_project {
-            Action::OpenProject(capture)
-        } else {
-            Action::Open(capture)
+        // A project given on the command line opens with its captures, classes and timeline.
+        let first = match captures.as_slice() {
+            [one]
+                if one
+                    .extension()
+                    .is_some_and(|e| e.eq_ignore_ascii_case("json")) =>
+            {
+                Action::OpenProject(one.clone())
+            }
+            _ => Action::Open(captures),
         };
         Self {
-            capture: None,
+            captures: Vec::new(),
             loading: None,
             dialog: None,
             path_dialog: None,
@@ -310,9 +325,14 @@ impl ReApp {
         self.run.as_ref().and_then(|r| r.shown(self.show_k))
     }
 
-    /// The open capture.
+    /// The first open capture.
     pub fn capture(&self) -> Option<&Capture> {
-        self.capture.as_ref()
+        self.captures.first()
+    }
+
+    /// The open captures, in the order a run lists them.
+    pub fn captures(&self) -> &[Capture] {
+        &self.captures
     }
 
     /// Whether a capture is loading in the background.
@@ -426,7 +446,7 @@ impl ReApp {
         };
         self.loading = None;
         match outcome {
-            Ok(capture) => self.install(capture),
+            Ok(opened) => self.install(opened),
             Err(text) => {
                 self.pending_project = None;
                 self.message = Some(Message::error(text));
@@ -467,8 +487,8 @@ impl ReApp {
 
     fn open_path_dialog(&mut self, purpose: DialogPurpose) {
         let folder = self
-            .capture
-            .as_ref()
+            .captures
+            .first()
             .and_then(|c| c.path.parent().map(Path::to_path_buf))
             .filter(|p| !p.as_os_str().is_empty())
             .or_else(|| std::env::current_dir().ok())
@@ -492,33 +512,49 @@ impl ReApp {
         }
     }
 
-    fn install(&mut self, capture: Capture) {
-        // A new capture ends the old run: its classes belong to the old file.
+    fn install(&mut self, opened: Opened) {
+        let Opened {
+            asked,
+            captures,
+            skipped,
+        } = opened;
+        let Some(first) = captures.first() else {
+            return;
+        };
+        // New captures end the old run: its classes belong to the old files.
         self.run = None;
         self.worker = None;
         self.show_k = None;
-        self.playback = Some(Playback::new(
-            0,
-            capture.motion.len_frames(),
-            "whole capture",
-        ));
+        self.playback = Some(Playback::new(0, first.motion.len_frames(), "whole capture"));
         if let Some(p) = &mut self.pictures {
             p.clear();
         }
-        self.orbit.distance = 3.2 * capture.figure_height;
-        if !capture.warnings.is_empty() {
-            self.message = Some(Message::info(format!(
-                "{}: {}",
-                capture.path.display(),
-                capture.warnings.join("; ")
-            )));
+        self.orbit.distance = 3.2 * first.figure_height;
+        let warnings: Vec<String> = captures
+            .iter()
+            .filter(|c| !c.warnings.is_empty())
+            .map(|c| format!("{}: {}", c.path.display(), c.warnings.join("; ")))
+            .collect();
+        self.message = if !skipped.is_empty() {
+            let opened = captures.len();
+            Some(Message::warning(format!(
+                "opened {opened} of {} captures: {}",
+                opened + skipped.len(),
+                skipped.join("; ")
+            )))
+        } else if !warnings.is_empty() {
+            Some(Message::info(warnings.join("; ")))
+        } else {
+            None
+        };
+        for path in asked.iter().rev() {
+            self.persisted.touch(path);
         }
-        self.persisted.touch(&capture.path);
         self.save_settings();
-        // The timeline's clips are frames of the old capture.
+        // The timeline's clips are frames of the old captures.
         let dropped_clips = self.authoring.timeline().clips.len();
         if dropped_clips > 0
-            && let Some(old) = &self.capture
+            && let Some(old) = self.captures.first()
             && self.pending_project.is_none()
         {
             self.message = Some(Message::info(format!(
@@ -527,14 +563,19 @@ impl ReApp {
                 file_name_of(&old.path)
             )));
         }
-        self.authoring = Authoring::for_fps(capture.motion.fps());
-        let frames = capture.motion.len_frames();
+        self.authoring = Authoring::for_fps(first.motion.fps());
         let project = self
             .pending_project
             .take()
-            .filter(|p| same_file(&p.capture, &capture.path))
-            .and_then(|p| self.still_fits(p, frames));
-        self.capture = Some(capture);
+            .filter(|p| {
+                p.captures.len() == captures.len()
+                    && p.captures
+                        .iter()
+                        .zip(&captures)
+                        .all(|(a, c)| same_file(a, &c.path))
+            })
+            .and_then(|p| self.still_fits(p, &captures));
+        self.captures = captures;
         match project {
             Some(p) => {
                 self.persisted.run = p.settings;
@@ -546,44 +587,62 @@ impl ReApp {
         }
     }
 
-    /// The project, if the capture of `frames` frames is still the one it was saved from; a
-    /// project whose capture has changed cannot be restored, and the banner says so.
-    fn still_fits(&mut self, p: Project, frames: usize) -> Option<Project> {
-        let changed = p
-            .classification
-            .as_ref()
-            .is_some_and(|c| c.total_frames() != frames)
-            || p.timeline.clips.iter().any(|clip| clip.end_frame > frames);
-        if !changed {
+    /// The project, if its captures are still the ones it was saved from; a project whose
+    /// captures have changed cannot be restored, and the banner says so.
+    fn still_fits(&mut self, p: Project, captures: &[Capture]) -> Option<Project> {
+        let frames = |i: usize| captures.get(i).map_or(0, |c| c.motion.len_frames());
+        let changed = p.classification.as_ref().and_then(|c| {
+            c.captures
+                .iter()
+                .enumerate()
+                .find(|(i, info)| info.frames != frames(*i))
+                .map(|(i, _)| i)
+        });
+        let clip = p
+            .timeline
+            .clips
+            .iter()
+            .find(|clip| clip.end_frame > frames(clip.capture))
+            .map(|clip| clip.capture);
+        let Some(i) = changed.or(clip) else {
             return Some(p);
-        }
+        };
         self.message = Some(Message::error(format!(
             "{}: the capture has changed since the project was saved (its frame count differs), \
              so its classes and timeline were not restored",
-            p.capture.display()
+            p.captures
+                .get(i)
+                .map_or_else(String::new, |c| c.display().to_string())
         )));
         None
     }
 
-    /// Starts loading `path` on a `bvh-loader` thread; the current capture stays until it loads.
-    fn open(&mut self, path: PathBuf, ctx: &egui::Context) {
-        match Loading::start(path, ctx) {
+    /// Starts loading `paths` on a `bvh-loader` thread; the current captures stay until they
+    /// load.
+    fn open(&mut self, paths: Vec<PathBuf>, ctx: &egui::Context) {
+        match Loading::start(paths, ctx) {
             Ok(loading) => self.loading = Some(loading),
             Err(message) => self.message = Some(message),
         }
     }
 
     fn start_run(&mut self, ctx: &egui::Context) {
-        let Some(capture) = &self.capture else {
+        if self.captures.is_empty() {
             return;
-        };
+        }
         if let Err(e) = self.persisted.run.check() {
             self.message = Some(Message::error(e.to_string()));
             return;
         }
         let job = Job {
-            motion: capture.motion.clone(),
-            path: capture.path.clone(),
+            captures: self
+                .captures
+                .iter()
+                .map(|c| crate::run::Capture {
+                    path: c.path.clone(),
+                    motion: c.motion.clone(),
+                })
+                .collect(),
             settings: self.persisted.run.clone(),
         };
         let ctx = ctx.clone();
@@ -621,10 +680,10 @@ impl ReApp {
         }
     }
 
-    /// The name files written for the capture are named after.
+    /// The name files written for the captures are named after: the first one's.
     fn stem(&self) -> String {
-        self.capture
-            .as_ref()
+        self.captures
+            .first()
             .and_then(Capture::stem)
             .unwrap_or_else(|| "capture".into())
     }
@@ -707,9 +766,7 @@ impl ReApp {
                 self.authoring.zoom = zoom;
             }
             Action::PlayTimeline(from) => {
-                if let Some(c) = &self.capture {
-                    self.authoring.refresh(&c.motion);
-                }
+                self.authoring.refresh(&self.captures);
                 if let Some(m) = self.authoring.motion() {
                     self.playback = Some(Playback::timeline(
                         m.len_frames(),
@@ -723,19 +780,19 @@ impl ReApp {
     }
 
     fn export_bvh(&mut self, path: &Path) {
-        let Some(capture) = &self.capture else {
+        if self.captures.is_empty() {
             return;
-        };
-        self.authoring.refresh(&capture.motion);
+        }
+        self.authoring.refresh(&self.captures);
         self.message = Some(commands::export_bvh(self.authoring.built(), path));
     }
 
     fn save_project(&mut self, path: &Path) {
-        let Some(capture) = &self.capture else {
+        if self.captures.is_empty() {
             return;
-        };
+        }
         let message = commands::save_project(
-            capture,
+            &self.captures,
             &self.persisted.run,
             self.shown().map(|c| &**c),
             self.authoring.timeline(),
@@ -747,19 +804,19 @@ impl ReApp {
     fn open_project(&mut self, path: &Path, ctx: &egui::Context) {
         match commands::load_project(path) {
             Ok(p) => {
-                let capture = p.capture.clone();
+                let captures = p.captures.clone();
                 self.pending_project = Some(p);
-                self.open(capture, ctx);
+                self.open(captures, ctx);
             }
             Err(message) => self.message = Some(message),
         }
     }
 
     fn export_sheet(&mut self, path: &Path) {
-        let (Some(c), Some(capture)) = (self.shown(), &self.capture) else {
+        let Some(c) = self.shown() else {
             return;
         };
-        let message = commands::export_sheet(self.pictures.as_ref(), &capture.motion, c, path);
+        let message = commands::export_sheet(self.pictures.as_ref(), &self.captures, c, path);
         self.message = Some(message);
     }
 
@@ -787,12 +844,12 @@ impl ReApp {
             self.authoring.dragging = None;
         }
         let mut actions = std::mem::take(&mut self.pending);
-        actions.extend(dropped_file(&ctx));
+        actions.extend(dropped_files(&ctx));
         actions.extend(self.key_actions(&ctx));
         self.advance(&ctx);
 
         let view = View {
-            capture: self.capture.as_ref(),
+            captures: &self.captures,
             loading: self.loading.as_ref(),
             run: self.run.as_ref(),
             shown: self.run.as_ref().and_then(|r| r.shown(self.show_k)),
@@ -864,9 +921,7 @@ impl ReApp {
             .last_frame
             .map_or(0.0, |t| t.elapsed().as_secs_f64().min(0.1));
         self.last_frame = Some(Instant::now());
-        if let Some(c) = &self.capture {
-            self.authoring.refresh(&c.motion);
-        }
+        self.authoring.refresh(&self.captures);
         // Timeline playback follows edits: its range is the authored motion as it is now.
         if let Some(p) = &mut self.playback
             && p.source() == PlaySource::Timeline
@@ -876,8 +931,15 @@ impl ReApp {
                 None => self.playback = None,
             }
         }
-        if let (Some(p), Some(c)) = (&mut self.playback, &self.capture) {
-            p.advance(dt, c.motion.fps());
+        let fps = match &self.playback {
+            Some(p) if p.source() == PlaySource::Timeline => {
+                self.authoring.motion().map(|m| m.fps())
+            }
+            Some(p) => self.captures.get(p.capture()).map(|c| c.motion.fps()),
+            None => None,
+        };
+        if let (Some(p), Some(fps)) = (&mut self.playback, fps) {
+            p.advance(dt, fps);
             if p.playing() {
                 ctx.request_repaint();
             }
@@ -907,27 +969,74 @@ impl eframe::App for ReApp {
     }
 }
 
-/// A file dropped on the window, to open: a project or a capture (the first, if several).
-fn dropped_file(ctx: &egui::Context) -> Option<Action> {
-    let path = ctx.input(|i| {
+/// Files dropped on the window, to open: a project (one `.repertoire.json` file), or captures
+/// (files and folders of them, together).
+fn dropped_files(ctx: &egui::Context) -> Option<Action> {
+    let paths: Vec<PathBuf> = ctx.input(|i| {
         i.raw
             .dropped_files
             .iter()
             .map(|f| f.path().to_path_buf())
-            .find(|p| !p.as_os_str().is_empty())
-    })?;
-    Some(if path.to_string_lossy().ends_with(".repertoire.json") {
-        Action::OpenProject(path)
-    } else {
-        Action::Open(path)
-    })
+            .filter(|p| !p.as_os_str().is_empty())
+            .collect()
+    });
+    let project = paths
+        .iter()
+        .find(|p| p.to_string_lossy().ends_with(".repertoire.json"));
+    match project {
+        Some(p) => Some(Action::OpenProject(p.clone())),
+        None if paths.is_empty() => None,
+        None => Some(Action::Open(paths)),
+    }
+}
+
+/// A build error as the timeline shows it: the captures by their file names.
+fn describe_build_error(e: &BuildError, captures: &[Capture]) -> String {
+    let name = |i: usize| {
+        captures
+            .get(i)
+            .map_or_else(|| format!("capture {i}"), Capture::name)
+    };
+    match e {
+        BuildError::OutOfRange {
+            index,
+            capture,
+            start,
+            end,
+            frames,
+        } => format!(
+            "clip {index} plays frames {start}..{end}, but {} has {frames}",
+            name(*capture)
+        ),
+        BuildError::Hierarchy {
+            index,
+            capture,
+            first,
+            difference,
+        } => format!(
+            "clip {index} plays {}, whose joint hierarchy differs from {}'s (clip 0): {difference}",
+            name(*capture),
+            name(*first)
+        ),
+        BuildError::FrameRate {
+            index,
+            capture,
+            fps,
+            first,
+            first_fps,
+        } => format!(
+            "clip {index} plays {} at {fps:.3} fps, but {} (clip 0) runs at {first_fps:.3} fps: \
+             clips of one timeline share a frame rate",
+            name(*capture),
+            name(*first)
+        ),
+        other => other.to_string(),
+    }
 }
 
 /// The file name of a path, for messages.
 fn file_name_of(p: &Path) -> String {
-    p.file_name()
-        .map(|n| n.to_string_lossy().into_owned())
-        .unwrap_or_else(|| p.display().to_string())
+    file_name(p)
 }
 
 /// Whether two paths name the same file.

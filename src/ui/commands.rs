@@ -1,12 +1,12 @@
 //! What the panels ask for ([`Action`], applied after the pass) and the file operations behind
-//! it: loading a capture on a `bvh-loader` thread, saving and opening projects, exporting the
+//! it: loading captures on a `bvh-loader` thread (several files, or a folder's), saving and opening projects, exporting the
 //! class sheet, the classification and the authored motion. Each operation returns the banner
 //! [`Message`] that reports it.
 
 use std::path::{Path, PathBuf};
-use std::sync::Arc;
 use std::sync::atomic::{AtomicU32, Ordering};
 use std::sync::mpsc::{self, Receiver, TryRecvError};
+use std::sync::{Arc, Mutex};
 
 use eframe::egui;
 
@@ -24,8 +24,9 @@ use crate::run::RunSettings;
 pub enum Action {
     /// Ask for a file with the Open dialog.
     OpenDialog,
-    /// Open this capture.
-    Open(PathBuf),
+    /// Open these captures: files, or folders (their `.bvh` files, by name). A capture whose
+    /// joint hierarchy differs from the first's is left out, and the banner says so.
+    Open(Vec<PathBuf>),
     /// Start a run with the panel's settings.
     Run,
     /// Pause the run.
@@ -98,6 +99,8 @@ pub enum Action {
 pub struct Message {
     /// Whether it is an error (else information).
     pub error: bool,
+    /// Whether it is a warning: something was left out, the rest went on.
+    pub warning: bool,
     /// The text.
     pub text: String,
 }
@@ -107,6 +110,7 @@ impl Message {
     pub fn error(text: impl Into<String>) -> Self {
         Self {
             error: true,
+            warning: false,
             text: text.into(),
         }
     }
@@ -115,6 +119,16 @@ impl Message {
     pub fn info(text: impl Into<String>) -> Self {
         Self {
             error: false,
+            warning: false,
+            text: text.into(),
+        }
+    }
+
+    /// A warning.
+    pub fn warning(text: impl Into<String>) -> Self {
+        Self {
+            error: false,
+            warning: true,
             text: text.into(),
         }
     }
@@ -166,47 +180,139 @@ impl Capture {
             .file_stem()
             .map(|s| s.to_string_lossy().into_owned())
     }
+
+    /// The file's name, for labels.
+    pub fn name(&self) -> String {
+        file_name(&self.path)
+    }
 }
 
-/// A capture loading on the `bvh-loader` thread.
+/// The file name of a path (the whole path if it has none), for labels and messages.
+pub fn file_name(p: &Path) -> String {
+    p.file_name()
+        .map(|n| n.to_string_lossy().into_owned())
+        .unwrap_or_else(|| p.display().to_string())
+}
+
+/// Captures opened together.
+pub struct Opened {
+    /// The paths asked for (files or folders), for the recent files.
+    pub asked: Vec<PathBuf>,
+    /// The captures, in order: every file that loaded with the first one's joint hierarchy.
+    pub captures: Vec<Capture>,
+    /// What was left out and why, one line each.
+    pub skipped: Vec<String>,
+}
+
+/// The captures `paths` name: a file is itself, a folder its `.bvh` files (not its
+/// sub-folders'), sorted by name; a file given twice is opened once. Errors name the folder.
+pub fn capture_files(paths: &[PathBuf]) -> Result<Vec<PathBuf>, String> {
+    let mut out: Vec<PathBuf> = Vec::new();
+    for p in paths {
+        if p.is_dir() {
+            let read = std::fs::read_dir(p)
+                .map_err(|e| format!("{}: cannot list the folder: {e}", p.display()))?;
+            let mut files: Vec<PathBuf> = read
+                .filter_map(Result::ok)
+                .map(|e| e.path())
+                .filter(|f| {
+                    f.is_file()
+                        && f.extension()
+                            .is_some_and(|x| x.to_string_lossy().eq_ignore_ascii_case("bvh"))
+                })
+                .collect();
+            if files.is_empty() {
+                return Err(format!("{}: the folder holds no .bvh file", p.display()));
+            }
+            files.sort();
+            out.extend(files);
+        } else {
+            out.push(p.clone());
+        }
+    }
+    let mut seen = std::collections::HashSet::new();
+    out.retain(|p| seen.insert(std::fs::canonicalize(p).unwrap_or_else(|_| p.clone())));
+    Ok(out)
+}
+
+/// Keeps the loaded captures whose joint hierarchy is the first one's; each left out gets a line
+/// in `skipped` naming both files and the difference.
+pub fn same_hierarchy(loaded: Vec<Capture>, skipped: &mut Vec<String>) -> Vec<Capture> {
+    let mut kept: Vec<Capture> = Vec::with_capacity(loaded.len());
+    for c in loaded {
+        let difference = kept.first().and_then(|first| {
+            first
+                .motion
+                .skeleton()
+                .hierarchy_difference(c.motion.skeleton())
+                .map(|d| (first.name(), d))
+        });
+        match difference {
+            None => kept.push(c),
+            Some((first, d)) => skipped.push(format!(
+                "{} was left out: its joint hierarchy differs from {first}'s ({first} first: {d})",
+                c.name()
+            )),
+        }
+    }
+    kept
+}
+
+/// Captures loading on the `bvh-loader` thread, one after the other.
 pub struct Loading {
-    path: PathBuf,
-    rx: Receiver<Result<Capture, String>>,
+    asked: Vec<PathBuf>,
+    rx: Receiver<Result<Opened, String>>,
     fraction: Arc<AtomicU32>,
+    /// The file being read now.
+    current: Arc<Mutex<String>>,
 }
 
 impl Loading {
-    /// Starts loading `path` on a `bvh-loader` thread, which asks for a repaint as it goes.
-    pub fn start(path: PathBuf, ctx: &egui::Context) -> Result<Self, Message> {
+    /// Starts loading `paths` (files, or folders of `.bvh` files) on a `bvh-loader` thread,
+    /// which asks for a repaint as it goes. A file that fails to load, or whose joint hierarchy
+    /// differs from the first capture's, is left out and named in [`Opened::skipped`]; the
+    /// outcome is an error only when none is left (a single file's error as the loader says it).
+    pub fn start(paths: Vec<PathBuf>, ctx: &egui::Context) -> Result<Self, Message> {
         let (tx, rx) = mpsc::channel();
         let ctx = ctx.clone();
-        let p = path.clone();
+        let asked = paths.clone();
         let fraction = Arc::new(AtomicU32::new(0));
         let shared = fraction.clone();
+        let current = Arc::new(Mutex::new(
+            paths.first().map(|p| file_name(p)).unwrap_or_default(),
+        ));
+        let now = current.clone();
         let spawned = std::thread::Builder::new()
             .name("bvh-loader".into())
             .spawn(move || {
-                let result = bvh::load_reporting(&p, &|f| {
-                    shared.store((f * 1000.0) as u32, Ordering::Relaxed);
-                    ctx.request_repaint();
-                })
-                .map(|l| Capture::new(p.clone(), l.motion, l.warnings))
-                .map_err(|e| e.to_string());
+                let result = load_all(paths, &shared, &now, &ctx);
                 let _ = tx.send(result);
                 ctx.request_repaint();
             });
         match spawned {
-            Ok(_) => Ok(Self { path, rx, fraction }),
+            Ok(_) => Ok(Self {
+                asked,
+                rx,
+                fraction,
+                current,
+            }),
             Err(e) => Err(Message::error(format!(
                 "could not start loading {}: {e}",
-                path.display()
+                asked
+                    .first()
+                    .map_or_else(String::new, |p| p.display().to_string())
             ))),
         }
     }
 
-    /// The file.
+    /// The first file or folder asked for.
     pub fn path(&self) -> &Path {
-        &self.path
+        self.asked.first().map_or(Path::new(""), PathBuf::as_path)
+    }
+
+    /// What is being read now: a file name, and which of how many when there are several.
+    pub fn label(&self) -> String {
+        self.current.lock().map(|c| c.clone()).unwrap_or_default()
     }
 
     /// The fraction loaded, 0 to 1.
@@ -214,17 +320,65 @@ impl Loading {
         self.fraction.load(Ordering::Relaxed) as f32 / 1000.0
     }
 
-    /// The capture or the loader's error once it is done; `None` while it loads. Never blocks.
-    pub fn poll(&self) -> Option<Result<Capture, String>> {
+    /// The captures or the loader's error once it is done; `None` while it loads. Never blocks.
+    pub fn poll(&self) -> Option<Result<Opened, String>> {
         match self.rx.try_recv() {
             Ok(result) => Some(result),
             Err(TryRecvError::Empty) => None,
             Err(TryRecvError::Disconnected) => Some(Err(format!(
                 "{}: the loader stopped unexpectedly",
-                self.path.display()
+                self.path().display()
             ))),
         }
     }
+}
+
+/// The loader thread's work: every file of `paths` in turn, `fraction` (in thousandths) and
+/// `current` kept up to date.
+fn load_all(
+    paths: Vec<PathBuf>,
+    fraction: &AtomicU32,
+    current: &Mutex<String>,
+    ctx: &egui::Context,
+) -> Result<Opened, String> {
+    let files = capture_files(&paths)?;
+    let n = files.len();
+    let mut loaded = Vec::with_capacity(n);
+    let mut skipped = Vec::new();
+    let mut errors = Vec::new();
+    for (i, file) in files.iter().enumerate() {
+        if let Ok(mut c) = current.lock() {
+            *c = if n > 1 {
+                format!("{} ({} of {n})", file_name(file), i + 1)
+            } else {
+                file_name(file)
+            };
+        }
+        let outcome = bvh::load_reporting(file, &|f| {
+            let whole = (i as f64 + f) / n.max(1) as f64;
+            fraction.store((whole * 1000.0) as u32, Ordering::Relaxed);
+            ctx.request_repaint();
+        });
+        match outcome {
+            Ok(l) => loaded.push(Capture::new(file.clone(), l.motion, l.warnings)),
+            Err(e) => {
+                skipped.push(format!("{} was left out: {e}", file_name(file)));
+                errors.push(e.to_string());
+            }
+        }
+    }
+    let captures = same_hierarchy(loaded, &mut skipped);
+    if captures.is_empty() {
+        return Err(match errors.as_slice() {
+            [one] if n == 1 => one.clone(),
+            _ => format!("no capture could be opened: {}", skipped.join("; ")),
+        });
+    }
+    Ok(Opened {
+        asked: paths,
+        captures,
+        skipped,
+    })
 }
 
 /// Writes the authored motion as BVH.
@@ -244,21 +398,32 @@ pub fn export_bvh(built: Option<&Result<Arc<Motion>, String>>, path: &Path) -> M
     Message::of_write(path, outcome)
 }
 
-/// Saves a project: the capture's path, the settings, the classification shown and the timeline.
+/// Saves a project: the captures' paths, the settings, the classification shown and the
+/// timeline. A classification that does not cover every capture yet (a hierarchical search
+/// stopped before its merge) is left out, and the message says so.
 pub fn save_project(
-    capture: &Capture,
+    captures: &[Capture],
     settings: &RunSettings,
     shown: Option<&Classification>,
     timeline: &Timeline,
     path: &Path,
 ) -> Message {
+    let whole = shown.filter(|c| c.captures.len() == captures.len() && c.check_segments().is_ok());
     let project = Project::new(
-        std::fs::canonicalize(&capture.path).unwrap_or_else(|_| capture.path.clone()),
+        captures
+            .iter()
+            .map(|c| std::fs::canonicalize(&c.path).unwrap_or_else(|_| c.path.clone()))
+            .collect(),
         settings.clone(),
-        shown.cloned(),
+        whole.cloned(),
         timeline.clone(),
     );
     match project.save(path) {
+        Ok(()) if shown.is_some() && whole.is_none() => Message::warning(format!(
+            "saved {} without its classes: the search stopped before it had classified every \
+             frame of every capture",
+            path.display()
+        )),
         Ok(()) => Message::info(format!("saved {}", path.display())),
         Err(e) => Message::error(e.to_string()),
     }
@@ -269,16 +434,23 @@ pub fn load_project(path: &Path) -> Result<Project, Message> {
     Project::load(path).map_err(|e| Message::error(e.to_string()))
 }
 
-/// Renders the class sheet of `c` to a PNG.
+/// Renders the class sheet of `c` to a PNG. The sheet draws the segments of one capture: a
+/// classification of several is refused (for now), and the message says what to do instead.
 pub fn export_sheet(
     pictures: Option<&Pictures>,
-    motion: &Motion,
+    captures: &[Capture],
     c: &Classification,
     path: &Path,
 ) -> Message {
-    let outcome = match pictures {
-        Some(p) => p.export_sheet(motion, c, path),
-        None => Err("no graphics device to render with".to_string()),
+    let outcome = match (pictures, captures) {
+        (Some(p), [capture]) if c.captures.len() == 1 => p.export_sheet(&capture.motion, c, path),
+        (None, _) => Err("no graphics device to render with".to_string()),
+        (Some(_), []) => Err("no capture is open".to_string()),
+        (Some(_), _) => Err(
+            "the class sheet draws one capture's classes for now: open the captures one at a \
+             time for their sheets, or see the gallery"
+                .to_string(),
+        ),
     };
     Message::of_write(path, outcome.map(|()| format!("wrote {}", path.display())))
 }

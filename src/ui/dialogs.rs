@@ -1,7 +1,8 @@
 //! File dialogs: rfd's blocking dialog on a `file-dialog` thread, polled each frame, so the UI
 //! never waits on it. A dialog that answers at once found no desktop to show it on (no portal,
 //! no zenity); the app then uses its own, [`PathDialog`]: a path field prefilled beside the
-//! capture and a listing of the folder.
+//! capture and a listing of the folder. The native Open dialog takes several files; the app's own
+//! takes one file, or a folder (its `.bvh` files).
 
 use std::path::{Path, PathBuf};
 use std::sync::mpsc::{self, Receiver};
@@ -17,7 +18,7 @@ const LISTED: usize = 400;
 /// What a file dialog was opened for.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum DialogPurpose {
-    /// Open a capture.
+    /// Open captures: several files at once, or a folder's.
     Open,
     /// Export the class sheet PNG.
     Sheet,
@@ -32,22 +33,32 @@ pub enum DialogPurpose {
 }
 
 impl DialogPurpose {
-    /// The action that uses the chosen file.
-    fn action(self, path: PathBuf) -> Action {
-        match self {
-            Self::Open => Action::Open(path),
+    /// The action that uses the chosen file (the first, for all but Open).
+    fn action(self, mut paths: Vec<PathBuf>) -> Option<Action> {
+        if self == Self::Open {
+            return (!paths.is_empty()).then_some(Action::Open(paths));
+        }
+        if paths.is_empty() {
+            return None;
+        }
+        let path = paths.swap_remove(0);
+        Some(match self {
+            Self::Open => Action::Open(vec![path]),
             Self::Sheet => Action::ExportSheet(path),
             Self::Result => Action::SaveResult(path),
             Self::Bvh => Action::ExportBvh(path),
             Self::SaveProject => Action::SaveProject(path),
             Self::OpenProject => Action::OpenProject(path),
-        }
+        })
     }
 
     /// The other way to do it, for when no dialog can be shown.
     fn other_way(self) -> &'static str {
         match self {
-            Self::Open => "drop a .bvh file on the window, or give its path on the command line",
+            Self::Open => {
+                "drop .bvh files or a folder of them on the window, or give their paths on the \
+                 command line"
+            }
             Self::Sheet => "`repertoire sheet` writes the class sheet instead",
             Self::Result => "`repertoire classify --json` writes the result",
             Self::Bvh => "`repertoire author` writes a sequence of classes",
@@ -58,7 +69,7 @@ impl DialogPurpose {
     /// The dialog's title.
     pub fn title(self) -> &'static str {
         match self {
-            Self::Open => "Open a capture",
+            Self::Open => "Open captures",
             Self::Sheet => "Export the class sheet",
             Self::Result => "Save the classification",
             Self::Bvh => "Export the authored BVH",
@@ -103,8 +114,9 @@ impl DialogPurpose {
         }
     }
 
-    /// Shows the dialog (blocking); `stem` names the files it suggests.
-    fn show(self, stem: &str) -> Option<PathBuf> {
+    /// Shows the dialog (blocking); `stem` names the files it suggests. Open takes several
+    /// files.
+    fn show(self, stem: &str) -> Option<Vec<PathBuf>> {
         let (name, extensions) = self.filter();
         let mut d = rfd::FileDialog::new()
             .add_filter(name, extensions)
@@ -113,9 +125,11 @@ impl DialogPurpose {
             d = d.set_file_name(file);
         }
         if self.writes() {
-            d.save_file()
+            d.save_file().map(|p| vec![p])
+        } else if self == Self::Open {
+            d.pick_files().filter(|p| !p.is_empty())
         } else {
-            d.pick_file()
+            d.pick_file().map(|p| vec![p])
         }
     }
 }
@@ -123,7 +137,7 @@ impl DialogPurpose {
 /// A dialog open on its own thread.
 pub struct Dialog {
     purpose: DialogPurpose,
-    rx: Receiver<Option<PathBuf>>,
+    rx: Receiver<Option<Vec<PathBuf>>>,
     opened: Instant,
 }
 
@@ -174,7 +188,7 @@ impl Dialog {
                 self.purpose.other_way()
             )));
         }
-        Answer::Chosen(choice.map(|path| self.purpose.action(path)))
+        Answer::Chosen(choice.and_then(|paths| self.purpose.action(paths)))
     }
 }
 
@@ -270,10 +284,11 @@ impl PathDialog {
     }
 
     /// The chosen file, if it can be used; else the problem is shown and the dialog stays.
+    /// Open takes a folder too: its `.bvh` files.
     fn confirm(&mut self) -> Option<PathAnswer> {
         let path = PathBuf::from(self.path.trim());
         match self.check(&path) {
-            Ok(()) => Some(PathAnswer::Chosen(self.purpose.action(path))),
+            Ok(()) => self.purpose.action(vec![path]).map(PathAnswer::Chosen),
             Err(problem) => {
                 self.problem = Some(problem);
                 None
@@ -282,6 +297,13 @@ impl PathDialog {
     }
 
     fn check(&self, path: &Path) -> Result<(), String> {
+        if self.purpose == DialogPurpose::Open && path.is_dir() {
+            return if list(path, &["bvh"]).iter().any(|e| !e.dir) {
+                Ok(())
+            } else {
+                Err(format!("{} holds no .bvh file", path.display()))
+            };
+        }
         if path.as_os_str().is_empty() || path.is_dir() {
             return Err(format!("{} is a folder: add a file name", path.display()));
         }
@@ -442,17 +464,34 @@ mod tests {
     }
 
     #[test]
-    fn an_open_needs_an_existing_file() {
+    fn an_open_needs_an_existing_file_or_a_folder_of_them() {
         let dir = tempfile::tempdir().unwrap();
         let mut d = PathDialog::new(DialogPurpose::Open, dir.path(), "walk");
-        assert!(d.confirm().is_none(), "a folder is not a capture");
+        assert!(
+            d.confirm().is_none(),
+            "a folder without captures is not a capture"
+        );
+        assert!(
+            d.problem
+                .as_deref()
+                .is_some_and(|p| p.contains("holds no .bvh file")),
+            "{:?}",
+            d.problem
+        );
         d.path = dir.path().join("none.bvh").display().to_string();
         assert!(d.confirm().is_none());
-        std::fs::write(dir.path().join("take.bvh"), "").unwrap();
-        d.path = dir.path().join("take.bvh").display().to_string();
+        let take = dir.path().join("take.bvh");
+        std::fs::write(&take, "").unwrap();
+        d.path = take.display().to_string();
         assert!(matches!(
             d.confirm(),
-            Some(PathAnswer::Chosen(Action::Open(_)))
+            Some(PathAnswer::Chosen(Action::Open(p))) if p == [take]
+        ));
+        // The folder now holds a capture: Open takes the folder.
+        d.path = format!("{}{}", dir.path().display(), std::path::MAIN_SEPARATOR);
+        assert!(matches!(
+            d.confirm(),
+            Some(PathAnswer::Chosen(Action::Open(p))) if p.len() == 1 && p[0].is_dir()
         ));
     }
 }

@@ -14,17 +14,16 @@ use super::pictures::{Pictures, StripKey};
 use super::playback::{PlaySource, Playback};
 use super::run::{Run, RunStatus};
 use crate::analysis::sweep::KSelection;
-use crate::motion::Motion;
 use crate::render::geometry::{self, Orbit, Scene, class_color_srgb};
 use crate::render::gpu::Look;
 use crate::report::{ClassOut, Classification, SegmentOut};
-use crate::run::{Mode, RunSettings};
+use crate::run::{Mode, RunSettings, Stage};
 
 /// What the panels read: the app's state for this pass.
 pub struct View<'a> {
-    /// The open capture.
-    pub capture: Option<&'a Capture>,
-    /// A capture loading in the background.
+    /// The open captures, in the order a run lists them.
+    pub captures: &'a [Capture],
+    /// Captures loading in the background.
     pub loading: Option<&'a Loading>,
     /// The run.
     pub run: Option<&'a Run>,
@@ -49,6 +48,18 @@ pub struct View<'a> {
 impl View<'_> {
     fn active(&self) -> bool {
         self.run.is_some_and(Run::is_active)
+    }
+
+    /// The first open capture.
+    pub fn first(&self) -> Option<&Capture> {
+        self.captures.first()
+    }
+
+    /// The file name of capture `i`, when several are open (to say which a segment is of).
+    pub fn capture_name(&self, i: usize) -> Option<String> {
+        (self.captures.len() > 1)
+            .then(|| self.captures.get(i).map(Capture::name))
+            .flatten()
     }
 }
 
@@ -119,7 +130,7 @@ pub fn show(
         .default_size(360.0)
         .show(ui, |ui| plots_ui(v, ui, actions));
     egui::Panel::bottom("band")
-        .exact_size(64.0)
+        .exact_size(band_height(v.captures.len()))
         .show(ui, |ui| band_ui(v, ui, actions));
     egui::Panel::bottom("timeline")
         .exact_size(112.0)
@@ -152,7 +163,11 @@ fn menu_ui(v: &View<'_>, ui: &mut egui::Ui, actions: &mut Vec<Action>) {
 }
 
 fn file_menu_ui(v: &View<'_>, ui: &mut egui::Ui, actions: &mut Vec<Action>) {
-    if ui.button("Open…").clicked() {
+    if ui
+        .button("Open…")
+        .on_hover_text("Open one capture, or several (with the same skeleton) to classify together")
+        .clicked()
+    {
         actions.push(Action::OpenDialog);
     }
     ui.menu_button("Open recent", |ui| {
@@ -161,7 +176,7 @@ fn file_menu_ui(v: &View<'_>, ui: &mut egui::Ui, actions: &mut Vec<Action>) {
         }
         for path in v.recent {
             if ui.button(path.display().to_string()).clicked() {
-                actions.push(Action::Open(path.clone()));
+                actions.push(Action::Open(vec![path.clone()]));
             }
         }
     });
@@ -184,7 +199,7 @@ fn file_menu_ui(v: &View<'_>, ui: &mut egui::Ui, actions: &mut Vec<Action>) {
         actions.push(Action::OpenProjectDialog);
     }
     if ui
-        .add_enabled(v.capture.is_some(), egui::Button::new("Save project…"))
+        .add_enabled(v.first().is_some(), egui::Button::new("Save project…"))
         .clicked()
     {
         actions.push(Action::SaveProjectDialog);
@@ -200,10 +215,13 @@ fn file_menu_ui(v: &View<'_>, ui: &mut egui::Ui, actions: &mut Vec<Action>) {
     }
 }
 
-/// The capture's name and size, and the loading bar.
+/// The captures' names and sizes, and the loading bar.
 fn capture_line_ui(v: &View<'_>, ui: &mut egui::Ui) {
-    match v.capture {
-        Some(c) => {
+    match v.captures {
+        [] => {
+            ui.label("no capture open");
+        }
+        [c] => {
             let m = &c.motion;
             ui.label(RichText::new(file_name(&c.path)).strong());
             ui.label(format!(
@@ -214,13 +232,35 @@ fn capture_line_ui(v: &View<'_>, ui: &mut egui::Ui) {
                 m.skeleton().len()
             ));
         }
-        None => {
-            ui.label("no capture open");
+        [first, rest @ ..] => {
+            let frames: usize = v.captures.iter().map(|c| c.motion.len_frames()).sum();
+            let secs: f64 = v.captures.iter().map(|c| c.motion.duration_secs()).sum();
+            let each = v
+                .captures
+                .iter()
+                .map(|c| {
+                    format!(
+                        "{}: {} frames, {:.1} s",
+                        c.path.display(),
+                        c.motion.len_frames(),
+                        c.motion.duration_secs()
+                    )
+                })
+                .collect::<Vec<_>>()
+                .join("\n");
+            ui.label(RichText::new(format!("{} + {} more", first.name(), rest.len())).strong())
+                .on_hover_text(each);
+            ui.label(format!(
+                "{} captures · {frames} frames · {:.0} fps · {secs:.1} s · {} joints",
+                v.captures.len(),
+                first.motion.fps(),
+                first.motion.skeleton().len()
+            ));
         }
     }
     if let Some(loading) = v.loading {
         ui.separator();
-        ui.label(format!("loading {}", file_name(loading.path())));
+        ui.label(format!("loading {}", loading.label()));
         ui.add(
             egui::ProgressBar::new(loading.fraction())
                 .desired_width(160.0)
@@ -232,6 +272,8 @@ fn capture_line_ui(v: &View<'_>, ui: &mut egui::Ui) {
 fn banner_ui(m: &Message, ui: &mut egui::Ui, actions: &mut Vec<Action>) {
     let (fill, text) = if m.error {
         (Color32::from_rgb(120, 30, 30), "Error: ")
+    } else if m.warning {
+        (Color32::from_rgb(120, 84, 20), "Warning: ")
     } else {
         (Color32::from_rgb(40, 70, 110), "")
     };
@@ -425,7 +467,7 @@ fn run_buttons_ui(v: &View<'_>, ui: &mut egui::Ui, actions: &mut Vec<Action>) {
     let active = v.active();
     ui.horizontal(|ui| {
         if ui
-            .add_enabled(v.capture.is_some() && !active, egui::Button::new("Run"))
+            .add_enabled(!v.captures.is_empty() && !active, egui::Button::new("Run"))
             .clicked()
         {
             actions.push(Action::Run);
@@ -452,13 +494,29 @@ fn run_buttons_ui(v: &View<'_>, ui: &mut egui::Ui, actions: &mut Vec<Action>) {
 }
 
 fn progress_ui(run: &Run, ui: &mut egui::Ui) {
+    // On the hierarchical path, which chunk is searched (or that the chunks are merged).
+    let stage = match run.stage() {
+        Some(Stage::Chunk { index, of }) => Some(format!("Chunk {} of {of}", index + 1)),
+        Some(Stage::Merge) => Some("Merging the chunks' classes".to_string()),
+        Some(Stage::Direct) | None => None,
+    };
+    if let Some(stage) = &stage
+        && run.is_active()
+    {
+        ui.label(RichText::new(stage).strong());
+    }
     match run.status() {
         RunStatus::Preparing(f) => {
             ui.label("Preparing the distance table…");
             ui.add(egui::ProgressBar::new(*f as f32).show_percentage());
         }
         RunStatus::Running | RunStatus::Paused => {
-            if let Some(p) = run.latest() {
+            if run.stage() == Some(Stage::Merge) {
+                let ks = run.ks().len().max(1);
+                ui.label(format!("K {} of {ks} merged", run.sweep().len().min(ks)));
+                let done = run.sweep().len() as f32 / ks as f32;
+                ui.add(egui::ProgressBar::new(done.min(1.0)));
+            } else if let Some(p) = run.latest() {
                 let eta = run
                     .eta_secs()
                     .map(|s| format!(", at most {} left", fmt_secs(s)))
@@ -674,12 +732,27 @@ fn sweep_plots(run: &Run, height: f32, ui: &mut egui::Ui, actions: &mut Vec<Acti
     }
 }
 
-/// The whole capture as a strip coloured by class; click a segment to play it.
+/// Rows the capture band shows before it scrolls.
+const BAND_ROWS: usize = 6;
+/// The height of one capture's row in the band, in points.
+const BAND_ROW: f32 = 22.0;
+
+/// The band panel's height for `captures` open captures: a caption and a row each (one row of
+/// 28 points for a single capture, as before several), up to [`BAND_ROWS`].
+fn band_height(captures: usize) -> f32 {
+    match captures {
+        0 | 1 => 64.0,
+        n => 36.0 + n.min(BAND_ROWS) as f32 * (BAND_ROW + 4.0),
+    }
+}
+
+/// Every capture as a strip coloured by class, one row each, labelled with its file name; a
+/// part the search has not classified yet (a hierarchical search's chunk still to come) stays
+/// grey. Click a segment to play it.
 fn band_ui(v: &View<'_>, ui: &mut egui::Ui, actions: &mut Vec<Action>) {
-    let Some(capture) = v.capture else {
+    if v.captures.is_empty() {
         return;
-    };
-    let frames = capture.motion.len_frames().max(1);
+    }
     let shown = v.shown;
     ui.horizontal(|ui| {
         ui.label(RichText::new("Capture").strong());
@@ -693,13 +766,65 @@ fn band_ui(v: &View<'_>, ui: &mut egui::Ui, actions: &mut Vec<Action>) {
             None => ui.label("no classes yet"),
         };
     });
+    if v.captures.len() == 1 {
+        band_row_ui(v, 0, 28.0, None, ui, actions);
+        return;
+    }
+    // Names in a column of their own, as wide as the longest (within reason).
+    let names: Vec<String> = v.captures.iter().map(Capture::name).collect();
+    let font = egui::FontId::proportional(12.0);
+    let widest = names
+        .iter()
+        .map(|n| {
+            ui.painter()
+                .layout_no_wrap(n.clone(), font.clone(), Color32::WHITE)
+                .size()
+                .x
+        })
+        .fold(0.0f32, f32::max)
+        .clamp(40.0, 180.0);
+    egui::ScrollArea::vertical()
+        .id_salt("band rows")
+        .auto_shrink([false, false])
+        .show(ui, |ui| {
+            for (i, name) in names.iter().enumerate() {
+                ui.horizontal(|ui| {
+                    ui.add_sized(
+                        Vec2::new(widest, BAND_ROW),
+                        egui::Label::new(RichText::new(name).font(font.clone())).truncate(),
+                    );
+                    band_row_ui(v, i, BAND_ROW, Some(name), ui, actions);
+                });
+            }
+        });
+}
+
+/// One capture's row of the band: its segments in their class colours, the playhead when that
+/// capture plays, a hover hint and a click to play the segment under the pointer.
+fn band_row_ui(
+    v: &View<'_>,
+    capture: usize,
+    height: f32,
+    name: Option<&str>,
+    ui: &mut egui::Ui,
+    actions: &mut Vec<Action>,
+) {
+    let Some(cap) = v.captures.get(capture) else {
+        return;
+    };
+    let frames = cap.motion.len_frames().max(1);
     let (rect, response) =
-        ui.allocate_exact_size(Vec2::new(ui.available_width(), 28.0), Sense::click());
+        ui.allocate_exact_size(Vec2::new(ui.available_width(), height), Sense::click());
+    let what = name.map_or_else(
+        || "capture band".to_string(),
+        |n| format!("capture band {n}"),
+    );
+    response.widget_info(|| egui::WidgetInfo::labeled(egui::Role::Image, true, what.clone()));
     let painter = ui.painter_at(rect);
     painter.rect_filled(rect, 2.0, Color32::from_gray(70));
     let x_of = |f: usize| rect.left() + rect.width() * f as f32 / frames as f32;
-    if let Some(c) = shown {
-        for s in &c.segments {
+    if let Some(c) = v.shown {
+        for s in &c.segments[c.segments_of(capture)] {
             let r = egui::Rect::from_x_y_ranges(
                 x_of(s.start_frame)..=x_of(s.end_frame),
                 rect.y_range(),
@@ -711,7 +836,10 @@ fn band_ui(v: &View<'_>, ui: &mut egui::Ui, actions: &mut Vec<Action>) {
             );
         }
     }
-    if let Some(p) = v.playback.filter(|p| p.source() == PlaySource::Capture) {
+    if let Some(p) = v
+        .playback
+        .filter(|p| p.source() == PlaySource::Capture && p.capture() == capture)
+    {
         let x = x_of(p.frame());
         painter.line_segment(
             [egui::pos2(x, rect.top()), egui::pos2(x, rect.bottom())],
@@ -721,12 +849,13 @@ fn band_ui(v: &View<'_>, ui: &mut egui::Ui, actions: &mut Vec<Action>) {
     let at = response
         .hover_pos()
         .map(|pos| (((pos.x - rect.left()) / rect.width()) * frames as f32) as usize);
-    if let (Some(c), Some(frame)) = (shown, at)
-        && let Some(s) = segment_at(c, frame)
+    if let (Some(c), Some(frame)) = (v.shown, at)
+        && let Some(s) = segment_at(c, capture, frame)
     {
-        let fps = capture.motion.fps();
+        let fps = cap.motion.fps();
+        let of = name.map_or_else(String::new, |n| format!("{n} · "));
         let response = response.on_hover_text(format!(
-            "class {} · frames {}..{} ({:.1}-{:.1} s)",
+            "{of}class {} · frames {}..{} ({:.1}-{:.1} s)",
             s.class,
             s.start_frame,
             s.end_frame,
@@ -734,7 +863,7 @@ fn band_ui(v: &View<'_>, ui: &mut egui::Ui, actions: &mut Vec<Action>) {
             s.end_frame as f64 / fps
         ));
         if response.clicked() {
-            actions.push(play_segment(s, format!("class {} segment", s.class)));
+            actions.push(play_segment(v, s, format!("class {} segment", s.class)));
         }
     }
 }
@@ -750,9 +879,9 @@ fn gallery_ui(
         ui.label("The classes appear here as the search finds them.");
         return;
     };
-    let Some(capture) = v.capture else {
+    if v.captures.is_empty() {
         return;
-    };
+    }
     let searching = v.run.is_some_and(Run::is_active);
     let title = if c.is_running() || searching {
         format!("Classes (K = {}, best so far)", c.k)
@@ -765,15 +894,8 @@ fn gallery_ui(
         .show(ui, |ui| {
             for class in &c.classes {
                 ui.horizontal(|ui| {
-                    class_heading_ui(c, class, ui, actions);
-                    class_strips_ui(
-                        c,
-                        class,
-                        &capture.motion,
-                        pictures.as_deref_mut(),
-                        ui,
-                        actions,
-                    );
+                    class_heading_ui(v, c, class, ui, actions);
+                    class_strips_ui(v, c, class, pictures.as_deref_mut(), ui, actions);
                 });
                 ui.add_space(4.0);
             }
@@ -782,6 +904,7 @@ fn gallery_ui(
 
 /// A class's swatch, name, size and Play all button.
 fn class_heading_ui(
+    v: &View<'_>,
     c: &Classification,
     class: &ClassOut,
     ui: &mut egui::Ui,
@@ -794,7 +917,24 @@ fn class_heading_ui(
     ui.vertical(|ui| {
         ui.set_width(96.0);
         ui.label(RichText::new(format!("Class {}", class.id)).strong());
-        ui.label(format!("{} segments\n{secs:.1} s", class.members.len()));
+        let captures = class
+            .members
+            .iter()
+            .map(|&m| c.segments[m].capture)
+            .collect::<std::collections::BTreeSet<_>>()
+            .len();
+        let across = if v.captures.len() > 1 {
+            format!(
+                "\nin {captures} of {} captures",
+                c.captures.len().max(v.captures.len())
+            )
+        } else {
+            String::new()
+        };
+        ui.label(format!(
+            "{} segments\n{secs:.1} s{across}",
+            class.members.len()
+        ));
         if ui
             .small_button("Play all")
             .on_hover_text("Play every member of the class in turn")
@@ -803,9 +943,12 @@ fn class_heading_ui(
             let ranges = class
                 .members
                 .iter()
-                .map(|&m| (c.segments[m].start_frame, c.segments[m].end_frame))
+                .map(|&m| {
+                    let s = c.segments[m];
+                    (s.capture, (s.start_frame, s.end_frame))
+                })
                 .collect();
-            actions.push(Action::Play(Playback::list(
+            actions.push(Action::Play(Playback::list_in(
                 ranges,
                 format!("class {} (all {} members)", class.id, class.members.len()),
             )));
@@ -813,11 +956,11 @@ fn class_heading_ui(
     });
 }
 
-/// A class's medoid strip and up to three other members.
+/// A class's medoid strip and up to three other members, from whichever captures they are of.
 fn class_strips_ui(
+    v: &View<'_>,
     c: &Classification,
     class: &ClassOut,
-    motion: &Motion,
     mut pictures: Option<&mut Pictures>,
     ui: &mut egui::Ui,
     actions: &mut Vec<Action>,
@@ -840,7 +983,7 @@ fn class_strips_ui(
             width,
             kind,
         };
-        strip_ui(&strip, motion, pictures.as_deref_mut(), ui, actions);
+        strip_ui(v, &strip, pictures.as_deref_mut(), ui, actions);
     }
 }
 
@@ -855,8 +998,8 @@ struct Strip<'a> {
 
 /// One strip: its picture (or a placeholder), click to play, drag onto the timeline.
 fn strip_ui(
+    v: &View<'_>,
     strip: &Strip<'_>,
-    motion: &Motion,
     pictures: Option<&mut Pictures>,
     ui: &mut egui::Ui,
     actions: &mut Vec<Action>,
@@ -869,7 +1012,11 @@ fn strip_ui(
         kind,
     } = strip;
     let s = c.segments[segment];
+    let Some(motion) = v.captures.get(s.capture).map(|c| &c.motion) else {
+        return;
+    };
     let key = StripKey {
+        capture: s.capture,
         start: s.start_frame,
         end: s.end_frame,
         class,
@@ -897,7 +1044,10 @@ fn strip_ui(
             );
         }
     }
-    let strip_label = format!("class {class} {kind} {}", s.start_frame);
+    let of = v
+        .capture_name(s.capture)
+        .map_or_else(String::new, |n| format!(" of {n}"));
+    let strip_label = format!("class {class} {kind} {}{of}", s.start_frame);
     response
         .widget_info(|| egui::WidgetInfo::labeled(egui::Role::Image, true, strip_label.clone()));
     if response.drag_started() {
@@ -907,27 +1057,33 @@ fn strip_ui(
                 segment,
                 s.start_frame,
                 s.end_frame,
-            ),
+            )
+            .in_capture(s.capture),
         ));
     }
     let response = response.on_hover_text(format!(
-        "class {class} {kind}: frames {}..{} ({:.1} s); click to play, drag onto the timeline to \
-         use it",
+        "class {class} {kind}{of}: frames {}..{} ({:.1} s); click to play, drag onto the \
+         timeline to use it",
         s.start_frame,
         s.end_frame,
         (s.end_frame - s.start_frame) as f64 / motion.fps()
     ));
     if response.clicked() {
-        actions.push(play_segment(&s, format!("class {class} {kind}")));
+        actions.push(play_segment(v, &s, format!("class {class} {kind}")));
     }
 }
 
-/// Plays a segment, titled `what` and its frames.
-fn play_segment(s: &SegmentOut, what: String) -> Action {
-    Action::Play(Playback::new(
+/// Plays a segment in its own capture, titled `what`, the capture (when several are open) and
+/// its frames.
+fn play_segment(v: &View<'_>, s: &SegmentOut, what: String) -> Action {
+    let of = v
+        .capture_name(s.capture)
+        .map_or_else(String::new, |n| format!(" of {n}"));
+    Action::Play(Playback::of_capture(
+        s.capture,
         s.start_frame,
         s.end_frame,
-        format!("{what}, frames {}..{}", s.start_frame, s.end_frame),
+        format!("{what}{of}, frames {}..{}", s.start_frame, s.end_frame),
     ))
 }
 
@@ -941,9 +1097,10 @@ fn paint_texture(ui: &egui::Ui, id: egui::TextureId, rect: egui::Rect) {
     );
 }
 
-/// The segment holding a frame in a classification.
-fn segment_at(c: &Classification, frame: usize) -> Option<&SegmentOut> {
+/// The segment holding a frame of capture `capture` in a classification, if it has one there.
+fn segment_at(c: &Classification, capture: usize, frame: usize) -> Option<&SegmentOut> {
     c.segments
+        .get(c.segments_of(capture))?
         .iter()
         .find(|s| (s.start_frame..s.end_frame).contains(&frame))
 }
@@ -955,15 +1112,25 @@ fn viewport_ui(
     ui: &mut egui::Ui,
     actions: &mut Vec<Action>,
 ) {
-    let Some(capture) = v.capture else {
+    if v.captures.is_empty() {
         ui.centered_and_justified(|ui| {
-            ui.label("Open a capture (File > Open, or drop a .bvh file here)")
+            ui.label("Open captures (File > Open, or drop .bvh files or a folder here)")
         });
         return;
-    };
+    }
     let on_timeline = v
         .playback
         .is_some_and(|p| p.source() == PlaySource::Timeline);
+    // The capture playing (its own motion), or for the timeline the one whose skeleton it has.
+    let playing = v.playback.map_or(0, Playback::capture);
+    let capture = if on_timeline {
+        v.authoring.target(v.captures)
+    } else {
+        v.captures.get(playing)
+    };
+    let Some(capture) = capture.or(v.first()) else {
+        return;
+    };
     let motion = match v.authoring.motion() {
         Some(m) if on_timeline => m.clone(),
         _ => capture.motion.clone(),
@@ -989,7 +1156,9 @@ fn viewport_ui(
     let class = if on_timeline {
         timeline_class_at(v.authoring, frame)
     } else {
-        v.shown.and_then(|c| segment_at(c, frame)).map(|s| s.class)
+        v.shown
+            .and_then(|c| segment_at(c, playing, frame))
+            .map(|s| s.class)
     };
     let root = pose.translations[0].as_vec3();
     orbit.target = glam::Vec3::new(root.x, capture.floor + 0.5 * capture.figure_height, root.z);
@@ -1119,11 +1288,19 @@ fn transport_ui(
             push_first(actions, Action::Play(p));
         }
         if ui.button("Whole capture").clicked() {
-            actions.push(Action::Play(Playback::new(
-                0,
-                capture.motion.len_frames(),
-                "whole capture",
-            )));
+            let i = if playing.source() == PlaySource::Capture {
+                playing.capture()
+            } else {
+                0
+            };
+            let label = v
+                .capture_name(i)
+                .map_or_else(|| "whole capture".to_string(), |n| format!("whole {n}"));
+            let frames = v
+                .captures
+                .get(i)
+                .map_or(capture.motion.len_frames(), |c| c.motion.len_frames());
+            actions.push(Action::Play(Playback::of_capture(i, 0, frames, label)));
         }
     });
 }

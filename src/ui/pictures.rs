@@ -25,6 +25,8 @@ const STRIP_CACHE: usize = 400;
 /// Which strip: a segment, in a class's colour, at a size.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
 pub struct StripKey {
+    /// The capture (an index into the open captures).
+    pub capture: usize,
     /// First frame.
     pub start: usize,
     /// One past the last frame.

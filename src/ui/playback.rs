@@ -1,11 +1,13 @@
-//! What the viewport plays: frame ranges of the capture or of the authored motion, one after
-//! another, looping or stopping at the end.
+//! What the viewport plays: frame ranges of the open captures (each range of its own capture)
+//! or of the authored motion, one after another, looping or stopping at the end.
 
 /// What is playing in the viewport: a list of frame ranges played one after another, looping.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Playback {
     /// The ranges, `start..end` in frames, each non-empty.
     ranges: Vec<(usize, usize)>,
+    /// The capture of each range (an index into the open captures; 0 for the timeline).
+    captures: Vec<usize>,
     /// The range playing.
     index: usize,
     /// The current frame within the motion, fractional.
@@ -20,27 +22,41 @@ pub struct Playback {
 /// Which motion a playback plays.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum PlaySource {
-    /// The open capture.
+    /// The open captures (the range's own).
     Capture,
     /// The motion authored on the timeline.
     Timeline,
 }
 
 impl Playback {
-    /// Plays `start..end` from its start.
+    /// Plays `start..end` of the first capture from its start.
     pub fn new(start: usize, end: usize, label: impl Into<String>) -> Self {
         Self::list(vec![(start, end)], label)
     }
 
-    /// Plays the ranges in order; empty ranges are dropped.
+    /// Plays `start..end` of capture `capture` from its start.
+    pub fn of_capture(capture: usize, start: usize, end: usize, label: impl Into<String>) -> Self {
+        Self::list_in(vec![(capture, (start, end))], label)
+    }
+
+    /// Plays the ranges of the first capture in order; empty ranges are dropped.
     pub fn list(ranges: Vec<(usize, usize)>, label: impl Into<String>) -> Self {
-        let mut ranges: Vec<(usize, usize)> = ranges.into_iter().filter(|(a, b)| b > a).collect();
+        Self::list_in(ranges.into_iter().map(|r| (0, r)).collect(), label)
+    }
+
+    /// Plays `(capture, (start, end))` ranges in order; empty ranges are dropped.
+    pub fn list_in(ranges: Vec<(usize, (usize, usize))>, label: impl Into<String>) -> Self {
+        let mut ranges: Vec<(usize, (usize, usize))> =
+            ranges.into_iter().filter(|(_, (a, b))| b > a).collect();
         if ranges.is_empty() {
-            ranges.push((0, 1));
+            ranges.push((0, (0, 1)));
         }
+        let captures = ranges.iter().map(|(c, _)| *c).collect();
+        let ranges: Vec<(usize, usize)> = ranges.into_iter().map(|(_, r)| r).collect();
         Self {
             position: ranges[0].0 as f64,
             ranges,
+            captures,
             index: 0,
             playing: true,
             label: label.into(),
@@ -61,6 +77,14 @@ impl Playback {
     /// The range playing now.
     pub fn range(&self) -> (usize, usize) {
         self.ranges[self.index.min(self.ranges.len() - 1)]
+    }
+
+    /// The capture of the range playing now (0 for the timeline).
+    pub fn capture(&self) -> usize {
+        self.captures
+            .get(self.index.min(self.ranges.len() - 1))
+            .copied()
+            .unwrap_or(0)
     }
 
     /// The frame to draw.
@@ -107,11 +131,14 @@ impl Playback {
             return;
         }
         self.ranges = vec![(0, frames.max(1))];
+        self.captures = vec![0];
         self.index = 0;
         self.position = self.position.min(frames.saturating_sub(1) as f64);
     }
 
     /// Moves time on by `dt` seconds at `fps`, on to the next range at the end of one, looping.
+    /// (Captures opened together share a frame rate, or the timeline could not join them; each
+    /// range plays at the rate given.)
     pub fn advance(&mut self, dt: f64, fps: f64) {
         if !self.playing {
             return;
@@ -148,6 +175,17 @@ mod tests {
         assert_eq!((p.range(), p.frame()), ((40, 45), 44));
         p.advance(0.1, 30.0);
         assert_eq!((p.range(), p.frame()), ((10, 20), 12));
+    }
+
+    #[test]
+    fn each_range_plays_its_own_capture() {
+        let mut p = Playback::list_in(vec![(1, (10, 20)), (0, (0, 0)), (0, (40, 45))], "two");
+        assert_eq!((p.capture(), p.frame()), (1, 10));
+        p.advance(0.5, 30.0);
+        assert_eq!((p.capture(), p.range(), p.frame()), (0, (40, 45), 44));
+        p.advance(0.1, 30.0);
+        assert_eq!((p.capture(), p.frame()), (1, 12));
+        assert_eq!(Playback::of_capture(2, 5, 9, "one").capture(), 2);
     }
 
     #[test]

@@ -8,7 +8,7 @@ use std::time::Instant;
 use crate::analysis::sweep::{KSelection, SweepPoint};
 use crate::report::Classification;
 use crate::worker::gallery::BestSoFar;
-use crate::worker::{Event, Progress};
+use crate::worker::{Event, Progress, Stage};
 
 /// Where a run stands.
 #[derive(Clone, Debug, PartialEq)]
@@ -32,6 +32,8 @@ pub enum RunStatus {
 /// A run and everything it has reported.
 pub struct Run {
     status: RunStatus,
+    /// The stage of a hierarchical search (a chunk, or the merge); `None` on the direct path.
+    stage: Option<Stage>,
     search_started: Option<Instant>,
     ks: Vec<usize>,
     latest: Option<Progress>,
@@ -95,6 +97,7 @@ impl Run {
     pub fn new(select: KSelection) -> Self {
         Self {
             status: RunStatus::Preparing(0.0),
+            stage: None,
             search_started: None,
             ks: Vec::new(),
             latest: None,
@@ -152,10 +155,22 @@ impl Run {
     /// Applies one worker event; returns the message of a failure, to show.
     pub fn apply(&mut self, event: Event) -> Option<String> {
         match event {
-            // The app shows the stage from the generation reports (the helper of the Scale issue
-            // makes it say "chunk i of n").
-            Event::Stage(_) => {}
-            Event::Preparing(f) => self.status = RunStatus::Preparing(f),
+            Event::Stage(stage) => {
+                self.stage = Some(stage);
+                // A chunk starts with its own table; the merge has none.
+                let next = match stage {
+                    Stage::Chunk { .. } => RunStatus::Preparing(0.0),
+                    Stage::Direct | Stage::Merge => RunStatus::Running,
+                };
+                if self.status != RunStatus::Paused {
+                    self.status = next;
+                }
+            }
+            Event::Preparing(f) => {
+                if self.status != RunStatus::Paused {
+                    self.status = RunStatus::Preparing(f);
+                }
+            }
             Event::Prepared(ready) => {
                 self.ks = ready.ks;
                 self.warning = ready.warning;
@@ -205,8 +220,14 @@ impl Run {
     }
 
     fn generations(&mut self, batch: Vec<Progress>) {
+        // A chunk's search follows its table.
+        if matches!(self.status, RunStatus::Preparing(_)) && !batch.is_empty() {
+            self.status = RunStatus::Running;
+        }
         for p in batch {
-            let new_run = self.latest.is_none_or(|l| (l.k, l.run) != (p.k, p.run));
+            let new_run = self
+                .latest
+                .is_none_or(|l| (l.stage, l.k, l.run) != (p.stage, p.k, p.run));
             if new_run {
                 self.history.clear();
                 self.quality.clear();
@@ -261,6 +282,12 @@ impl Run {
     /// Where the run stands.
     pub fn status(&self) -> &RunStatus {
         &self.status
+    }
+
+    /// The stage of a hierarchical search: the chunk searched, or the merge; `None` on the
+    /// direct path.
+    pub fn stage(&self) -> Option<Stage> {
+        self.stage
     }
 
     /// The K the sweep runs.
@@ -389,6 +416,42 @@ mod tests {
         assert!(!run.is_active());
         assert_eq!(run.search_secs(), Some(2.0));
         assert!(run.shown(None).is_none());
+    }
+
+    #[test]
+    fn a_hierarchical_run_goes_chunk_by_chunk_then_merges() {
+        let mut run = Run::new(KSelection::LogKnee);
+        run.apply(Event::Prepared(crate::run::Ready {
+            ks: vec![2, 3],
+            cuts: 10,
+            analysis_frames: 100,
+            secs: 0.1,
+            warning: None,
+        }));
+        for index in 0..2 {
+            let stage = Stage::Chunk { index, of: 2 };
+            run.apply(Event::Stage(stage));
+            assert_eq!(run.stage(), Some(stage));
+            assert_eq!(run.status(), &RunStatus::Preparing(0.0));
+            run.apply(Event::Preparing(0.5));
+            assert_eq!(run.status(), &RunStatus::Preparing(0.5));
+            let mut p = progress(2, 0, 0, 1.0);
+            p.stage = stage;
+            run.apply(Event::Generations(vec![p]));
+            assert_eq!(run.status(), &RunStatus::Running);
+            // Each chunk's GA starts its own history, though its K and run are the last one's.
+            assert_eq!(run.history().len(), 1);
+        }
+        run.pause();
+        run.apply(Event::Stage(Stage::Merge));
+        assert_eq!(
+            run.status(),
+            &RunStatus::Paused,
+            "a pause outlasts a new stage"
+        );
+        run.resume();
+        assert_eq!(run.stage(), Some(Stage::Merge));
+        assert_eq!(run.status(), &RunStatus::Running);
     }
 
     #[test]

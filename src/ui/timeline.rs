@@ -1,4 +1,4 @@
-//! The timeline panel: drop classes from the gallery, drag clips to reorder, trim their edges,
+//! The timeline panel: drop classes from the gallery (of any open capture), drag clips to reorder, trim their edges,
 //! right-click for delete, duplicate, repeat and the junction's blend; a ruler in seconds and
 //! frames with the playhead; zoom with Ctrl + scroll. Every edit is an [`Action::Edit`], so it
 //! is one undo step; the panel's own view (selection, loop, zoom) comes back as one
@@ -76,11 +76,11 @@ impl Track {
 
 /// Draws the timeline panel.
 pub fn timeline_ui(v: &View<'_>, ui: &mut egui::Ui, actions: &mut Vec<Action>) {
-    let Some(capture) = v.capture else {
+    let a = v.authoring;
+    let Some(target) = a.target(v.captures) else {
         return;
     };
-    let fps = capture.motion.fps();
-    let a = v.authoring;
+    let fps = target.motion.fps();
     let timeline = a.timeline();
     let layout = timeline.layout_with(a.blends());
     let total = timeline.len_frames_with(a.blends());
@@ -106,7 +106,7 @@ pub fn timeline_ui(v: &View<'_>, ui: &mut egui::Ui, actions: &mut Vec<Action>) {
                 .painter
                 .rect_filled(track.lane, 3.0, Color32::from_gray(45));
             ruler_ui(ui, &track, total, actions);
-            clips_ui(ui, &track, a, &mut selected, actions);
+            clips_ui(ui, &track, v, &mut selected, actions);
             if let Some(frame) = playhead {
                 let x = track.x_of(frame as f32);
                 track.painter.line_segment(
@@ -245,10 +245,11 @@ fn ruler_ui(ui: &mut egui::Ui, track: &Track, total: usize, actions: &mut Vec<Ac
 fn clips_ui(
     ui: &mut egui::Ui,
     track: &Track,
-    a: &Authoring,
+    v: &View<'_>,
     selected: &mut Option<usize>,
     actions: &mut Vec<Action>,
 ) {
+    let a = v.authoring;
     let timeline = a.timeline();
     if timeline.clips.is_empty() {
         track.painter.text(
@@ -273,20 +274,22 @@ fn clips_ui(
             start,
             len,
             before,
+            capture: v.capture_name(clip.capture),
         };
-        if clip_ui(ui, track, clip, placed, trim, *selected, actions) {
+        if clip_ui(ui, track, clip, &placed, trim, *selected, actions) {
             *selected = Some(i);
         }
     }
 }
 
-/// Where a clip is on the timeline: its index, first frame, length, and its blend before.
-#[derive(Clone, Copy)]
+/// Where a clip is on the timeline: its index, first frame, length, its blend before, and its
+/// capture's file name when several are open.
 struct Placed {
     index: usize,
     start: usize,
     len: usize,
     before: usize,
+    capture: Option<String>,
 }
 
 /// One clip: its box, label and menu, dragged to move, with trim handles; true if clicked.
@@ -294,7 +297,7 @@ fn clip_ui(
     ui: &mut egui::Ui,
     track: &Track,
     clip: &Clip,
-    placed: Placed,
+    placed: &Placed,
     trim: Option<Trim>,
     selected: Option<usize>,
     actions: &mut Vec<Action>,
@@ -304,7 +307,8 @@ fn clip_ui(
         start,
         len,
         before,
-    } = placed;
+        ref capture,
+    } = *placed;
     let (start_frame, end_frame) = match trim {
         Some(t) if t.index == i => (t.start_frame, t.end_frame),
         _ => (clip.start_frame, clip.end_frame),
@@ -318,17 +322,20 @@ fn clip_ui(
     paint_clip(
         &track.painter,
         r,
-        clip,
+        (clip, capture.as_deref()),
         i,
         before,
         selected == Some(i),
         track.zoom,
     );
+    let of = capture
+        .as_deref()
+        .map_or_else(String::new, |n| format!(" · {n}"));
     let id = ui.scope_id().with(("clip", i));
     let body = ui
         .interact(r.shrink2(Vec2::new(EDGE, 0.0)), id, Sense::click_and_drag())
         .on_hover_text(format!(
-            "class {} · source frames {}..{} · {} frames · blend before {:.2} s ({} frames); \
+            "class {}{of} · source frames {}..{} · {} frames · blend before {:.2} s ({} frames); \
              drag to move, drag an edge to trim, right-click for more",
             clip.class,
             start_frame,
@@ -344,10 +351,11 @@ fn clip_ui(
         body.dnd_set_drag_payload(MovingClip(i));
     }
     if body.double_clicked() {
-        actions.push(Action::Play(Playback::new(
+        actions.push(Action::Play(Playback::of_capture(
+            clip.capture,
             clip.start_frame,
             clip.end_frame,
-            format!("timeline clip {i} (class {})", clip.class),
+            format!("timeline clip {i} (class {}{of})", clip.class),
         )));
     }
     clip_menu(&body, i, clip, track.fps, actions);
@@ -371,11 +379,12 @@ fn clip_ui(
     body.clicked()
 }
 
-/// A clip's box in its class colour, its selection, its blend and its label.
+/// A clip's box in its class colour, its selection, its blend and its label (with its capture's
+/// name when several are open).
 fn paint_clip(
     painter: &Painter,
     r: Rect,
-    clip: &Clip,
+    (clip, capture): (&Clip, Option<&str>),
     i: usize,
     before: usize,
     selected: bool,
@@ -401,13 +410,34 @@ fn paint_clip(
     } else {
         String::new()
     };
-    painter.text(
-        r.left_center() + Vec2::new(6.0, 0.0),
-        egui::Align2::LEFT_CENTER,
-        format!("class {}{repeat}", clip.class),
-        egui::FontId::proportional(12.0),
-        Color32::BLACK,
-    );
+    let text = format!("class {}{repeat}", clip.class);
+    match capture {
+        Some(name) => {
+            painter.text(
+                r.left_center() + Vec2::new(6.0, -7.0),
+                egui::Align2::LEFT_CENTER,
+                text,
+                egui::FontId::proportional(12.0),
+                Color32::BLACK,
+            );
+            painter.text(
+                r.left_center() + Vec2::new(6.0, 7.0),
+                egui::Align2::LEFT_CENTER,
+                name,
+                egui::FontId::proportional(10.0),
+                Color32::from_black_alpha(200),
+            );
+        }
+        None => {
+            painter.text(
+                r.left_center() + Vec2::new(6.0, 0.0),
+                egui::Align2::LEFT_CENTER,
+                text,
+                egui::FontId::proportional(12.0),
+                Color32::BLACK,
+            );
+        }
+    }
 }
 
 /// A trim handle: its id, where it is, and whether it is the clip's left edge.
