@@ -724,9 +724,7 @@ fn two_captures_open_together_and_a_timeline_joins_clips_of_both() {
         assert_eq!(of.len(), 2, "class {class}");
     }
     assert_eq!(
-        harness
-            .query_all_by_label_contains("in 2 of 2 captures")
-            .count(),
+        harness.query_all_by_label_contains("in 2 captures").count(),
         3
     );
     // Class 1's medoid is of the second capture: its strip says so.

@@ -525,7 +525,12 @@ impl ReApp {
         self.run = None;
         self.worker = None;
         self.show_k = None;
-        self.playback = Some(Playback::new(0, first.motion.len_frames(), "whole capture"));
+        let whole = if captures.len() > 1 {
+            format!("whole {}", first.name())
+        } else {
+            "whole capture".to_string()
+        };
+        self.playback = Some(Playback::new(0, first.motion.len_frames(), whole));
         if let Some(p) = &mut self.pictures {
             p.clear();
         }
@@ -824,6 +829,16 @@ impl ReApp {
         let Some(c) = self.shown() else {
             return;
         };
+        // A hierarchical search stopped before its merge has classified some chunks only: no
+        // reader takes a file that leaves frames out.
+        if c.check_segments().is_err() {
+            self.message = Some(Message::error(format!(
+                "{}: not saved: the search stopped before it had classified every frame of \
+                 every capture (run it to the end to save its classes)",
+                path.display()
+            )));
+            return;
+        }
         // Numbered as the search and `classify --json` number classes, not as the gallery keeps
         // them steady.
         let message = commands::save_result(&c.by_first_appearance(), path);

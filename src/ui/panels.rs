@@ -671,9 +671,15 @@ fn fitness_plot(v: &View<'_>, run: &Run, height: f32, ui: &mut egui::Ui) {
         None => (run.latest().map(|p| p.k), run.history().to_vec()),
     };
     ui.label(
-        RichText::new(match k_now {
-            Some(k) => format!("Fitness per generation (K = {k})"),
-            None => "Fitness per generation".to_string(),
+        RichText::new(match (k_now, run.stage().filter(|_| run.is_active())) {
+            (Some(k), Some(Stage::Chunk { index, of })) => {
+                format!(
+                    "Fitness per generation (chunk {} of {of}, K = {k})",
+                    index + 1
+                )
+            }
+            (Some(k), _) => format!("Fitness per generation (K = {k})"),
+            (None, _) => "Fitness per generation".to_string(),
         })
         .strong(),
     );
@@ -923,13 +929,10 @@ fn class_heading_ui(
             .map(|&m| c.segments[m].capture)
             .collect::<std::collections::BTreeSet<_>>()
             .len();
-        let across = if v.captures.len() > 1 {
-            format!(
-                "\nin {captures} of {} captures",
-                c.captures.len().max(v.captures.len())
-            )
-        } else {
-            String::new()
+        let across = match (v.captures.len() > 1, captures) {
+            (false, _) => String::new(),
+            (true, 1) => "\nin 1 capture".to_string(),
+            (true, n) => format!("\nin {n} captures"),
         };
         ui.label(format!(
             "{} segments\n{secs:.1} s{across}",
