@@ -397,6 +397,30 @@ mod tests {
         let e = Project::load(&path).unwrap_err().to_string();
         assert!(e.contains("clip 1 plays capture 1"), "{e}");
 
+        // A classification of another number of captures.
+        let mut bad = p.clone();
+        bad.classification = Some(crate::report::Classification {
+            schema: crate::report::SCHEMA.into(),
+            captures: Vec::new(),
+            search: Default::default(),
+            params: Default::default(),
+            k: 0,
+            fitness: 0.0,
+            compression: 0.0,
+            reconstruction_error: 0.0,
+            stop_reason: crate::report::StopReason::Stopped,
+            segments: Vec::new(),
+            classes: Vec::new(),
+            sweep: Vec::new(),
+            history: Vec::new(),
+        });
+        bad.save(&path).unwrap();
+        let e = Project::load(&path).unwrap_err().to_string();
+        assert!(
+            e.contains("the classification covers 0 captures, the project lists 2"),
+            "{e}"
+        );
+
         // The old form: one `capture`, clips without `capture`.
         let old = text
             .replace(

@@ -1108,6 +1108,60 @@ mod tests {
     }
 
     #[test]
+    fn build_errors_name_the_captures_files() {
+        let motion = || {
+            crate::motion::synth::generate(&crate::motion::synth::SynthParams {
+                seed: 1,
+                fps: 10.0,
+                duration_secs: 24.0,
+            })
+            .unwrap()
+            .motion
+        };
+        let captures = [
+            Capture::new("takes/a.bvh".into(), motion(), Vec::new()),
+            Capture::new("takes/b.bvh".into(), motion(), Vec::new()),
+        ];
+        let e = BuildError::Hierarchy {
+            index: 2,
+            capture: 1,
+            first: 0,
+            difference: "joint 3 is 'X' in one and 'Y' in the other".into(),
+        };
+        let text = describe_build_error(&e, &captures);
+        assert!(
+            text.starts_with("clip 2 plays b.bvh, whose joint hierarchy differs from a.bvh's"),
+            "{text}"
+        );
+        let e = BuildError::OutOfRange {
+            index: 1,
+            capture: 1,
+            start: 200,
+            end: 300,
+            frames: 240,
+        };
+        let text = describe_build_error(&e, &captures);
+        assert_eq!(text, "clip 1 plays frames 200..300, but b.bvh has 240");
+        // Through the timeline: a clip past its capture's end.
+        let mut a = Authoring::default();
+        a.edit(&Edit::Insert {
+            at: 0,
+            clip: Clip::of_segment(0, 0, 0, 20).in_capture(1),
+        })
+        .unwrap();
+        a.edit(&Edit::Insert {
+            at: 1,
+            clip: Clip::of_segment(0, 0, 230, 250),
+        })
+        .unwrap();
+        a.refresh(&captures);
+        let Some(Err(text)) = a.built() else {
+            panic!("the timeline built");
+        };
+        assert_eq!(text, "clip 1 plays frames 230..250, but a.bvh has 240");
+    }
+
+    #[test]
     fn a_refused_drag_edit_keeps_the_drag_so_far() {
         let mut a = one_clip();
         let field = egui::Id::unique("trim field");

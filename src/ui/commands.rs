@@ -464,3 +464,86 @@ pub fn save_result(c: &Classification, path: &Path) -> Message {
         .map_err(|e| e.to_string());
     Message::of_write(path, outcome)
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::motion::synth::{self, SynthParams};
+
+    /// Writes a 24 s synthetic capture to `path`.
+    fn capture(path: &Path) -> String {
+        let c = synth::generate(&SynthParams {
+            seed: 2,
+            fps: 10.0,
+            duration_secs: 24.0,
+        })
+        .unwrap();
+        bvh::save(&c.motion, path).unwrap();
+        std::fs::read_to_string(path).unwrap()
+    }
+
+    #[test]
+    fn a_folder_means_its_bvh_files_by_name_and_a_file_given_twice_opens_once() {
+        let dir = tempfile::tempdir().unwrap();
+        let d = dir.path();
+        for f in ["b.bvh", "a.BVH", "notes.txt"] {
+            std::fs::write(d.join(f), "").unwrap();
+        }
+        std::fs::create_dir(d.join("sub")).unwrap();
+        std::fs::write(d.join("sub").join("c.bvh"), "").unwrap();
+        let files = capture_files(&[d.to_path_buf(), d.join("b.bvh")]).unwrap();
+        assert_eq!(files, [d.join("a.BVH"), d.join("b.bvh")]);
+        let e = capture_files(&[d.join("sub"), d.join("empty")]).unwrap();
+        assert_eq!(e, [d.join("sub").join("c.bvh"), d.join("empty")]);
+        std::fs::create_dir(d.join("none")).unwrap();
+        let e = capture_files(&[d.join("none")]).unwrap_err();
+        assert!(e.contains("none") && e.contains("no .bvh file"), "{e}");
+    }
+
+    #[test]
+    fn captures_that_do_not_load_or_fit_the_first_are_left_out_by_name() {
+        let dir = tempfile::tempdir().unwrap();
+        let d = dir.path();
+        let text = capture(&d.join("a.bvh"));
+        std::fs::write(
+            d.join("b.bvh"),
+            text.replacen("JOINT LeftLeg", "JOINT LeftShin", 1),
+        )
+        .unwrap();
+        std::fs::write(d.join("c.bvh"), "HIERARCHY\nnothing\n").unwrap();
+        std::fs::write(d.join("d.bvh"), &text).unwrap();
+        let ctx = egui::Context::default();
+        let (fraction, current) = (AtomicU32::new(0), Mutex::new(String::new()));
+        let opened = load_all(vec![d.to_path_buf()], &fraction, &current, &ctx).unwrap();
+        let names: Vec<String> = opened.captures.iter().map(Capture::name).collect();
+        assert_eq!(names, ["a.bvh", "d.bvh"]);
+        assert_eq!(opened.asked, [d.to_path_buf()]);
+        assert_eq!(opened.skipped.len(), 2, "{:?}", opened.skipped);
+        let [unread, other] = [&opened.skipped[0], &opened.skipped[1]];
+        assert!(unread.starts_with("c.bvh was left out: "), "{unread}");
+        assert!(
+            unread.contains("c.bvh:2:"),
+            "the reader's place in the file: {unread}"
+        );
+        assert!(other.starts_with("b.bvh was left out"), "{other}");
+        for word in ["a.bvh's", "'LeftLeg'", "'LeftShin'"] {
+            assert!(other.contains(word), "{word}: {other}");
+        }
+        assert_eq!(fraction.load(Ordering::Relaxed), 1000);
+        assert_eq!(*current.lock().unwrap(), "d.bvh (4 of 4)");
+        // One bad file alone is the reader's error; nothing left of several says why each went.
+        let Err(one) = load_all(vec![d.join("c.bvh")], &fraction, &current, &ctx) else {
+            panic!("a bad file opened");
+        };
+        assert!(one.starts_with("c.bvh:2: "), "{one}");
+        let none = d.join("none.bvh");
+        let Err(e) = load_all(vec![d.join("c.bvh"), none], &fraction, &current, &ctx) else {
+            panic!("bad files opened");
+        };
+        assert!(
+            e.starts_with("no capture could be opened: c.bvh was left out")
+                && e.contains("none.bvh was left out"),
+            "{e}"
+        );
+    }
+}

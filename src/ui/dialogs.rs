@@ -253,6 +253,12 @@ impl PathDialog {
                 "No file dialog is available on this desktop (it needs xdg-desktop-portal or \
                  zenity): type a path, or pick one below.",
             );
+            if self.purpose == DialogPurpose::Open {
+                ui.label(
+                    "To open several captures together, open their folder: every .bvh file in \
+                     it opens, by name.",
+                );
+            }
             ui.horizontal(|ui| {
                 let label = ui.label("Path");
                 let edit = ui
