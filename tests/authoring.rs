@@ -255,3 +255,55 @@ fn authored_files_read_back_in_python_bvh() {
     assert!((fields[2].parse::<f64>().unwrap() - authored.frame_time_secs()).abs() < 1e-9);
     tmp.close().unwrap();
 }
+
+/// Clips of two performers (CMU subjects 86 and 14: one joint hierarchy, other bone lengths) join
+/// on the first one's skeleton, the second one's root travel and height scaled by the ratio of
+/// their leg lengths; the export reads back with that skeleton.
+#[test]
+fn clips_of_two_performers_join_at_the_first_ones_scale() {
+    use repertoire::analysis::features::leg_length;
+    let first = bvh::load(&common::data(common::CMU_86_01)).unwrap().motion;
+    let second = bvh::load(&common::data("cmu_exercise/14_14.bvh"))
+        .unwrap()
+        .motion;
+    assert_eq!(
+        first.skeleton().hierarchy_difference(second.skeleton()),
+        None
+    );
+    let leg = |m: &Motion| leg_length(m.skeleton(), &m.poses()[0]);
+    let ratio = leg(&first) / leg(&second);
+    assert!((ratio - 1.0).abs() > 0.02, "the two legs are {ratio} apart");
+    let mut t = Timeline::default();
+    for (at, capture) in [0, 1].into_iter().enumerate() {
+        let clip = Clip::of_segment(0, 0, 600, 1200).in_capture(capture);
+        t.apply(&Edit::Insert { at, clip }).unwrap();
+    }
+    let built = build::build_from(&[&first, &second], &t).unwrap();
+    assert_eq!(built.skeleton(), first.skeleton());
+    let blend = build::junctions_from(&[&first, &second], &t)[1].frames;
+    assert!(blend > 0);
+    // After the junction's window, the second clip's frames as built.
+    let at = 600 - blend;
+    let ground = |v: glam::DVec3| glam::DVec2::new(v.x, v.z).length();
+    for k in blend + 1..600 {
+        let built_step =
+            built.poses()[at + k].translations[0] - built.poses()[at + k - 1].translations[0];
+        let source_step =
+            second.poses()[600 + k].translations[0] - second.poses()[600 + k - 1].translations[0];
+        assert!(
+            (ground(built_step) - ratio * ground(source_step)).abs() < 1e-6,
+            "frame {k}: a step of {} for {} in the source",
+            ground(built_step),
+            ground(source_step)
+        );
+        let height = built.poses()[at + k].translations[0].y;
+        assert!((height - ratio * second.poses()[600 + k].translations[0].y).abs() < 1e-6);
+    }
+    let tmp = common::scratch("authoring-two-performers");
+    let out = tmp.path().join("two.bvh");
+    bvh::save(&built, &out).unwrap();
+    let back = bvh::load(&out).unwrap().motion;
+    assert_eq!(back.skeleton(), first.skeleton());
+    assert_eq!(back.len_frames(), built.len_frames());
+    tmp.close().unwrap();
+}
