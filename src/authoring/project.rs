@@ -434,5 +434,19 @@ mod tests {
         let back = Project::load(&path).unwrap();
         assert_eq!(back.captures, [a]);
         assert!(back.timeline.clips.iter().all(|c| c.capture == 0));
+
+        // Neither form, or both: refused, saying so.
+        let text = std::fs::read_to_string(&path).unwrap();
+        std::fs::write(
+            &path,
+            text.replace("\"capture\": \"a.bvh\"", "\"captures\": []"),
+        )
+        .unwrap();
+        let e = Project::load(&path).unwrap_err().to_string();
+        assert!(e.contains("the project lists no capture"), "{e}");
+        let both = "\"capture\": \"a.bvh\", \"captures\": [\"a.bvh\"]";
+        std::fs::write(&path, text.replace("\"capture\": \"a.bvh\"", both)).unwrap();
+        let e = Project::load(&path).unwrap_err().to_string();
+        assert!(e.contains("both `captures` and `capture`"), "{e}");
     }
 }
