@@ -811,3 +811,155 @@ fn two_captures_open_together_and_a_timeline_joins_clips_of_both() {
     drop(again);
     tmp.close().unwrap();
 }
+
+/// Two captures classified together: the search goes chunk by chunk (the band fills a capture
+/// at a time), then merges; the classes span both captures, and a timeline of clips of both
+/// exports. A second run stopped during a chunk ends within moments and keeps its best so far.
+#[test]
+fn two_captures_run_chunk_by_chunk_into_classes_of_both() {
+    let tmp = common::scratch("app-two-run");
+    let dir = tmp.path().to_path_buf();
+    let a = common::synthetic_capture(dir.join("a.bvh"), 5);
+    let b = common::synthetic_capture(dir.join("b.bvh"), 9);
+    let mut s = startup(&dir, a.clone());
+    s.captures.push(b.clone());
+    let mut harness = Harness::builder()
+        .with_size(egui::vec2(1280.0, 900.0))
+        .build_ui_state(|ui, app: &mut ReApp| app.frame(ui), ReApp::headless(s));
+    step_until(&mut harness, "both captures", |a| a.captures().len() == 2);
+    {
+        let settings = harness.state_mut().settings_mut();
+        settings.k = Some(3);
+        settings.generations = 30;
+        settings.population = 20;
+        settings.elites = 2;
+    }
+    harness.run_steps(2);
+    harness.get_by_label("Run").click();
+    harness.step();
+    // While the second chunk runs, the classes of the first show, over the first capture only.
+    let (mut chunk_label, mut partial) = (false, false);
+    let deadline = Instant::now() + Duration::from_secs(120);
+    while harness.state().run().is_some_and(|r| r.is_active()) {
+        assert!(
+            Instant::now() < deadline,
+            "timed out waiting for the run's end"
+        );
+        harness.step();
+        chunk_label |= harness.query_by_label("Chunk 2 of 2").is_some();
+        if let Some(c) = harness.state().shown()
+            && c.is_running()
+            && !c.segments.is_empty()
+            && c.segments.iter().all(|s| s.capture == 0)
+        {
+            partial = true;
+        }
+        std::thread::sleep(Duration::from_millis(5));
+    }
+    assert!(chunk_label, "the progress never said \"Chunk 2 of 2\"");
+    assert!(partial, "no best so far of the first chunk alone was shown");
+    let run = harness.state().run().unwrap();
+    assert_eq!(*run.status(), RunStatus::Finished, "{:?}", run.status());
+    let result = run.result().cloned().unwrap();
+    assert_eq!(result.captures.len(), 2);
+    assert_eq!(result.check_segments(), Ok(()));
+    assert_eq!(
+        result.search.path,
+        repertoire::report::SearchPath::Hierarchical
+    );
+    let spanning = result
+        .classes
+        .iter()
+        .filter(|class| {
+            let of: std::collections::BTreeSet<usize> = class
+                .members
+                .iter()
+                .map(|&m| result.segments[m].capture)
+                .collect();
+            of.len() == 2
+        })
+        .count();
+    assert!(spanning >= 1, "no class has members in both captures");
+    harness.run_steps(3);
+    assert!(harness.query_all_by_label_contains("in 2 captures").count() >= 1);
+
+    // A clip of each capture onto the timeline, exported and read back.
+    let shown = harness.state().shown().cloned().unwrap();
+    let label_of = |capture: &str| {
+        harness
+            .query_all_by_label_contains(" medoid ")
+            .chain(harness.query_all_by_label_contains(" member "))
+            .filter_map(|n| n.accesskit_node().label())
+            .find(|l| l.ends_with(capture))
+            .unwrap()
+    };
+    let (of_a, of_b) = (label_of("of a.bvh"), label_of("of b.bvh"));
+    let track = harness.get_by_label("timeline track").rect();
+    for label in [&of_a, &of_b] {
+        let from = harness.get_by_label(label).rect().center();
+        drag(
+            &mut harness,
+            from,
+            track.right_center() - egui::vec2(20.0, 0.0),
+        );
+    }
+    let clips = harness.state().authoring().timeline().clips.clone();
+    let captures: Vec<usize> = clips.iter().map(|c| c.capture).collect();
+    assert_eq!(captures, [0, 1]);
+    for clip in &clips {
+        let s = shown.segments[clip.segment];
+        assert_eq!((s.capture, s.start_frame), (clip.capture, clip.start_frame));
+    }
+    let out = dir.join("ab.bvh");
+    harness.state_mut().queue(Action::ExportBvh(out.clone()));
+    harness.step();
+    let exported = bvh::load(&out).unwrap().motion;
+    assert_eq!(
+        exported.len_frames(),
+        harness.state().authoring().motion().unwrap().len_frames()
+    );
+
+    // Stop during the first chunk: the run ends at once and keeps its best so far. (K is the
+    // merge's choice here: a K given is more than a chunk stopped in its first K may have.)
+    {
+        let settings = harness.state_mut().settings_mut();
+        settings.k = None;
+        settings.k_range = Some((2, 4));
+        settings.generations = 100_000;
+        settings.patience = 0;
+    }
+    harness.run_steps(2);
+    harness.get_by_label("Run").click();
+    step_until(&mut harness, "generations of the first chunk", |a| {
+        a.run()
+            .is_some_and(|r| r.is_active() && r.generations_seen() >= 20)
+    });
+    harness.run_steps(2);
+    harness.get_by_label("Chunk 1 of 2");
+    let asked = Instant::now();
+    harness.get_by_label("Stop").click();
+    step_until(&mut harness, "the stop", |a| {
+        a.run().is_some_and(|r| !r.is_active())
+    });
+    let took = asked.elapsed();
+    println!("stop to stopped: {:.0} ms", took.as_secs_f64() * 1e3);
+    assert!(took < Duration::from_secs(1), "the stop took {took:?}");
+    let run = harness.state().run().unwrap();
+    assert_eq!(*run.status(), RunStatus::Stopped);
+    // The first chunk's classes, marked stopped; the second capture has none yet, and its row
+    // of the band stays grey.
+    let kept = harness.state().shown().cloned().unwrap();
+    assert_eq!(kept.stop_reason, repertoire::report::StopReason::Stopped);
+    assert!(!kept.segments.is_empty());
+    assert!(kept.segments.iter().all(|s| s.capture == 0));
+    println!(
+        "kept: {} segments of {} capture(s), K = {}",
+        kept.segments.len(),
+        kept.captures.len(),
+        kept.k
+    );
+    harness.run_steps(2);
+    harness.get_by_label("Stopped: showing the best so far");
+    drop(harness);
+    tmp.close().unwrap();
+}

@@ -17,7 +17,7 @@ use crate::analysis::sweep::KSelection;
 use crate::render::geometry::{self, Orbit, Scene, class_color_srgb};
 use crate::render::gpu::Look;
 use crate::report::{ClassOut, Classification, SegmentOut};
-use crate::run::{Mode, RunSettings, Stage};
+use crate::run::{Hierarchical, Mode, RunSettings, Stage};
 
 /// What the panels read: the app's state for this pass.
 pub struct View<'a> {
@@ -456,6 +456,34 @@ fn numbers_ui(s: &mut RunSettings, ui: &mut egui::Ui) {
                     .speed(0.5),
             )
         });
+        row(ui, "Hierarchical", &mut |ui| {
+            let name = |h: Hierarchical| match h {
+                Hierarchical::Auto => "Auto",
+                Hierarchical::On => "On",
+                Hierarchical::Off => "Off",
+            };
+            egui::ComboBox::from_id_salt("hierarchical")
+                .selected_text(name(s.hierarchical))
+                .show_ui(ui, |ui| {
+                    for h in [Hierarchical::Auto, Hierarchical::On, Hierarchical::Off] {
+                        ui.selectable_value(&mut s.hierarchical, h, name(h));
+                    }
+                })
+                .response
+                .on_hover_text(
+                    "A search per chunk, then the chunks' classes merged (the paper's section \
+                     7). Auto takes it for several captures, or for one longer than one and a \
+                     half chunks; Off searches one capture directly",
+                )
+        });
+        row(ui, "Chunk (s)", &mut |ui| {
+            ui.add(
+                egui::DragValue::new(&mut s.chunk_secs)
+                    .range(5.0..=3600.0)
+                    .speed(1.0),
+            )
+            .on_hover_text("The length of a chunk on the hierarchical path")
+        });
     });
     if s.elites >= s.population {
         s.elites = s.population - 1;
@@ -660,18 +688,26 @@ fn fitness_plot(v: &View<'_>, run: &Run, height: f32, ui: &mut egui::Ui) {
         .then_some(v.shown)
         .flatten()
         .filter(|c| !c.history.is_empty());
-    let (k_now, history): (Option<usize>, Vec<[f64; 3]>) = match finished_run {
+    // The run plotted: the shown classification's own, or the GA run of the latest report (on
+    // the hierarchical path, a chunk's: said so, also once the search has ended).
+    let (k_now, chunk, history): (Option<usize>, Option<Stage>, Vec<[f64; 3]>) = match finished_run
+    {
         Some(c) => (
             Some(c.k),
+            None,
             c.history
                 .iter()
                 .map(|h| [h.generation as f64, h.best_fitness, h.mean_fitness])
                 .collect(),
         ),
-        None => (run.latest().map(|p| p.k), run.history().to_vec()),
+        None => (
+            run.latest().map(|p| p.k),
+            run.latest().map(|p| p.stage),
+            run.history().to_vec(),
+        ),
     };
     ui.label(
-        RichText::new(match (k_now, run.stage().filter(|_| run.is_active())) {
+        RichText::new(match (k_now, chunk) {
             (Some(k), Some(Stage::Chunk { index, of })) => {
                 format!(
                     "Fitness per generation (chunk {} of {of}, K = {k})",
