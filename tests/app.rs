@@ -466,6 +466,10 @@ fn without_a_native_dialog_the_apps_own_opens_saves_and_exports() {
     step_until(&mut harness, "the saved result", |_| json.exists());
     let saved = repertoire::report::Classification::load(&json).unwrap();
     assert_eq!(saved.k, 3);
+    // The capture beside it is recorded relative to it, and found again.
+    let text = std::fs::read_to_string(&json).unwrap();
+    assert!(text.contains("\"path\": \"second.bvh\""), "{text}");
+    assert_eq!(saved.capture_paths(), [second.clone()]);
 
     // Export: the class sheet, a row per class.
     harness.state_mut().queue(Action::ExportSheetDialog);

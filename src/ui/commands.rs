@@ -455,11 +455,13 @@ pub fn export_sheet(
     Message::of_write(path, outcome.map(|()| format!("wrote {}", path.display())))
 }
 
-/// Writes the classification JSON.
+/// Writes the classification JSON (its captures' paths relative to its folder where they can
+/// be).
 pub fn save_result(c: &Classification, path: &Path) -> Message {
-    let outcome = serde_json::to_string_pretty(c)
-        .map_err(std::io::Error::other)
-        .and_then(|t| crate::files::write_atomic(path, t.as_bytes()))
+    // Each capture's path relative to the file's folder when it lies under it, as `classify
+    // --json` writes them.
+    let outcome = c
+        .save(path)
         .map(|()| format!("wrote {}", path.display()))
         .map_err(|e| e.to_string());
     Message::of_write(path, outcome)
