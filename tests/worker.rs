@@ -13,7 +13,7 @@ use repertoire::analysis::sweep::{self, SweepPlan};
 use repertoire::motion::synth::{self, SynthParams};
 use repertoire::report::StopReason;
 use repertoire::run::RunSettings;
-use repertoire::worker::{self, Command, Event, Job, Progress, Worker};
+use repertoire::worker::{self, Command, Event, Job, Progress, Stage, Worker};
 
 fn job(k: Option<usize>, generations: usize, patience: usize) -> Job {
     let capture = synth::generate(&SynthParams {
@@ -244,4 +244,90 @@ fn a_k_too_large_fails_with_a_message() {
     };
     assert!(message.contains("synth-30s.bvh"), "{message}");
     assert!(message.contains("K = 500"), "{message}");
+}
+
+/// Two captures through the worker: the stages arrive in order (each chunk, then the merge),
+/// each chunk's generation reports carry its stage, the best between chunks holds the finished
+/// chunks only, the merge's K arrive after it, and the result covers both captures.
+#[test]
+fn two_captures_go_chunk_by_chunk_then_merge() {
+    let capture = |seed| {
+        Arc::new(
+            synth::generate(&SynthParams {
+                seed,
+                fps: 30.0,
+                duration_secs: 30.0,
+            })
+            .unwrap()
+            .motion,
+        )
+    };
+    let one = job(None, 20, 0);
+    let job = Job {
+        captures: vec![
+            repertoire::run::Capture {
+                path: PathBuf::from("a.bvh"),
+                motion: capture(3),
+            },
+            repertoire::run::Capture {
+                path: PathBuf::from("b.bvh"),
+                motion: capture(4),
+            },
+        ],
+        settings: one.settings,
+    };
+    let events = worker::run_to_end(job, LONG);
+    let mut stages = Vec::new();
+    let (mut bests, mut ks) = (0, 0);
+    let mut gallery =
+        worker::gallery::BestSoFar::new(repertoire::analysis::sweep::KSelection::LogKnee);
+    for e in &events {
+        match e {
+            Event::Stage(s) => stages.push(*s),
+            Event::Generations(batch) => {
+                for p in batch {
+                    assert_eq!(Some(&p.stage), stages.last(), "a report of another stage");
+                }
+            }
+            Event::Best(c) => {
+                // Between chunks: the first chunk's capture only, still running.
+                assert_eq!(stages.last(), Some(&Stage::Chunk { index: 0, of: 2 }));
+                assert_eq!(c.stop_reason, StopReason::Running);
+                assert!(c.segments.iter().all(|s| s.capture == 0));
+                gallery.best(c.clone());
+                bests += 1;
+            }
+            Event::KFinished(point, c) => {
+                assert_eq!(stages.last(), Some(&Stage::Merge));
+                gallery.k_finished(*point, c.clone());
+                ks += 1;
+            }
+            _ => {}
+        }
+    }
+    assert_eq!(
+        stages,
+        [
+            Stage::Chunk { index: 0, of: 2 },
+            Stage::Chunk { index: 1, of: 2 },
+            Stage::Merge
+        ]
+    );
+    assert_eq!(bests, 1, "one best between the two chunks");
+    assert_eq!(ks, 3, "a K finished for each K of the merge, 2 to 4");
+    let Some(Event::Finished {
+        result: Some(result),
+        stopped: false,
+        ..
+    }) = events.last()
+    else {
+        panic!("{:?}", events.last());
+    };
+    assert_eq!(result.captures.len(), 2);
+    assert_eq!(result.check_segments(), Ok(()));
+    assert!(result.segments.iter().any(|s| s.capture == 1));
+    gallery.finished(result.clone());
+    let shown = gallery.shown().unwrap();
+    assert_eq!(shown.check_classes(), Ok(()));
+    assert_eq!(shown.segments.len(), result.segments.len());
 }
