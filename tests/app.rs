@@ -469,7 +469,7 @@ fn without_a_native_dialog_the_apps_own_opens_saves_and_exports() {
     // The capture beside it is recorded relative to it, and found again.
     let text = std::fs::read_to_string(&json).unwrap();
     assert!(text.contains("\"path\": \"second.bvh\""), "{text}");
-    assert_eq!(saved.capture_paths(), [second.clone()]);
+    assert_eq!(saved.capture_paths(), std::slice::from_ref(&second));
 
     // Export: the class sheet, a row per class.
     harness.state_mut().queue(Action::ExportSheetDialog);
