@@ -569,7 +569,11 @@ fn progress_ui(run: &Run, ui: &mut egui::Ui) {
             });
         }
         RunStatus::Stopped => {
-            ui.label("Stopped: showing the best so far");
+            ui.label(if run.shown(None).is_some() {
+                "Stopped: showing the best so far"
+            } else {
+                "Stopped before the search had found classes"
+            });
         }
         RunStatus::Failed(_) => {
             ui.colored_label(Color32::LIGHT_RED, "The run failed (see above)");
