@@ -4,7 +4,7 @@
 //!
 //! The first stage is independent per chunk: [`classify_chunks`] runs it alone and returns one
 //! result per chunk, which `classify --chunks-only` writes, so that a batch engine can run the
-//! chunks anywhere; [`merge`] does the rest from those results and the captures. The one-process
+//! chunks anywhere; [`merge()`] does the rest from those results and the captures. The one-process
 //! run goes through the very same merge, so both give the same classes for the same seed.
 //!
 //! Order does not matter: captures are put in order of file name (then path) first, every chunk's
@@ -53,7 +53,7 @@ pub(crate) fn choose_path(
             let frames = first.motion.len_frames().div_ceil(stride);
             let limit = settings.direct_limit_frames();
             let rule = format!(
-                "the direct limit of {limit} (1.5 chunks of {} s at {} fps)",
+                "the direct limit of {limit} (3 chunks of {} s at {} fps)",
                 settings.chunk_secs, settings.analysis_fps
             );
             if frames > limit {
@@ -97,7 +97,7 @@ pub fn chunk_seed(seed: u64, name: &str, index: usize) -> u64 {
 }
 
 /// The captures in canonical order, checked to share the first one's joint hierarchy.
-fn ordered<'c>(captures: &'c [Capture]) -> Result<Vec<&'c Capture>, RunError> {
+fn ordered(captures: &[Capture]) -> Result<Vec<&Capture>, RunError> {
     let paths: Vec<&Path> = captures.iter().map(|c| c.path.as_path()).collect();
     let caps: Vec<&Capture> = canonical_order(&paths)
         .into_iter()
@@ -174,9 +174,18 @@ fn seed_name(path: &Path) -> String {
 
 /// Searches one chunk and returns its chunk result (or `None` when stopped before any
 /// generation), with whether it was stopped and its timings.
+/// The largest K a chunk's own sweep goes to (unless `--k` needs more of each chunk): a chunk
+/// of a minute or less seldom holds more movements, and every K costs a GA run.
+pub const CHUNK_K_MAX: usize = 10;
+
+/// Searches one chunk (one of `chunks_total`) and returns its chunk result (or `None` when
+/// stopped before any generation), with whether it was stopped and its timings. The chunk
+/// sweeps K over the run's range up to [`CHUNK_K_MAX`] with the run's K rule, taking at least
+/// its share of `--k`.
 fn search_chunk(
     cap: &Capture,
     chunk: &PlannedChunk,
+    chunks_total: usize,
     stage: Stage,
     settings: &RunSettings,
     progress: &mut Callback<'_>,
@@ -189,12 +198,15 @@ fn search_chunk(
     let mut own = settings.clone();
     own.seed = seed;
     own.k = None;
+    let (a, b) = settings.k_range();
+    let at_least = settings.k.map_or(1, |k| k.div_ceil(chunks_total.max(1)));
+    own.k_range = Some((a, b.min(CHUNK_K_MAX).max(a).max(at_least)));
     own.hierarchical = Hierarchical::Off;
     let capture = Capture {
         path: cap.path.clone(),
         motion: Arc::new(piece),
     };
-    let at_least = settings.k.unwrap_or(1);
+    let pick = Pick::AtLeast(at_least);
     let mut forward = |r: Report| match r {
         Report::Preparing(f) => progress(Report::Preparing(f)),
         Report::Generation(mut p) => {
@@ -205,7 +217,7 @@ fn search_chunk(
             Control::Continue
         }
     };
-    let d = direct(&capture, &own, Pick::Generous { at_least }, &mut forward)?;
+    let d = direct(&capture, &own, pick, &mut forward)?;
     let stopped = d.outcome.stopped;
     let result = d.outcome.classification.map(|mut c| {
         c.captures = vec![CaptureInfo::of(&cap.path, motion)];
@@ -266,7 +278,7 @@ pub fn classify_chunks(
             break;
         }
         let (result, stopped, _, _) =
-            search_chunk(caps[chunk.capture], chunk, stage, settings, progress)?;
+            search_chunk(caps[chunk.capture], chunk, of, stage, settings, progress)?;
         out.extend(result);
         if stopped {
             break;
@@ -366,7 +378,12 @@ fn scoring(settings: &RunSettings, placed: &[Placed<'_>]) -> Scoring {
     let mut within = 0.0;
     let mut d_max: f64 = 0.0;
     for p in placed {
-        let secs: f64 = p.result.segments.iter().map(|s| p.result.segment_secs(s)).sum();
+        let secs: f64 = p
+            .result
+            .segments
+            .iter()
+            .map(|s| p.result.segment_secs(s))
+            .sum();
         total_secs += secs;
         within += p.result.reconstruction_error * p.chunk.d_max * secs;
         d_max = d_max.max(p.chunk.d_max);
@@ -685,7 +702,7 @@ pub(crate) fn hierarchical(
             break;
         }
         let (result, chunk_stopped, t, d) =
-            search_chunk(caps[chunk.capture], chunk, stage, settings, progress)?;
+            search_chunk(caps[chunk.capture], chunk, of, stage, settings, progress)?;
         timings.features += t.features;
         timings.table += t.table;
         timings.search += t.search;
@@ -707,9 +724,9 @@ pub(crate) fn hierarchical(
         if gi + 1 < of && due && !stopped {
             let quick_started = Instant::now();
             let placed = place(&done);
-            if let Ok(mut c) = merge_placed(
-                &pool, &caps, &placed, &medoids, settings, &why, false, None,
-            ) {
+            if let Ok(mut c) =
+                merge_placed(&pool, &caps, &placed, &medoids, settings, &why, false, None)
+            {
                 c.stop_reason = StopReason::Running;
                 if progress(Report::Best(Arc::new(c))) == Control::Stop {
                     stopped = true;
@@ -822,7 +839,10 @@ pub fn merge(
             .collect();
         let of = mine.first().map_or(0, |c| c.of);
         let tiles = !mine.is_empty()
-            && mine.iter().enumerate().all(|(i, c)| c.index == i && c.of == of)
+            && mine
+                .iter()
+                .enumerate()
+                .all(|(i, c)| c.index == i && c.of == of)
             && mine.len() == of
             && mine.windows(2).all(|w| w[0].end_frame == w[1].start_frame)
             && mine[0].start_frame == 0
