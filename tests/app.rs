@@ -967,3 +967,73 @@ fn two_captures_run_chunk_by_chunk_into_classes_of_both() {
     drop(harness);
     tmp.close().unwrap();
 }
+
+/// Stop during the merge of a hierarchical search (three 4-minute captures, twelve chunks: a merge
+/// that takes longer than a second here) ends the run within a second all the same, keeping the
+/// merge's best so far, marked stopped.
+#[test]
+fn a_stop_during_the_merge_ends_within_a_second() {
+    let tmp = common::scratch("app-merge-stop");
+    let dir = tmp.path().to_path_buf();
+    let captures: Vec<PathBuf> = [5u64, 9, 11]
+        .iter()
+        .enumerate()
+        .map(|(i, &seed)| {
+            let c = repertoire::motion::synth::generate(&repertoire::motion::synth::SynthParams {
+                seed,
+                fps: 30.0,
+                duration_secs: 240.0,
+            })
+            .unwrap();
+            let path = dir.join(format!("take{i}.bvh"));
+            bvh::save(&c.motion, &path).unwrap();
+            path
+        })
+        .collect();
+    let mut s = startup(&dir, captures[0].clone());
+    s.captures = captures;
+    let mut harness = headless(s);
+    step_until(&mut harness, "the captures", |a| a.captures().len() == 3);
+    harness.state_mut().settings_mut().generations = 20;
+    harness.state_mut().queue(Action::Run);
+    let deadline = Instant::now() + Duration::from_secs(240);
+    while harness
+        .state()
+        .run()
+        .is_none_or(|r| r.stage() != Some(repertoire::worker::Stage::Merge))
+    {
+        assert!(Instant::now() < deadline, "timed out waiting for the merge");
+        assert!(
+            harness.state().run().is_none_or(|r| r.is_active()),
+            "the run ended before its merge"
+        );
+        harness.step();
+        std::thread::sleep(Duration::from_millis(5));
+    }
+    let asked = Instant::now();
+    harness.state_mut().queue(Action::Stop);
+    step_until(&mut harness, "the stop", |a| {
+        a.run().is_some_and(|r| !r.is_active())
+    });
+    let took = asked.elapsed();
+    println!(
+        "stop in the merge to stopped: {:.0} ms",
+        took.as_secs_f64() * 1e3
+    );
+    assert!(took < Duration::from_secs(1), "the stop took {took:?}");
+    // Stopped with the best so far; or, where the merge is quicker than the stop's grace, its
+    // end (the merge does not stop midway).
+    let run = harness.state().run().unwrap();
+    let kept = run.result().cloned().unwrap();
+    match run.status() {
+        RunStatus::Stopped => {
+            assert_eq!(kept.stop_reason, repertoire::report::StopReason::Stopped)
+        }
+        RunStatus::Finished => assert!(!kept.is_running()),
+        other => panic!("{other:?}"),
+    }
+    assert_eq!(kept.check_classes(), Ok(()));
+    assert!(!harness.state().has_worker());
+    drop(harness);
+    tmp.close().unwrap();
+}

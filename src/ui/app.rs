@@ -45,6 +45,11 @@ pub struct Startup {
     pub config_dir: Option<PathBuf>,
 }
 
+/// How long a stopped search may take to end before the app ends it itself (see
+/// [`Run::stop_now`]): a stage that cannot stop midway (a hierarchical merge of long captures)
+/// must not hold the window's Stop.
+pub const STOP_GRACE: Duration = Duration::from_millis(700);
+
 /// The widest a tooltip grows before it wraps, in points.
 pub const TOOLTIP_WIDTH: f32 = 340.0;
 
@@ -222,6 +227,8 @@ pub struct ReApp {
     run: Option<Run>,
     /// The run's worker, while it runs.
     worker: Option<Worker>,
+    /// When Stop was pressed, while the worker has not ended.
+    stop_asked: Option<Instant>,
     /// The persisted state (the parameters panel edits `persisted.run`).
     persisted: Persisted,
     message: Option<Message>,
@@ -299,6 +306,7 @@ impl ReApp {
             native_dialogs: true,
             run: None,
             worker: None,
+            stop_asked: None,
             persisted,
             message: warning.map(Message::error),
             playback: None,
@@ -426,6 +434,15 @@ impl ReApp {
             if !run.is_active() {
                 self.worker = None;
             }
+        }
+        // A stop the search has not answered in time: the app ends the run itself, with the best
+        // so far, and leaves the worker to notice its cancel flag.
+        if run.is_active() && self.stop_asked.is_some_and(|t| t.elapsed() >= STOP_GRACE) {
+            run.stop_now();
+            self.worker = None;
+        }
+        if !run.is_active() {
+            self.stop_asked = None;
         }
         // A worker that ended without saying so (it should not happen) ends the run.
         if run.is_active()
@@ -655,6 +672,7 @@ impl ReApp {
             Ok(worker) => {
                 self.run = Some(Run::new(self.persisted.run.k_select()));
                 self.worker = Some(worker);
+                self.stop_asked = None;
                 self.show_k = None;
                 self.save_settings();
             }
@@ -712,7 +730,14 @@ impl ReApp {
                 }
             }
             // A paused worker is waiting for a command, so it sees the stop at once.
-            Action::Stop => self.command(Command::Stop),
+            Action::Stop => {
+                self.command(Command::Stop);
+                if self.worker.is_some() && self.stop_asked.is_none() {
+                    self.stop_asked = Some(Instant::now());
+                    // The grace ends with no event to wake the window: come back for it.
+                    ctx.request_repaint_after(STOP_GRACE);
+                }
+            }
             Action::Play(p) => self.playback = Some(p),
             Action::Orbit(orbit) => self.orbit = orbit,
             Action::ShowK(k) => self.show_k = k,

@@ -247,6 +247,32 @@ impl Run {
         }
     }
 
+    /// Ends the run as stopped now, without waiting for the worker: the best so far (under the
+    /// run's K rule, as the search numbered it) becomes the result, marked stopped. For a stop
+    /// the search has not answered in time ([`super::app::STOP_GRACE`]).
+    pub fn stop_now(&mut self) {
+        if !self.is_active() {
+            return;
+        }
+        let result = self
+            .gallery
+            .best_unmatched()
+            .or(self.live.as_ref())
+            .map(|c| {
+                let mut c = (**c).clone();
+                c.stop_reason = crate::report::StopReason::Stopped;
+                Arc::new(c)
+            });
+        let secs = self
+            .search_started
+            .map_or(0.0, |t| t.elapsed().as_secs_f64());
+        self.apply(Event::Finished {
+            result,
+            stopped: true,
+            secs,
+        });
+    }
+
     /// Marks a running search paused (the worker has been told).
     pub fn pause(&mut self) {
         if self.status == RunStatus::Running {
@@ -472,6 +498,56 @@ mod tests {
             .map(|t| (t as f64 * 0.1, t as f64 * 0.001))
             .collect();
         assert_eq!(settled_eta(&quick), None);
+    }
+
+    #[test]
+    fn a_stop_now_keeps_the_best_so_far_marked_stopped() {
+        use crate::report::{CaptureInfo, Classification, SCHEMA, SegmentOut, StopReason};
+        let mut run = Run::new(KSelection::LogKnee);
+        let best = Classification {
+            schema: SCHEMA.into(),
+            captures: vec![CaptureInfo {
+                path: "a.bvh".into(),
+                frames: 10,
+                frame_time_secs: 0.1,
+            }],
+            search: Default::default(),
+            params: Default::default(),
+            k: 1,
+            fitness: 1.0,
+            compression: 0.5,
+            reconstruction_error: 0.5,
+            stop_reason: StopReason::Running,
+            segments: vec![SegmentOut {
+                capture: 0,
+                start_frame: 0,
+                end_frame: 10,
+                class: 0,
+            }],
+            classes: vec![crate::report::ClassOut {
+                id: 0,
+                medoid_segment: 0,
+                members: vec![0],
+            }],
+            sweep: Vec::new(),
+            history: Vec::new(),
+        };
+        run.apply(Event::Best(Arc::new(best.clone())));
+        run.stop_now();
+        assert_eq!(run.status(), &RunStatus::Stopped);
+        let result = run.result().unwrap();
+        assert_eq!(result.stop_reason, StopReason::Stopped);
+        assert_eq!(result.segments, best.segments);
+        assert_eq!(run.shown(None).unwrap().stop_reason, StopReason::Stopped);
+        // A late Finished from the worker cannot come (it is dropped); a second stop changes
+        // nothing.
+        run.stop_now();
+        assert_eq!(run.status(), &RunStatus::Stopped);
+        // Stopped before any best: no result.
+        let mut early = Run::new(KSelection::LogKnee);
+        early.stop_now();
+        assert_eq!(early.status(), &RunStatus::Stopped);
+        assert!(early.result().is_none());
     }
 
     #[test]
