@@ -813,6 +813,23 @@ fn two_captures_open_together_and_a_timeline_joins_clips_of_both() {
     });
     assert_eq!(again.state().authoring().timeline().clips, clips);
     drop(again);
+
+    // b.bvh changes skeleton: the project opens a.bvh alone and says why it restores nothing.
+    let text = std::fs::read_to_string(&b).unwrap();
+    std::fs::write(&b, text.replacen("JOINT LeftUpLeg", "JOINT LeftThigh", 1)).unwrap();
+    let mut changed = headless(startup(&dir, dir.join("joined.repertoire.json")));
+    step_until(&mut changed, "the message", |a| {
+        !a.is_loading() && a.message().is_some_and(|m| m.error)
+    });
+    let text = changed.state().message().cloned().unwrap().text;
+    assert!(
+        text.starts_with("1 of the project's 2 captures opened") && text.contains("b.bvh"),
+        "{text}"
+    );
+    assert_eq!(changed.state().captures().len(), 1);
+    assert!(changed.state().run().is_none());
+    assert!(changed.state().authoring().timeline().clips.is_empty());
+    drop(changed);
     tmp.close().unwrap();
 }
 

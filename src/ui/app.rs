@@ -586,17 +586,33 @@ impl ReApp {
             )));
         }
         self.authoring = Authoring::for_fps(first.motion.fps());
-        let project = self
-            .pending_project
-            .take()
-            .filter(|p| {
-                p.captures.len() == captures.len()
+        let project = match self.pending_project.take() {
+            Some(p)
+                if p.captures.len() == captures.len()
                     && p.captures
                         .iter()
                         .zip(&captures)
-                        .all(|(a, c)| same_file(a, &c.path))
-            })
-            .and_then(|p| self.still_fits(p, &captures));
+                        .all(|(a, c)| same_file(a, &c.path)) =>
+            {
+                self.still_fits(p, &captures)
+            }
+            Some(p) => {
+                // A capture was left out (the banner says why): the clips and classes number
+                // captures that are not all open.
+                let opened = captures.len();
+                self.message = Some(Message::error(format!(
+                    "{} of the project's {} captures opened, so its classes and timeline were \
+                     not restored{}",
+                    opened,
+                    p.captures.len(),
+                    self.message
+                        .as_ref()
+                        .map_or_else(String::new, |m| format!(": {}", m.text))
+                )));
+                None
+            }
+            None => None,
+        };
         self.captures = captures;
         match project {
             Some(p) => {
