@@ -1054,3 +1054,42 @@ fn a_stop_during_the_merge_ends_within_a_second() {
     drop(harness);
     tmp.close().unwrap();
 }
+
+/// The class sheet of a classification of two captures exports, each strip from its own capture.
+#[test]
+fn the_class_sheet_of_two_captures_exports() {
+    let tmp = common::scratch("app-two-sheet");
+    let dir = tmp.path().to_path_buf();
+    let a = common::synthetic_capture(dir.join("a.bvh"), 5);
+    let b = common::synthetic_capture(dir.join("b.bvh"), 9);
+    let project = dir.join("two.repertoire.json");
+    repertoire::authoring::project::Project::new(
+        vec![a.clone(), b.clone()],
+        Default::default(),
+        Some(two_capture_classification(&[a, b])),
+        Default::default(),
+    )
+    .save(&project)
+    .unwrap();
+    let s = startup(&dir, project);
+    let mut harness = Harness::builder()
+        .with_size(egui::vec2(1280.0, 800.0))
+        .wgpu()
+        .build_eframe(move |cc| ReApp::new(cc, s));
+    step_until(&mut harness, "the project", |a| {
+        a.captures().len() == 2 && a.run().is_some()
+    });
+    let png = dir.join("two-classes.png");
+    harness.state_mut().queue(Action::ExportSheet(png.clone()));
+    harness.run_steps(2);
+    let message = harness.state().message().cloned().unwrap();
+    assert!(!message.error, "{}", message.text);
+    let decoder = png::Decoder::new(std::io::BufReader::new(std::fs::File::open(&png).unwrap()));
+    let info = decoder.read_info().unwrap().info().clone();
+    assert_eq!(
+        (info.width, info.height),
+        repertoire::render::sheet::SheetLayout::default().size(3)
+    );
+    drop(harness);
+    tmp.close().unwrap();
+}

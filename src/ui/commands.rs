@@ -434,23 +434,22 @@ pub fn load_project(path: &Path) -> Result<Project, Message> {
     Project::load(path).map_err(|e| Message::error(e.to_string()))
 }
 
-/// Renders the class sheet of `c` to a PNG. The sheet draws the segments of one capture: a
-/// classification of several is refused (for now), and the message says what to do instead.
+/// Renders the class sheet of `c` to a PNG, each strip from its own capture.
 pub fn export_sheet(
     pictures: Option<&Pictures>,
     captures: &[Capture],
     c: &Classification,
     path: &Path,
 ) -> Message {
-    let outcome = match (pictures, captures) {
-        (Some(p), [capture]) if c.captures.len() == 1 => p.export_sheet(&capture.motion, c, path),
-        (None, _) => Err("no graphics device to render with".to_string()),
-        (Some(_), []) => Err("no capture is open".to_string()),
-        (Some(_), _) => Err(
-            "the class sheet draws one capture's classes for now: open the captures one at a \
-             time for their sheets, or see the gallery"
-                .to_string(),
-        ),
+    let motions: Vec<&Motion> = captures.iter().map(|c| &*c.motion).collect();
+    let outcome = match pictures {
+        _ if c.captures.len() != captures.len() => Err(format!(
+            "the classification covers {} captures, but {} are open",
+            c.captures.len(),
+            captures.len()
+        )),
+        Some(p) => p.export_sheet(&motions, c, path),
+        None => Err("no graphics device to render with".to_string()),
     };
     Message::of_write(path, outcome.map(|()| format!("wrote {}", path.display())))
 }

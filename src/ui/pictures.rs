@@ -262,10 +262,11 @@ impl Pictures {
         }
     }
 
-    /// Renders the class sheet of `c` and writes it as a PNG.
+    /// Renders the class sheet of `c`, each strip from its own capture of `motions` (in the
+    /// order of `c.captures`), and writes it as a PNG.
     pub fn export_sheet(
         &self,
-        motion: &Motion,
+        motions: &[&Motion],
         c: &Classification,
         path: &Path,
     ) -> Result<(), String> {
@@ -273,7 +274,7 @@ impl Pictures {
             &self.renderer,
             &self.device,
             &self.queue,
-            &[motion],
+            motions,
             c,
             &SheetLayout::default(),
         )
