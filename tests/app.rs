@@ -13,7 +13,7 @@ use std::time::{Duration, Instant};
 
 use eframe::egui;
 use egui_kittest::Harness;
-use egui_kittest::kittest::Queryable;
+use egui_kittest::kittest::{NodeT, Queryable};
 use repertoire::motion::bvh;
 use repertoire::ui::app::{Action, ReApp, RunStatus, Startup};
 
@@ -24,7 +24,7 @@ fn capture(dir: &Path) -> PathBuf {
 
 fn startup(dir: &Path, capture: PathBuf) -> Startup {
     Startup {
-        capture: Some(capture),
+        captures: vec![capture],
         screenshot: None,
         after_generations: 0,
         autorun: false,
@@ -167,7 +167,7 @@ fn recent_files_survive_a_restart() {
     {
         let mut harness = headless(startup(&dir, path.clone()));
         step_until(&mut harness, "the capture", |a| a.capture().is_some());
-        harness.state_mut().queue(Action::Open(other.clone()));
+        harness.state_mut().queue(Action::Open(vec![other.clone()]));
         step_until(&mut harness, "the second capture", |a| {
             a.capture().is_some_and(|c| c.path == other)
         });
@@ -466,6 +466,10 @@ fn without_a_native_dialog_the_apps_own_opens_saves_and_exports() {
     step_until(&mut harness, "the saved result", |_| json.exists());
     let saved = repertoire::report::Classification::load(&json).unwrap();
     assert_eq!(saved.k, 3);
+    // The capture beside it is recorded relative to it, and found again.
+    let text = std::fs::read_to_string(&json).unwrap();
+    assert!(text.contains("\"path\": \"second.bvh\""), "{text}");
+    assert_eq!(saved.capture_paths(), std::slice::from_ref(&second));
 
     // Export: the class sheet, a row per class.
     harness.state_mut().queue(Action::ExportSheetDialog);
@@ -585,6 +589,507 @@ fn one_drag_of_the_repeat_field_is_one_undo_step() {
     harness.state_mut().queue(Action::Redo);
     harness.run_steps(2);
     assert_eq!(repeat(&harness), dragged);
+    drop(harness);
+    tmp.close().unwrap();
+}
+
+/// A classification of `captures` (each 900 frames at 30 fps) made by hand, as the search of
+/// several captures would make it: 60-frame segments, capture by capture, in 3 classes that
+/// each have members in every capture; class 1's medoid is in the second capture.
+fn two_capture_classification(captures: &[PathBuf]) -> repertoire::report::Classification {
+    use repertoire::report::{
+        CaptureInfo, ClassOut, Classification, RunParams, SCHEMA, SegmentOut, StopReason,
+    };
+    let mut segments = Vec::new();
+    for capture in 0..captures.len() {
+        for i in 0..15 {
+            segments.push(SegmentOut {
+                capture,
+                start_frame: i * 60,
+                end_frame: i * 60 + 60,
+                class: i % 3,
+            });
+        }
+    }
+    let classes = (0..3)
+        .map(|id| {
+            let members: Vec<usize> = (0..segments.len())
+                .filter(|&i| segments[i].class == id)
+                .collect();
+            let medoid_segment = if id == 1 {
+                *members.iter().find(|&&m| segments[m].capture == 1).unwrap()
+            } else {
+                members[0]
+            };
+            ClassOut {
+                id,
+                medoid_segment,
+                members,
+            }
+        })
+        .collect();
+    Classification {
+        schema: SCHEMA.into(),
+        captures: captures
+            .iter()
+            .map(|p| CaptureInfo {
+                path: p.display().to_string(),
+                frames: 900,
+                frame_time_secs: 1.0 / 30.0,
+            })
+            .collect(),
+        search: Default::default(),
+        params: RunParams::default(),
+        k: 3,
+        fitness: 1.0,
+        compression: 0.5,
+        reconstruction_error: 0.1,
+        stop_reason: StopReason::Generations,
+        segments,
+        classes,
+        sweep: Vec::new(),
+        history: Vec::new(),
+    }
+}
+
+/// A folder dropped on the window opens its captures together, leaving out (and naming) one
+/// whose skeleton differs; a project of two captures shows one band row per capture and classes
+/// with members in both; strips of both go onto the timeline, whose export joins them, and the
+/// project keeps both captures.
+#[test]
+fn two_captures_open_together_and_a_timeline_joins_clips_of_both() {
+    let tmp = common::scratch("app-two");
+    let dir = tmp.path().to_path_buf();
+    let folder = dir.join("takes");
+    std::fs::create_dir(&folder).unwrap();
+    let a = common::synthetic_capture(folder.join("a.bvh"), 5);
+    let b = common::synthetic_capture(folder.join("b.bvh"), 9);
+    // A third take with a joint named otherwise: not the same skeleton.
+    let text = std::fs::read_to_string(&a).unwrap();
+    let odd = text.replacen("JOINT LeftUpLeg", "JOINT LeftThigh", 1);
+    assert_ne!(odd, text);
+    std::fs::write(folder.join("odd.bvh"), odd).unwrap();
+
+    let mut harness = Harness::builder()
+        .with_size(egui::vec2(1280.0, 900.0))
+        .build_ui_state(
+            |ui, app: &mut ReApp| app.frame(ui),
+            ReApp::headless(startup(&dir, a.clone())),
+        );
+    step_until(&mut harness, "the first capture", |a| a.capture().is_some());
+    harness
+        .input_mut()
+        .dropped_files
+        .push(Arc::new(Dropped(folder.clone())));
+    step_until(&mut harness, "the folder's captures", |a| {
+        a.captures().len() == 2 && !a.is_loading()
+    });
+    let app = harness.state();
+    let paths: Vec<&Path> = app.captures().iter().map(|c| c.path.as_path()).collect();
+    assert_eq!(paths, [a.as_path(), b.as_path()]);
+    let message = app.message().cloned().unwrap();
+    assert!(message.warning && !message.error, "{message:?}");
+    for word in ["odd.bvh", "a.bvh", "'LeftUpLeg'", "'LeftThigh'"] {
+        assert!(message.text.contains(word), "{word}: {}", message.text);
+    }
+    harness.run_steps(2);
+    harness.get_by_label_contains("a.bvh + 1 more");
+    harness.get_by_label("capture band a.bvh");
+    harness.get_by_label("capture band b.bvh");
+
+    // A project of both captures with their classes (made by hand here: the search of several
+    // captures is tested in tests/engine.rs).
+    let project = dir.join("two.repertoire.json");
+    let c = two_capture_classification(&[a.clone(), b.clone()]);
+    repertoire::authoring::project::Project::new(
+        vec![a.clone(), b.clone()],
+        Default::default(),
+        Some(c.clone()),
+        Default::default(),
+    )
+    .save(&project)
+    .unwrap();
+    harness
+        .state_mut()
+        .queue(Action::OpenProject(project.clone()));
+    step_until(&mut harness, "the project", |a| {
+        a.run().is_some() && !a.is_loading()
+    });
+    harness.run_steps(3);
+    let shown = harness.state().shown().cloned().unwrap();
+    assert_eq!(shown.segments, c.segments);
+    // Every class has members in both captures, and says so.
+    for class in 0..3 {
+        let of: std::collections::BTreeSet<usize> = shown.classes[class]
+            .members
+            .iter()
+            .map(|&m| shown.segments[m].capture)
+            .collect();
+        assert_eq!(of.len(), 2, "class {class}");
+    }
+    assert_eq!(
+        harness.query_all_by_label_contains("in 2 captures").count(),
+        3
+    );
+    // Class 1's medoid is of the second capture: its strip says so.
+    harness.get_by_label("class 1 medoid 60 of b.bvh");
+    let member_label = harness
+        .query_all_by_label_contains("class 0 member ")
+        .filter_map(|n| n.accesskit_node().label())
+        .find(|l| l.ends_with("of b.bvh"))
+        .unwrap();
+    let member_of_b = harness.get_by_label(&member_label).rect().center();
+
+    // Clicking it plays it from its own capture.
+    harness.get_by_label(&member_label).click();
+    harness.run_steps(2);
+    let playing = harness.state().playback().unwrap().clone();
+    assert_eq!(playing.capture(), 1);
+    assert!(playing.label().contains("of b.bvh"), "{}", playing.label());
+
+    // Class 0's medoid (of a.bvh), then class 1's (of b.bvh), then a member of class 0 of
+    // b.bvh, onto the timeline.
+    let track = harness.get_by_label("timeline track").rect();
+    let medoid0 = harness
+        .get_by_label_contains("class 0 medoid")
+        .rect()
+        .center();
+    drag(&mut harness, medoid0, track.center());
+    let medoid1 = harness
+        .get_by_label_contains("class 1 medoid")
+        .rect()
+        .center();
+    drag(
+        &mut harness,
+        medoid1,
+        track.right_center() - egui::vec2(20.0, 0.0),
+    );
+    drag(
+        &mut harness,
+        member_of_b,
+        track.right_center() - egui::vec2(20.0, 0.0),
+    );
+    let clips = harness.state().authoring().timeline().clips.clone();
+    let of: Vec<(usize, usize)> = clips.iter().map(|c| (c.class, c.capture)).collect();
+    assert_eq!(of, [(0, 0), (1, 1), (0, 1)]);
+    harness.run_steps(2);
+    harness.get_by_label_contains("3 clips");
+
+    // The export has a's skeleton and ends on b's frames.
+    let out = dir.join("joined.bvh");
+    harness.state_mut().queue(Action::ExportBvh(out.clone()));
+    harness.step();
+    let message = harness.state().message().cloned().unwrap();
+    assert!(!message.error, "{}", message.text);
+    let exported = bvh::load(&out).unwrap().motion;
+    let built = harness.state().authoring().motion().unwrap().clone();
+    assert_eq!(exported.len_frames(), built.len_frames());
+    let source_a = bvh::load(&a).unwrap().motion;
+    let source_b = bvh::load(&b).unwrap().motion;
+    assert_eq!(exported.skeleton(), source_a.skeleton());
+    let last = exported.poses().last().unwrap();
+    let from_b = &source_b.poses()[clips[2].end_frame - 1];
+    for j in 1..last.rotations.len() {
+        let angle = repertoire::motion::rotation::rotation_angle_between(
+            last.rotations[j],
+            from_b.rotations[j],
+        );
+        assert!(angle < 1e-3, "joint {j} is {angle} rad off b.bvh's pose");
+    }
+
+    // The project keeps both captures and the clips' captures.
+    let saved = dir.join("joined.repertoire.json");
+    harness
+        .state_mut()
+        .queue(Action::SaveProject(saved.clone()));
+    harness.step();
+    drop(harness);
+    let back = repertoire::authoring::project::Project::load(&saved).unwrap();
+    assert_eq!(back.captures.len(), 2);
+    assert_eq!(back.timeline.clips, clips);
+    let mut again = headless(startup(&dir, saved));
+    step_until(&mut again, "the saved project", |a| {
+        a.captures().len() == 2 && a.run().is_some()
+    });
+    assert_eq!(again.state().authoring().timeline().clips, clips);
+    drop(again);
+
+    // b.bvh changes skeleton: the project opens a.bvh alone and says why it restores nothing.
+    let text = std::fs::read_to_string(&b).unwrap();
+    std::fs::write(&b, text.replacen("JOINT LeftUpLeg", "JOINT LeftThigh", 1)).unwrap();
+    let mut changed = headless(startup(&dir, dir.join("joined.repertoire.json")));
+    step_until(&mut changed, "the message", |a| {
+        !a.is_loading() && a.message().is_some_and(|m| m.error)
+    });
+    let text = changed.state().message().cloned().unwrap().text;
+    assert!(
+        text.starts_with("1 of the project's 2 captures opened") && text.contains("b.bvh"),
+        "{text}"
+    );
+    assert_eq!(changed.state().captures().len(), 1);
+    assert!(changed.state().run().is_none());
+    assert!(changed.state().authoring().timeline().clips.is_empty());
+    drop(changed);
+    tmp.close().unwrap();
+}
+
+/// Two captures classified together: the search goes chunk by chunk (the band fills a capture
+/// at a time), then merges; the classes span both captures, and a timeline of clips of both
+/// exports. A second run stopped during a chunk ends within moments and keeps its best so far.
+#[test]
+fn two_captures_run_chunk_by_chunk_into_classes_of_both() {
+    let tmp = common::scratch("app-two-run");
+    let dir = tmp.path().to_path_buf();
+    let a = common::synthetic_capture(dir.join("a.bvh"), 5);
+    let b = common::synthetic_capture(dir.join("b.bvh"), 9);
+    let mut s = startup(&dir, a.clone());
+    s.captures.push(b.clone());
+    let mut harness = Harness::builder()
+        .with_size(egui::vec2(1280.0, 900.0))
+        .build_ui_state(|ui, app: &mut ReApp| app.frame(ui), ReApp::headless(s));
+    step_until(&mut harness, "both captures", |a| a.captures().len() == 2);
+    {
+        let settings = harness.state_mut().settings_mut();
+        settings.k = Some(3);
+        settings.generations = 30;
+        settings.population = 20;
+        settings.elites = 2;
+    }
+    harness.run_steps(2);
+    harness.get_by_label("Run").click();
+    harness.step();
+    // While the second chunk runs, the classes of the first show, over the first capture only.
+    let (mut chunk_label, mut partial) = (false, false);
+    let deadline = Instant::now() + Duration::from_secs(120);
+    while harness.state().run().is_some_and(|r| r.is_active()) {
+        assert!(
+            Instant::now() < deadline,
+            "timed out waiting for the run's end"
+        );
+        harness.step();
+        chunk_label |= harness.query_by_label("Chunk 2 of 2").is_some();
+        if let Some(c) = harness.state().shown()
+            && c.is_running()
+            && !c.segments.is_empty()
+            && c.segments.iter().all(|s| s.capture == 0)
+        {
+            partial = true;
+        }
+        std::thread::sleep(Duration::from_millis(5));
+    }
+    assert!(chunk_label, "the progress never said \"Chunk 2 of 2\"");
+    assert!(partial, "no best so far of the first chunk alone was shown");
+    let run = harness.state().run().unwrap();
+    assert_eq!(*run.status(), RunStatus::Finished, "{:?}", run.status());
+    let result = run.result().cloned().unwrap();
+    assert_eq!(result.captures.len(), 2);
+    assert_eq!(result.check_segments(), Ok(()));
+    assert_eq!(
+        result.search.path,
+        repertoire::report::SearchPath::Hierarchical
+    );
+    let spanning = result
+        .classes
+        .iter()
+        .filter(|class| {
+            let of: std::collections::BTreeSet<usize> = class
+                .members
+                .iter()
+                .map(|&m| result.segments[m].capture)
+                .collect();
+            of.len() == 2
+        })
+        .count();
+    assert!(spanning >= 1, "no class has members in both captures");
+    harness.run_steps(3);
+    assert!(harness.query_all_by_label_contains("in 2 captures").count() >= 1);
+
+    // A clip of each capture onto the timeline, exported and read back.
+    let shown = harness.state().shown().cloned().unwrap();
+    let label_of = |capture: &str| {
+        harness
+            .query_all_by_label_contains(" medoid ")
+            .chain(harness.query_all_by_label_contains(" member "))
+            .filter_map(|n| n.accesskit_node().label())
+            .find(|l| l.ends_with(capture))
+            .unwrap()
+    };
+    let (of_a, of_b) = (label_of("of a.bvh"), label_of("of b.bvh"));
+    let track = harness.get_by_label("timeline track").rect();
+    for label in [&of_a, &of_b] {
+        let from = harness.get_by_label(label).rect().center();
+        drag(
+            &mut harness,
+            from,
+            track.right_center() - egui::vec2(20.0, 0.0),
+        );
+    }
+    let clips = harness.state().authoring().timeline().clips.clone();
+    let captures: Vec<usize> = clips.iter().map(|c| c.capture).collect();
+    assert_eq!(captures, [0, 1]);
+    for clip in &clips {
+        let s = shown.segments[clip.segment];
+        assert_eq!((s.capture, s.start_frame), (clip.capture, clip.start_frame));
+    }
+    let out = dir.join("ab.bvh");
+    harness.state_mut().queue(Action::ExportBvh(out.clone()));
+    harness.step();
+    let exported = bvh::load(&out).unwrap().motion;
+    assert_eq!(
+        exported.len_frames(),
+        harness.state().authoring().motion().unwrap().len_frames()
+    );
+
+    // Stop during the first chunk: the run ends at once and keeps its best so far. (K is the
+    // merge's choice here: a K given is more than a chunk stopped in its first K may have.)
+    {
+        let settings = harness.state_mut().settings_mut();
+        settings.k = None;
+        settings.k_range = Some((2, 4));
+        settings.generations = 100_000;
+        settings.patience = 0;
+    }
+    harness.run_steps(2);
+    harness.get_by_label("Run").click();
+    step_until(&mut harness, "generations of the first chunk", |a| {
+        a.run()
+            .is_some_and(|r| r.is_active() && r.generations_seen() >= 20)
+    });
+    harness.run_steps(2);
+    harness.get_by_label("Chunk 1 of 2");
+    let asked = Instant::now();
+    harness.get_by_label("Stop").click();
+    step_until(&mut harness, "the stop", |a| {
+        a.run().is_some_and(|r| !r.is_active())
+    });
+    let took = asked.elapsed();
+    println!("stop to stopped: {:.0} ms", took.as_secs_f64() * 1e3);
+    assert!(took < Duration::from_secs(1), "the stop took {took:?}");
+    let run = harness.state().run().unwrap();
+    assert_eq!(*run.status(), RunStatus::Stopped);
+    // The first chunk's classes, marked stopped; the second capture has none yet, and its row
+    // of the band stays grey.
+    let kept = harness.state().shown().cloned().unwrap();
+    assert_eq!(kept.stop_reason, repertoire::report::StopReason::Stopped);
+    assert!(!kept.segments.is_empty());
+    assert!(kept.segments.iter().all(|s| s.capture == 0));
+    println!(
+        "kept: {} segments of {} capture(s), K = {}",
+        kept.segments.len(),
+        kept.captures.len(),
+        kept.k
+    );
+    harness.run_steps(2);
+    harness.get_by_label("Stopped: showing the best so far");
+    drop(harness);
+    tmp.close().unwrap();
+}
+
+/// Stop during the merge of a hierarchical search (three 4-minute captures, twelve chunks: a merge
+/// that takes longer than a second here) ends the run within a second all the same, keeping the
+/// merge's best so far, marked stopped.
+#[test]
+fn a_stop_during_the_merge_ends_within_a_second() {
+    let tmp = common::scratch("app-merge-stop");
+    let dir = tmp.path().to_path_buf();
+    let captures: Vec<PathBuf> = [5u64, 9, 11]
+        .iter()
+        .enumerate()
+        .map(|(i, &seed)| {
+            let c = repertoire::motion::synth::generate(&repertoire::motion::synth::SynthParams {
+                seed,
+                fps: 30.0,
+                duration_secs: 240.0,
+            })
+            .unwrap();
+            let path = dir.join(format!("take{i}.bvh"));
+            bvh::save(&c.motion, &path).unwrap();
+            path
+        })
+        .collect();
+    let mut s = startup(&dir, captures[0].clone());
+    s.captures = captures;
+    let mut harness = headless(s);
+    step_until(&mut harness, "the captures", |a| a.captures().len() == 3);
+    harness.state_mut().settings_mut().generations = 20;
+    harness.state_mut().queue(Action::Run);
+    let deadline = Instant::now() + Duration::from_secs(240);
+    while harness
+        .state()
+        .run()
+        .is_none_or(|r| r.stage() != Some(repertoire::worker::Stage::Merge))
+    {
+        assert!(Instant::now() < deadline, "timed out waiting for the merge");
+        assert!(
+            harness.state().run().is_none_or(|r| r.is_active()),
+            "the run ended before its merge"
+        );
+        harness.step();
+        std::thread::sleep(Duration::from_millis(5));
+    }
+    let asked = Instant::now();
+    harness.state_mut().queue(Action::Stop);
+    step_until(&mut harness, "the stop", |a| {
+        a.run().is_some_and(|r| !r.is_active())
+    });
+    let took = asked.elapsed();
+    println!(
+        "stop in the merge to stopped: {:.0} ms",
+        took.as_secs_f64() * 1e3
+    );
+    assert!(took < Duration::from_secs(1), "the stop took {took:?}");
+    // Stopped with the best so far; or, where the merge is quicker than the stop's grace, its
+    // end (the merge does not stop midway).
+    let run = harness.state().run().unwrap();
+    let kept = run.result().cloned().unwrap();
+    match run.status() {
+        RunStatus::Stopped => {
+            assert_eq!(kept.stop_reason, repertoire::report::StopReason::Stopped)
+        }
+        RunStatus::Finished => assert!(!kept.is_running()),
+        other => panic!("{other:?}"),
+    }
+    assert_eq!(kept.check_classes(), Ok(()));
+    assert!(!harness.state().has_worker());
+    drop(harness);
+    tmp.close().unwrap();
+}
+
+/// The class sheet of a classification of two captures exports, each strip from its own capture.
+#[test]
+fn the_class_sheet_of_two_captures_exports() {
+    let tmp = common::scratch("app-two-sheet");
+    let dir = tmp.path().to_path_buf();
+    let a = common::synthetic_capture(dir.join("a.bvh"), 5);
+    let b = common::synthetic_capture(dir.join("b.bvh"), 9);
+    let project = dir.join("two.repertoire.json");
+    repertoire::authoring::project::Project::new(
+        vec![a.clone(), b.clone()],
+        Default::default(),
+        Some(two_capture_classification(&[a, b])),
+        Default::default(),
+    )
+    .save(&project)
+    .unwrap();
+    let s = startup(&dir, project);
+    let mut harness = Harness::builder()
+        .with_size(egui::vec2(1280.0, 800.0))
+        .wgpu()
+        .build_eframe(move |cc| ReApp::new(cc, s));
+    step_until(&mut harness, "the project", |a| {
+        a.captures().len() == 2 && a.run().is_some()
+    });
+    let png = dir.join("two-classes.png");
+    harness.state_mut().queue(Action::ExportSheet(png.clone()));
+    harness.run_steps(2);
+    let message = harness.state().message().cloned().unwrap();
+    assert!(!message.error, "{}", message.text);
+    let decoder = png::Decoder::new(std::io::BufReader::new(std::fs::File::open(&png).unwrap()));
+    let info = decoder.read_info().unwrap().info().clone();
+    assert_eq!(
+        (info.width, info.height),
+        repertoire::render::sheet::SheetLayout::default().size(3)
+    );
     drop(harness);
     tmp.close().unwrap();
 }
