@@ -49,11 +49,7 @@ fn main() {
         ..RunSettings::default()
     };
     let mut gallery = BestSoFar::new(settings.k_select());
-    let job = Job {
-        motion: Arc::new(motion),
-        path,
-        settings,
-    };
+    let job = Job::one(Arc::new(motion), path, settings);
     let worker = match Worker::start(job, Arc::new(|| {})) {
         Ok(w) => w,
         Err(e) => panic!("cannot start the worker: {e}"),

@@ -184,7 +184,7 @@ fn main() -> std::process::ExitCode {
         Some(Command::Sheet(args)) => sheet_cmd(&args),
         #[cfg(feature = "gui")]
         None => repertoire::ui::run(repertoire::ui::Startup {
-            capture: cli.captures.first().cloned(),
+            captures: cli.captures,
             screenshot: cli.screenshot,
             after_generations: cli.after_generations,
             autorun: true,
@@ -877,8 +877,7 @@ fn author_cmd(args: &AuthorArgs) -> Result<()> {
     } else {
         let motions: Vec<&repertoire::motion::Motion> =
             captures.iter().map(|c| c.motion.as_ref()).collect();
-        let _ = motions;
-        bail!("authoring across captures lands with the app's multi-capture work")
+        build::build_from(&motions, &timeline)?
     };
     bvh::save(&motion, &args.out)?;
     say!(
