@@ -450,11 +450,11 @@ pub fn assign_all(pool: &Pool, segments: &mut [Assigned], medoids: &[Piece]) {
 
 /// The most members a medoid candidate is measured against in [`refine`]; larger classes are
 /// sampled at an even stride.
-const MAX_REFINE_MEMBERS: usize = 96;
+pub const MAX_REFINE_MEMBERS: usize = 96;
 
 /// The most members of a class [`refine`] tries as its medoid, besides the chunk medoids in it,
 /// spread evenly over the class.
-const MAX_REFINE_OPTIONS: usize = 16;
+pub const MAX_REFINE_OPTIONS: usize = 16;
 
 /// Refines a merged classification: for each class, the candidate medoid (among `candidates`,
 /// the chunk medoids, that sit in the class, and up to [`MAX_REFINE_OPTIONS`] members spread over
@@ -525,7 +525,7 @@ pub fn refine(
 }
 
 /// How far [`recut`] moves a cut, in analysis frames either way, and in what steps.
-const RECUT_SHIFTS: [isize; 6] = [-6, -4, -2, 2, 4, 6];
+pub const RECUT_SHIFTS: [isize; 6] = [-6, -4, -2, 2, 4, 6];
 
 /// Moves cuts where that lowers the objective: each cut between two segments of one capture in
 /// different classes (neither a medoid) tries the shifts of [`RECUT_SHIFTS`] (a fifth of a
