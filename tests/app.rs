@@ -981,6 +981,31 @@ fn two_captures_run_chunk_by_chunk_into_classes_of_both() {
     );
     harness.run_steps(2);
     harness.get_by_label("Stopped: showing the best so far");
+
+    // With K given, a stop in the first chunk (which has fewer classes yet) is a stop too,
+    // never a failure: the run keeps what it has.
+    harness.state_mut().settings_mut().k = Some(3);
+    harness.run_steps(2);
+    harness.get_by_label("Run").click();
+    step_until(&mut harness, "generations of the first chunk", |a| {
+        a.run()
+            .is_some_and(|r| r.is_active() && r.generations_seen() >= 20)
+    });
+    harness.get_by_label("Stop").click();
+    step_until(&mut harness, "the stop", |a| {
+        a.run().is_some_and(|r| !r.is_active())
+    });
+    let run = harness.state().run().unwrap();
+    assert_eq!(
+        *run.status(),
+        RunStatus::Stopped,
+        "{:?}",
+        harness.state().message()
+    );
+    if let Some(c) = run.result() {
+        assert_eq!(c.stop_reason, repertoire::report::StopReason::Stopped);
+    }
+    assert!(harness.state().message().is_none_or(|m| !m.error));
     drop(harness);
     tmp.close().unwrap();
 }

@@ -427,6 +427,18 @@ impl ReApp {
             let Some(event) = self.worker.as_ref().and_then(|w| w.try_recv()) else {
                 break;
             };
+            // A search that fails after the user stopped it (its best so far could not be put
+            // together) has stopped: keep what the run has, and say why there is no more.
+            if self.stop_asked.is_some()
+                && let Event::Failed(text) = &event
+            {
+                self.message = Some(Message::warning(format!(
+                    "stopped; the search could not keep a classification: {text}"
+                )));
+                run.stop_now();
+                self.worker = None;
+                break;
+            }
             if let Some(text) = run.apply(event) {
                 self.message = Some(Message::error(text));
             }
