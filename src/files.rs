@@ -11,7 +11,7 @@
 
 use std::borrow::Cow;
 use std::io::{Read as _, Write as _};
-use std::path::Path;
+use std::path::{Path, PathBuf};
 
 use thiserror::Error;
 
@@ -249,6 +249,37 @@ pub fn write_atomic(path: &Path, bytes: &[u8]) -> std::io::Result<()> {
     tmp.as_file().sync_all()?;
     // A failed persist hands the temporary back inside the error; dropping it removes the file.
     tmp.persist(path).map(drop).map_err(|e| e.error)
+}
+
+/// The captures `paths` name: a file is itself, a folder its `.bvh` files (not its
+/// sub-folders'), sorted by name; a file given twice is opened once. Errors name the folder.
+pub fn capture_files(paths: &[PathBuf]) -> Result<Vec<PathBuf>, String> {
+    let mut out: Vec<PathBuf> = Vec::new();
+    for p in paths {
+        if p.is_dir() {
+            let read = std::fs::read_dir(p)
+                .map_err(|e| format!("{}: cannot list the folder: {e}", p.display()))?;
+            let mut files: Vec<PathBuf> = read
+                .filter_map(Result::ok)
+                .map(|e| e.path())
+                .filter(|f| {
+                    f.is_file()
+                        && f.extension()
+                            .is_some_and(|x| x.to_string_lossy().eq_ignore_ascii_case("bvh"))
+                })
+                .collect();
+            if files.is_empty() {
+                return Err(format!("{}: the folder holds no .bvh file", p.display()));
+            }
+            files.sort();
+            out.extend(files);
+        } else {
+            out.push(p.clone());
+        }
+    }
+    let mut seen = std::collections::HashSet::new();
+    out.retain(|p| seen.insert(std::fs::canonicalize(p).unwrap_or_else(|_| p.clone())));
+    Ok(out)
 }
 
 #[cfg(test)]

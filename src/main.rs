@@ -300,32 +300,17 @@ impl ClassifyArgs {
 /// enough that their list and their features stay small beside the poses.
 const MAX_CAPTURES: usize = 100_000;
 
-/// The capture files `paths` name: each file as given, each folder's `.bvh` files (any case of
-/// the extension) sorted by name, its subfolders left out.
+/// The capture files `paths` name (`files::capture_files`: a folder's `.bvh` files by name, each
+/// file once), at most [`MAX_CAPTURES`].
 fn expand_paths(paths: &[PathBuf]) -> Result<Vec<PathBuf>> {
-    let mut out = Vec::new();
-    for p in paths {
-        if p.is_dir() {
-            let mut found: Vec<PathBuf> = std::fs::read_dir(p)
-                .with_context(|| format!("reading the folder {}", p.display()))?
-                .filter_map(|e| e.ok().map(|e| e.path()))
-                .filter(|f| {
-                    f.is_file() && f.extension().is_some_and(|x| x.eq_ignore_ascii_case("bvh"))
-                })
-                .collect();
-            if found.is_empty() {
-                bail!("{}: the folder holds no .bvh file", p.display());
-            }
-            found.sort();
-            out.extend(found);
-        } else {
-            out.push(p.clone());
-        }
-        if out.len() > MAX_CAPTURES {
-            bail!("more than {MAX_CAPTURES} captures given: split the run");
-        }
+    let files = repertoire::files::capture_files(paths).map_err(|e| anyhow::anyhow!(e))?;
+    if files.len() > MAX_CAPTURES {
+        bail!(
+            "{} captures given, more than {MAX_CAPTURES}: split the run",
+            files.len()
+        );
     }
-    Ok(out)
+    Ok(files)
 }
 
 /// Loads the captures `paths` name (folders expanded), warning about what each file's reader

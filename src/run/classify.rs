@@ -110,7 +110,9 @@ impl Progress {
 /// frames), then for each chunk `Stage(Chunk)`, its `Preparing` and `Generation` reports (the
 /// chunk's own), and a `Best` when it finishes: the chunks finished so far merged, marked
 /// running, with only their segments (so it does not yet tile the captures). Then `Stage(Merge)`,
-/// a `KFinished` per K of the merge and the end.
+/// a `KFinished` per K of the merge, `Stage(Merge)` again between the merge's steps, and the
+/// end. A `Stop` answered to any of them ends the merge with the quick one (each segment in its
+/// chunk class's class), within a step of the merge.
 #[derive(Clone, Debug)]
 pub enum Report {
     /// A stage starts (the hierarchical path only).

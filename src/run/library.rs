@@ -412,6 +412,7 @@ fn merged(
     params: RunParams,
     why: &str,
     full: bool,
+    stop: &mut dyn FnMut() -> bool,
 ) -> Classification {
     // Every segment, chunk by chunk, with the item of its chunk class.
     let mut segments: Vec<Assigned> = Vec::new();
@@ -437,15 +438,18 @@ fn merged(
         .iter()
         .map(|&m| medoids.pieces[m])
         .collect();
-    if full {
+    // A stop between the steps keeps what the steps so far made.
+    if full && !stop() {
         merge::assign_all(pool, &mut segments, &finals);
         for _ in 0..2 {
-            if !merge::refine(pool, &mut segments, &mut finals, &medoids.pieces) {
+            if stop() || !merge::refine(pool, &mut segments, &mut finals, &medoids.pieces) {
                 break;
             }
         }
-        let strides: Vec<usize> = pool.sources.iter().map(|s| s.stride).collect();
-        merge::recut(pool, &mut segments, &finals, &strides);
+        if !stop() {
+            let strides: Vec<usize> = pool.sources.iter().map(|s| s.stride).collect();
+            merge::recut(pool, &mut segments, &finals, &strides);
+        }
     } else {
         for (s, &item) in segments.iter_mut().zip(&item_of_segment) {
             s.class = run.clustering.assignment[item];
@@ -589,8 +593,12 @@ fn build(
     }
 }
 
-/// The merge of the chunk results `placed`: the medoid sweep, the K rule, then the full
-/// assignment. Reports `Stage(Merge)` and a `KFinished` per K.
+/// The merge of the chunk results `placed`: the medoid sweep, the K rule, then (with `full`)
+/// the assignment of every segment and its refinement. With `progress`, reports a `KFinished`
+/// per K and a `Stage(Merge)` between the steps, whose `Stop` ends the merge with what it has
+/// (the chunks' classes merged at the chosen K, each segment in its chunk class's class); the
+/// second value says whether it was stopped so. A run `stopped` before the merge takes `--k`
+/// only as far as the classes found allow.
 #[allow(clippy::too_many_arguments)]
 fn merge_placed(
     pool: &Pool,
@@ -600,11 +608,18 @@ fn merge_placed(
     settings: &RunSettings,
     why: &str,
     full: bool,
-    progress: Option<&mut Callback<'_>>,
-) -> Result<Classification, RunError> {
+    stopped: bool,
+    mut progress: Option<&mut Callback<'_>>,
+) -> Result<(Classification, bool), RunError> {
     let (_, weights, lengths) = items(pool, placed);
     let n = medoids.pieces.len();
-    let ks = merge_ks(settings, n)?;
+    let ks = if stopped {
+        let mut clipped = settings.clone();
+        clipped.k = settings.k.map(|k| k.min(n));
+        merge_ks(&clipped, n)?
+    } else {
+        merge_ks(settings, n)?
+    };
     let scoring = scoring(settings, placed);
     let runs = merge::medoid_sweep(n, &weights, &lengths, &medoids.d, &ks, &scoring);
     let points: Vec<sweep::SweepPoint> = runs.iter().map(|r| r.point).collect();
@@ -617,7 +632,8 @@ fn merge_placed(
         effective_analysis_fps: first.map_or(0.0, |m| m.fps() / stride as f64),
         ks_run: ks.clone(),
     };
-    if let Some(progress) = progress {
+    let mut halted = false;
+    if let Some(progress) = progress.as_deref_mut() {
         for run in &runs {
             let mut c = merged(
                 pool,
@@ -629,11 +645,21 @@ fn merge_placed(
                 params.clone(),
                 why,
                 false,
+                &mut || false,
             );
             c.stop_reason = StopReason::Running;
-            let _ = progress(Report::KFinished(run.point, Arc::new(c)));
+            if progress(Report::KFinished(run.point, Arc::new(c))) == Control::Stop {
+                halted = true;
+            }
         }
     }
+    let mut stop = || {
+        halted = halted
+            || progress
+                .as_deref_mut()
+                .is_some_and(|p| p(Report::Stage(Stage::Merge)) == Control::Stop);
+        halted
+    };
     let mut c = merged(
         pool,
         caps,
@@ -644,9 +670,10 @@ fn merge_placed(
         params,
         why,
         full,
+        &mut stop,
     );
     c.sweep = points;
-    Ok(c)
+    Ok((c, halted))
 }
 
 /// The hierarchical path in one process: every chunk searched in turn (each with the whole
@@ -724,9 +751,9 @@ pub(crate) fn hierarchical(
         if gi + 1 < of && due && !stopped {
             let quick_started = Instant::now();
             let placed = place(&done);
-            if let Ok(mut c) =
-                merge_placed(&pool, &caps, &placed, &medoids, settings, &why, false, None)
-            {
+            if let Ok((mut c, _)) = merge_placed(
+                &pool, &caps, &placed, &medoids, settings, &why, false, stopped, None,
+            ) {
                 c.stop_reason = StopReason::Running;
                 if progress(Report::Best(Arc::new(c))) == Control::Stop {
                     stopped = true;
@@ -743,20 +770,25 @@ pub(crate) fn hierarchical(
             distinct_evaluations: distinct,
         });
     }
-    let _ = progress(Report::Stage(Stage::Merge));
+    if progress(Report::Stage(Stage::Merge)) == Control::Stop {
+        stopped = true;
+    }
     let merging = Instant::now();
     let placed = place(&done);
-    let mut c = merge_placed(
+    // Stopped before the merge: the quick merge, which takes a moment, not the full one.
+    let (mut c, halted) = merge_placed(
         &pool,
         &caps,
         &placed,
         &medoids,
         settings,
         &why,
-        true,
+        !stopped,
+        stopped,
         Some(progress),
     )?;
     timings.search += merging.elapsed();
+    stopped |= halted;
     if stopped {
         c.stop_reason = StopReason::Stopped;
     }
@@ -872,7 +904,7 @@ pub fn merge(
         _ => "--chunks-only".to_string(),
     };
     let placed = place(&done);
-    let c = merge_placed(
+    let (mut c, stopped) = merge_placed(
         &pool,
         &caps,
         &placed,
@@ -880,8 +912,12 @@ pub fn merge(
         settings,
         &why,
         true,
+        false,
         Some(progress),
     )?;
+    if stopped {
+        c.stop_reason = StopReason::Stopped;
+    }
     if let Err(what) = c.check_finite() {
         return Err(RunError::NotFinite {
             path: caps[0].path.display().to_string(),
@@ -890,7 +926,7 @@ pub fn merge(
     }
     Ok(Outcome {
         classification: Some(c),
-        stopped: false,
+        stopped,
         timings: Timings {
             search: started.elapsed(),
             ..Timings::default()

@@ -204,40 +204,17 @@ pub struct Opened {
     pub skipped: Vec<String>,
 }
 
-/// The captures `paths` name: a file is itself, a folder its `.bvh` files (not its
-/// sub-folders'), sorted by name; a file given twice is opened once. Errors name the folder.
-pub fn capture_files(paths: &[PathBuf]) -> Result<Vec<PathBuf>, String> {
-    let mut out: Vec<PathBuf> = Vec::new();
-    for p in paths {
-        if p.is_dir() {
-            let read = std::fs::read_dir(p)
-                .map_err(|e| format!("{}: cannot list the folder: {e}", p.display()))?;
-            let mut files: Vec<PathBuf> = read
-                .filter_map(Result::ok)
-                .map(|e| e.path())
-                .filter(|f| {
-                    f.is_file()
-                        && f.extension()
-                            .is_some_and(|x| x.to_string_lossy().eq_ignore_ascii_case("bvh"))
-                })
-                .collect();
-            if files.is_empty() {
-                return Err(format!("{}: the folder holds no .bvh file", p.display()));
-            }
-            files.sort();
-            out.extend(files);
-        } else {
-            out.push(p.clone());
-        }
-    }
-    let mut seen = std::collections::HashSet::new();
-    out.retain(|p| seen.insert(std::fs::canonicalize(p).unwrap_or_else(|_| p.clone())));
-    Ok(out)
-}
+pub use crate::files::capture_files;
 
-/// Keeps the loaded captures whose joint hierarchy is the first one's; each left out gets a line
-/// in `skipped` naming both files and the difference.
+/// Puts the loaded captures in the order a run lists them (by file name, then path:
+/// `run::canonical_order`, so that a result's capture indices are the app's), then keeps those
+/// whose joint hierarchy is the first one's; each left out gets a line in `skipped` naming both
+/// files and the difference.
 pub fn same_hierarchy(loaded: Vec<Capture>, skipped: &mut Vec<String>) -> Vec<Capture> {
+    let paths: Vec<&std::path::Path> = loaded.iter().map(|c| c.path.as_path()).collect();
+    let order = crate::run::canonical_order(&paths);
+    let mut slots: Vec<Option<Capture>> = loaded.into_iter().map(Some).collect();
+    let loaded: Vec<Capture> = order.into_iter().filter_map(|i| slots[i].take()).collect();
     let mut kept: Vec<Capture> = Vec::with_capacity(loaded.len());
     for c in loaded {
         let difference = kept.first().and_then(|first| {
