@@ -306,7 +306,10 @@ fn two_captures_go_chunk_by_chunk_then_merge() {
         }
     }
     // The merge says its stage again between its steps (a stop may answer any of them).
-    assert!(stages.iter().skip(2).all(|s| *s == Stage::Merge), "{stages:?}");
+    assert!(
+        stages.iter().skip(2).all(|s| *s == Stage::Merge),
+        "{stages:?}"
+    );
     stages.dedup();
     assert_eq!(
         stages,
