@@ -364,3 +364,53 @@ fn ctrl_c_ends_a_run_at_once_and_writes_no_result() {
     let left: Vec<_> = std::fs::read_dir(tmp.path()).unwrap().collect();
     assert_eq!(left.len(), 2, "{left:?}");
 }
+
+#[test]
+fn a_stop_in_the_first_chunk_keeps_the_classes_so_far_even_with_a_large_k() {
+    use repertoire::run::{self, Capture, Control, Report, RunSettings, Stage};
+    let capture = |seed| Capture {
+        path: PathBuf::from(format!("s{seed}.bvh")),
+        motion: std::sync::Arc::new(
+            synth::generate(&synth::SynthParams {
+                seed,
+                fps: 30.0,
+                duration_secs: 30.0,
+            })
+            .unwrap()
+            .motion,
+        ),
+    };
+    let captures = [capture(12), capture(13)];
+    let settings = RunSettings {
+        k: Some(9),
+        generations: 200,
+        ..RunSettings::default()
+    };
+    // Stop at the first chunk's tenth generation: its search keeps the K it got to.
+    let mut generations = 0;
+    let mut merge_said = false;
+    let outcome = run::classify(&captures, &settings, &mut |r: Report| match r {
+        Report::Generation(_) => {
+            generations += 1;
+            if generations >= 10 {
+                Control::Stop
+            } else {
+                Control::Continue
+            }
+        }
+        Report::Stage(Stage::Merge) => {
+            merge_said = true;
+            Control::Continue
+        }
+        _ => Control::Continue,
+    })
+    .unwrap();
+    assert!(outcome.stopped);
+    let c = outcome.classification.unwrap();
+    assert_eq!(c.stop_reason, repertoire::report::StopReason::Stopped);
+    assert!(c.k < 9, "K = {}", c.k);
+    assert!(!c.is_complete());
+    assert!(c.segments.iter().all(|s| s.capture == 0));
+    assert_eq!(c.check_segments(), Ok(()));
+    assert!(merge_said);
+}
