@@ -9,9 +9,9 @@
 #
 # Usage: benches/library.sh BINARY [joint|hier]   (default both tables)
 #   LIBRARY_SEEDS     the seeds (default "1 2 3")
-#   LIBRARY_CHUNK_SECS  the chunk lengths of the hierarchical rows (default "30 15"). The captures
-#                     are 20-39 s long and a capture is cut into round(length / chunk) chunks, so
-#                     30 s makes one chunk of each; 15 s makes two or three
+#   LIBRARY_CHUNK_SECS  the chunk lengths of the hierarchical rows (default "30 15"). A capture
+#                     is cut into ceil(length / chunk) chunks: 86_01, 13_29 and 14_14 (38-39 s)
+#                     into 2 at 30 s and 3 at 15 s
 #   LIBRARY_REUSE=1   keep a result already in target/library/ rather than classify again
 #   REPERTOIRE_DATA   the data folder (default tests/data)
 # Needs python3 (benches/library.py prints the tables and checks eval's figures against the
