@@ -25,6 +25,8 @@ const STRIP_CACHE: usize = 400;
 /// Which strip: a segment, in a class's colour, at a size.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
 pub struct StripKey {
+    /// The capture (an index into the open captures).
+    pub capture: usize,
     /// First frame.
     pub start: usize,
     /// One past the last frame.
@@ -260,10 +262,11 @@ impl Pictures {
         }
     }
 
-    /// Renders the class sheet of `c` and writes it as a PNG.
+    /// Renders the class sheet of `c`, each strip from its own capture of `motions` (in the
+    /// order of `c.captures`), and writes it as a PNG.
     pub fn export_sheet(
         &self,
-        motion: &Motion,
+        motions: &[&Motion],
         c: &Classification,
         path: &Path,
     ) -> Result<(), String> {
@@ -271,7 +274,7 @@ impl Pictures {
             &self.renderer,
             &self.device,
             &self.queue,
-            &[motion],
+            motions,
             c,
             &SheetLayout::default(),
         )

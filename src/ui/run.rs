@@ -8,7 +8,7 @@ use std::time::Instant;
 use crate::analysis::sweep::{KSelection, SweepPoint};
 use crate::report::Classification;
 use crate::worker::gallery::BestSoFar;
-use crate::worker::{Event, Progress};
+use crate::worker::{Event, Progress, Stage};
 
 /// Where a run stands.
 #[derive(Clone, Debug, PartialEq)]
@@ -32,6 +32,8 @@ pub enum RunStatus {
 /// A run and everything it has reported.
 pub struct Run {
     status: RunStatus,
+    /// The stage of a hierarchical search (a chunk, or the merge); `None` on the direct path.
+    stage: Option<Stage>,
     search_started: Option<Instant>,
     ks: Vec<usize>,
     latest: Option<Progress>,
@@ -95,6 +97,7 @@ impl Run {
     pub fn new(select: KSelection) -> Self {
         Self {
             status: RunStatus::Preparing(0.0),
+            stage: None,
             search_started: None,
             ks: Vec::new(),
             latest: None,
@@ -152,10 +155,22 @@ impl Run {
     /// Applies one worker event; returns the message of a failure, to show.
     pub fn apply(&mut self, event: Event) -> Option<String> {
         match event {
-            // The app shows the stage from the generation reports (the helper of the Scale issue
-            // makes it say "chunk i of n").
-            Event::Stage(_) => {}
-            Event::Preparing(f) => self.status = RunStatus::Preparing(f),
+            Event::Stage(stage) => {
+                self.stage = Some(stage);
+                // A chunk starts with its own table; the merge has none.
+                let next = match stage {
+                    Stage::Chunk { .. } => RunStatus::Preparing(0.0),
+                    Stage::Direct | Stage::Merge => RunStatus::Running,
+                };
+                if self.status != RunStatus::Paused {
+                    self.status = next;
+                }
+            }
+            Event::Preparing(f) => {
+                if self.status != RunStatus::Paused {
+                    self.status = RunStatus::Preparing(f);
+                }
+            }
             Event::Prepared(ready) => {
                 self.ks = ready.ks;
                 self.warning = ready.warning;
@@ -205,8 +220,14 @@ impl Run {
     }
 
     fn generations(&mut self, batch: Vec<Progress>) {
+        // A chunk's search follows its table.
+        if matches!(self.status, RunStatus::Preparing(_)) && !batch.is_empty() {
+            self.status = RunStatus::Running;
+        }
         for p in batch {
-            let new_run = self.latest.is_none_or(|l| (l.k, l.run) != (p.k, p.run));
+            let new_run = self
+                .latest
+                .is_none_or(|l| (l.stage, l.k, l.run) != (p.stage, p.k, p.run));
             if new_run {
                 self.history.clear();
                 self.quality.clear();
@@ -224,6 +245,32 @@ impl Run {
             self.pace
                 .push((started.elapsed().as_secs_f64(), p.fraction()));
         }
+    }
+
+    /// Ends the run as stopped now, without waiting for the worker: the best so far (under the
+    /// run's K rule, as the search numbered it) becomes the result, marked stopped. For a stop
+    /// the search has not answered in time ([`super::app::STOP_GRACE`]).
+    pub fn stop_now(&mut self) {
+        if !self.is_active() {
+            return;
+        }
+        let result = self
+            .gallery
+            .best_unmatched()
+            .or(self.live.as_ref())
+            .map(|c| {
+                let mut c = (**c).clone();
+                c.stop_reason = crate::report::StopReason::Stopped;
+                Arc::new(c)
+            });
+        let secs = self
+            .search_started
+            .map_or(0.0, |t| t.elapsed().as_secs_f64());
+        self.apply(Event::Finished {
+            result,
+            stopped: true,
+            secs,
+        });
     }
 
     /// Marks a running search paused (the worker has been told).
@@ -261,6 +308,12 @@ impl Run {
     /// Where the run stands.
     pub fn status(&self) -> &RunStatus {
         &self.status
+    }
+
+    /// The stage of a hierarchical search: the chunk searched, or the merge; `None` on the
+    /// direct path.
+    pub fn stage(&self) -> Option<Stage> {
+        self.stage
     }
 
     /// The K the sweep runs.
@@ -392,6 +445,42 @@ mod tests {
     }
 
     #[test]
+    fn a_hierarchical_run_goes_chunk_by_chunk_then_merges() {
+        let mut run = Run::new(KSelection::LogKnee);
+        run.apply(Event::Prepared(crate::run::Ready {
+            ks: vec![2, 3],
+            cuts: 10,
+            analysis_frames: 100,
+            secs: 0.1,
+            warning: None,
+        }));
+        for index in 0..2 {
+            let stage = Stage::Chunk { index, of: 2 };
+            run.apply(Event::Stage(stage));
+            assert_eq!(run.stage(), Some(stage));
+            assert_eq!(run.status(), &RunStatus::Preparing(0.0));
+            run.apply(Event::Preparing(0.5));
+            assert_eq!(run.status(), &RunStatus::Preparing(0.5));
+            let mut p = progress(2, 0, 0, 1.0);
+            p.stage = stage;
+            run.apply(Event::Generations(vec![p]));
+            assert_eq!(run.status(), &RunStatus::Running);
+            // Each chunk's GA starts its own history, though its K and run are the last one's.
+            assert_eq!(run.history().len(), 1);
+        }
+        run.pause();
+        run.apply(Event::Stage(Stage::Merge));
+        assert_eq!(
+            run.status(),
+            &RunStatus::Paused,
+            "a pause outlasts a new stage"
+        );
+        run.resume();
+        assert_eq!(run.stage(), Some(Stage::Merge));
+        assert_eq!(run.status(), &RunStatus::Running);
+    }
+
+    #[test]
     fn the_time_left_shows_once_it_has_settled() {
         // A steady pace: 1 % a second. Too early at first, then 100 - t seconds.
         let steady: Vec<(f64, f64)> = (1..=10).map(|t| (t as f64, t as f64 / 100.0)).collect();
@@ -409,6 +498,56 @@ mod tests {
             .map(|t| (t as f64 * 0.1, t as f64 * 0.001))
             .collect();
         assert_eq!(settled_eta(&quick), None);
+    }
+
+    #[test]
+    fn a_stop_now_keeps_the_best_so_far_marked_stopped() {
+        use crate::report::{CaptureInfo, Classification, SCHEMA, SegmentOut, StopReason};
+        let mut run = Run::new(KSelection::LogKnee);
+        let best = Classification {
+            schema: SCHEMA.into(),
+            captures: vec![CaptureInfo {
+                path: "a.bvh".into(),
+                frames: 10,
+                frame_time_secs: 0.1,
+            }],
+            search: Default::default(),
+            params: Default::default(),
+            k: 1,
+            fitness: 1.0,
+            compression: 0.5,
+            reconstruction_error: 0.5,
+            stop_reason: StopReason::Running,
+            segments: vec![SegmentOut {
+                capture: 0,
+                start_frame: 0,
+                end_frame: 10,
+                class: 0,
+            }],
+            classes: vec![crate::report::ClassOut {
+                id: 0,
+                medoid_segment: 0,
+                members: vec![0],
+            }],
+            sweep: Vec::new(),
+            history: Vec::new(),
+        };
+        run.apply(Event::Best(Arc::new(best.clone())));
+        run.stop_now();
+        assert_eq!(run.status(), &RunStatus::Stopped);
+        let result = run.result().unwrap();
+        assert_eq!(result.stop_reason, StopReason::Stopped);
+        assert_eq!(result.segments, best.segments);
+        assert_eq!(run.shown(None).unwrap().stop_reason, StopReason::Stopped);
+        // A late Finished from the worker cannot come (it is dropped); a second stop changes
+        // nothing.
+        run.stop_now();
+        assert_eq!(run.status(), &RunStatus::Stopped);
+        // Stopped before any best: no result.
+        let mut early = Run::new(KSelection::LogKnee);
+        early.stop_now();
+        assert_eq!(early.status(), &RunStatus::Stopped);
+        assert!(early.result().is_none());
     }
 
     #[test]
