@@ -661,13 +661,32 @@ fn eval(args: &EvalArgs) -> Result<()> {
         let l = Labels::load(path)?;
         if l.frames() != capture.frames {
             bail!(
-                "{} covers {} frames but capture {} of {} ({}) has {}",
+                "{} covers {} frames but capture {i} of {} ({}) has {}",
                 path.display(),
                 l.frames(),
-                i + 1,
                 args.result.display(),
                 capture.path,
                 capture.frames
+            );
+        }
+        // Two captures of one length would take each other's labels without a word: say so
+        // when a labels file is not named after the capture it is paired with.
+        let stem = |p: &Path| {
+            let name = p.file_name().map(|n| n.to_string_lossy().into_owned());
+            let name = name.unwrap_or_default();
+            let name = name.strip_suffix(".csv").unwrap_or(&name).to_string();
+            let name = name.strip_suffix(".labels").unwrap_or(&name).to_string();
+            name.strip_suffix(".bvh").unwrap_or(&name).to_string()
+        };
+        if result.captures.len() > 1 && stem(path) != stem(Path::new(&capture.path)) {
+            eprintln!(
+                "warning: {}",
+                shown(&format!(
+                    "{} is paired with capture {i}, {}: labels go in the result's order of \
+                     captures (by file name)",
+                    path.display(),
+                    capture.path
+                ))
             );
         }
         labels.push(l);

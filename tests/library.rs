@@ -132,6 +132,18 @@ fn two_captures_get_one_repertoire_whatever_their_order_and_the_labels_agree() {
     let out = run(bin().arg("eval").arg(&json).arg(&la));
     assert!(!out.status.success());
     assert!(String::from_utf8_lossy(&out.stderr).contains("one per capture"));
+    // Labels of equal length given the wrong way round score, with a warning that says so.
+    let out = run(bin().arg("eval").arg(&json).arg(&lb).arg(&la));
+    assert!(out.status.success());
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        err.contains("b.labels.csv is paired with capture 0"),
+        "{err}"
+    );
+    assert!(
+        !String::from_utf8_lossy(&run(bin().arg("eval").arg(&json).arg(&la).arg(&lb)).stderr)
+            .contains("warning")
+    );
 }
 
 #[test]
