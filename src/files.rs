@@ -251,6 +251,29 @@ pub fn write_atomic(path: &Path, bytes: &[u8]) -> std::io::Result<()> {
     tmp.persist(path).map(drop).map_err(|e| e.error)
 }
 
+/// The path a file in `dir` (a result, a project) records for the capture at `capture`:
+/// relative to `dir` when the capture lies under it, else absolute (both made canonical when they
+/// exist). Readers resolve a relative path from the file's own folder.
+pub fn path_for(capture: &Path, dir: &Path) -> PathBuf {
+    let absolute = |p: &Path| {
+        p.canonicalize().unwrap_or_else(|_| {
+            std::env::current_dir()
+                .map(|d| d.join(p))
+                .unwrap_or_else(|_| p.to_path_buf())
+        })
+    };
+    let dir = if dir.as_os_str().is_empty() {
+        Path::new(".")
+    } else {
+        dir
+    };
+    let (capture, dir) = (absolute(capture), absolute(dir));
+    match capture.strip_prefix(&dir) {
+        Ok(rel) if !rel.as_os_str().is_empty() => rel.to_path_buf(),
+        _ => capture,
+    }
+}
+
 /// The captures `paths` name: a file is itself, a folder its `.bvh` files (not its
 /// sub-folders'), sorted by name; a file given twice is opened once. Errors name the folder.
 pub fn capture_files(paths: &[PathBuf]) -> Result<Vec<PathBuf>, String> {

@@ -762,12 +762,7 @@ fn print_scores(result: &Path, s: &Scores) {
 fn sheet_cmd(args: &SheetArgs) -> Result<()> {
     use repertoire::render::{gpu, sheet};
     let (captures, result) = captures_and_result(args.capture.as_deref(), &args.result)?;
-    let mut inputs: Vec<(&str, &Path)> = captures
-        .iter()
-        .map(|c| ("capture", c.path.as_path()))
-        .collect();
-    inputs.push(("--result", &args.result));
-    refuse_overwrite("--out", &args.out, &inputs)?;
+    refuse_overwrite_inputs(&args.out, &captures, &args.result)?;
     let (device, queue) = gpu::headless_device()?;
     let renderer = gpu::Renderer::new(&device)?;
     let motions: Vec<&repertoire::motion::Motion> =
@@ -840,6 +835,16 @@ fn captures_and_result(
     Ok((captures, classification))
 }
 
+/// Refuses an `--out` that is one of the captures or the `--result` it is made from.
+fn refuse_overwrite_inputs(out: &Path, captures: &[Capture], result: &Path) -> Result<()> {
+    let mut inputs: Vec<(&str, &Path)> = captures
+        .iter()
+        .map(|c| ("capture", c.path.as_path()))
+        .collect();
+    inputs.push(("--result", result));
+    refuse_overwrite("--out", out, &inputs)
+}
+
 /// Refuses an output `out` (the option `option`) that is one of the named `inputs`, compared as
 /// files (through symlinks and `..`): writing it would destroy what the command reads.
 fn refuse_overwrite(option: &str, out: &Path, inputs: &[(&str, &Path)]) -> Result<()> {
@@ -868,12 +873,7 @@ fn author_cmd(args: &AuthorArgs) -> Result<()> {
         );
     }
     let (captures, result) = captures_and_result(args.capture.as_deref(), &args.result)?;
-    let mut inputs: Vec<(&str, &Path)> = captures
-        .iter()
-        .map(|c| ("capture", c.path.as_path()))
-        .collect();
-    inputs.push(("--result", &args.result));
-    refuse_overwrite("--out", &args.out, &inputs)?;
+    refuse_overwrite_inputs(&args.out, &captures, &args.result)?;
     let timeline = medoid_sequence(&result, &args.sequence, args.blend_secs)
         .with_context(|| args.result.display().to_string())?;
     let motion = if let [one] = captures.as_slice() {

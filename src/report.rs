@@ -624,7 +624,7 @@ impl Classification {
         let mut c = self.clone();
         let dir = out.parent().unwrap_or(Path::new(""));
         for capture in &mut c.captures {
-            capture.path = path_for(Path::new(&capture.path), dir)
+            capture.path = crate::files::path_for(Path::new(&capture.path), dir)
                 .display()
                 .to_string();
         }
@@ -824,28 +824,6 @@ impl<'de> Deserialize<'de> for Classification {
             }
         }
         Classification::deserialize(value).map_err(D::Error::custom)
-    }
-}
-
-/// The path a result file in `dir` records for the capture at `capture`: relative to `dir` when
-/// the capture lies under it, else absolute (both made canonical when they exist).
-fn path_for(capture: &Path, dir: &Path) -> PathBuf {
-    let absolute = |p: &Path| {
-        p.canonicalize().unwrap_or_else(|_| {
-            std::env::current_dir()
-                .map(|d| d.join(p))
-                .unwrap_or_else(|_| p.to_path_buf())
-        })
-    };
-    let dir = if dir.as_os_str().is_empty() {
-        Path::new(".")
-    } else {
-        dir
-    };
-    let (capture, dir) = (absolute(capture), absolute(dir));
-    match capture.strip_prefix(&dir) {
-        Ok(rel) if !rel.as_os_str().is_empty() => rel.to_path_buf(),
-        _ => capture,
     }
 }
 

@@ -246,10 +246,9 @@ fn run(job: &Job, commands: Receiver<Command>, cancel: &AtomicBool, out: &mut Ou
                 if out.tx.try_send(Event::Preparing(f)).is_ok() {
                     (out.wake)();
                 }
-                // The table cannot stop midway, but a Stop said now ends the run as soon as it
-                // is built (a chunk's table takes a moment); a pause waits for the search.
+                // A Stop said now ends the table build at once; a pause waits for the search.
                 return match commands.lock() {
-                    Ok(commands) => obey_now(&commands, cancel, &mut paused, &mut gone),
+                    Ok(commands) => obey(&commands, cancel, &mut paused, &mut gone, false),
                     Err(_) => Control::Stop,
                 };
             }
@@ -264,7 +263,7 @@ fn run(job: &Job, commands: Receiver<Command>, cancel: &AtomicBool, out: &mut Ou
             return Control::Stop;
         }
         match commands.lock() {
-            Ok(commands) => obey(&commands, cancel, &mut paused, &mut gone),
+            Ok(commands) => obey(&commands, cancel, &mut paused, &mut gone, true),
             Err(_) => Control::Stop,
         }
     };
@@ -282,48 +281,24 @@ fn run(job: &Job, commands: Receiver<Command>, cancel: &AtomicBool, out: &mut Ou
     };
 }
 
-/// Takes the commands waiting, holding here while paused; says whether the run should stop
-/// (Stop, a dropped [`Worker`], or a UI that has gone, which also sets `gone`).
+/// Takes the commands waiting, holding here while paused when `hold` is set; says whether the
+/// run should stop (Stop, a dropped [`Worker`], or a UI that has gone, which also sets `gone`).
+/// Without `hold` (while a table is built, which cannot wait midway) a pause is only noted in
+/// `paused`, for the next call that holds.
 fn obey(
     commands: &Receiver<Command>,
     cancel: &AtomicBool,
     paused: &mut bool,
     gone: &mut bool,
+    hold: bool,
 ) -> Control {
     loop {
-        let command = if *paused {
+        let command = if *paused && hold {
             commands.recv().map_err(|_| TryRecvError::Disconnected)
         } else {
             commands.try_recv()
         };
         match command {
-            Ok(Command::Pause) => *paused = true,
-            Ok(Command::Resume) => *paused = false,
-            Ok(Command::Stop) => return Control::Stop,
-            Err(TryRecvError::Empty) => break,
-            Err(TryRecvError::Disconnected) => {
-                *gone = true;
-                return Control::Stop;
-            }
-        }
-    }
-    if cancel.load(Ordering::Relaxed) {
-        *gone = true;
-        return Control::Stop;
-    }
-    Control::Continue
-}
-
-/// Takes the commands waiting without holding for a pause (noted in `paused`, for the next
-/// [`obey`]): while the table is built, which cannot wait midway.
-fn obey_now(
-    commands: &Receiver<Command>,
-    cancel: &AtomicBool,
-    paused: &mut bool,
-    gone: &mut bool,
-) -> Control {
-    loop {
-        match commands.try_recv() {
             Ok(Command::Pause) => *paused = true,
             Ok(Command::Resume) => *paused = false,
             Ok(Command::Stop) => return Control::Stop,

@@ -210,11 +210,11 @@ impl Project {
         let dir = path.parent().unwrap_or(Path::new(""));
         let mut file = self.clone();
         for capture in &mut file.captures {
-            *capture = path_for(capture, dir);
+            *capture = crate::files::path_for(capture, dir);
         }
         if let Some(c) = &mut file.classification {
             for capture in &mut c.captures {
-                capture.path = path_for(Path::new(&capture.path), dir)
+                capture.path = crate::files::path_for(Path::new(&capture.path), dir)
                     .display()
                     .to_string();
             }
@@ -269,29 +269,6 @@ impl Project {
             });
         }
         Ok(project)
-    }
-}
-
-/// The path a project in `dir` records for the capture at `capture`: relative to `dir` when the
-/// capture lies under it, else absolute (both made canonical when they exist), as a result file
-/// records its captures.
-fn path_for(capture: &Path, dir: &Path) -> PathBuf {
-    let absolute = |p: &Path| {
-        p.canonicalize().unwrap_or_else(|_| {
-            std::env::current_dir()
-                .map(|d| d.join(p))
-                .unwrap_or_else(|_| p.to_path_buf())
-        })
-    };
-    let dir = if dir.as_os_str().is_empty() {
-        Path::new(".")
-    } else {
-        dir
-    };
-    let (capture, dir) = (absolute(capture), absolute(dir));
-    match capture.strip_prefix(&dir) {
-        Ok(rel) if !rel.as_os_str().is_empty() => rel.to_path_buf(),
-        _ => capture,
     }
 }
 

@@ -776,7 +776,7 @@ pub(crate) fn hierarchical(
     let merging = Instant::now();
     let placed = place(&done);
     // Stopped before the merge: the quick merge, which takes a moment, not the full one.
-    let (mut c, halted) = merge_placed(
+    let (c, halted) = merge_placed(
         &pool,
         &caps,
         &placed,
@@ -788,7 +788,18 @@ pub(crate) fn hierarchical(
         Some(progress),
     )?;
     timings.search += merging.elapsed();
-    stopped |= halted;
+    finish(c, stopped || halted, &caps, timings, distinct)
+}
+
+/// The outcome of a merged classification: marked stopped when `stopped`, refused when a score
+/// is not a finite number.
+fn finish(
+    mut c: Classification,
+    stopped: bool,
+    caps: &[&Capture],
+    timings: Timings,
+    distinct_evaluations: usize,
+) -> Result<Outcome, RunError> {
     if stopped {
         c.stop_reason = StopReason::Stopped;
     }
@@ -802,7 +813,7 @@ pub(crate) fn hierarchical(
         classification: Some(c),
         stopped,
         timings,
-        distinct_evaluations: distinct,
+        distinct_evaluations,
     })
 }
 
@@ -904,7 +915,7 @@ pub fn merge(
         _ => "--chunks-only".to_string(),
     };
     let placed = place(&done);
-    let (mut c, stopped) = merge_placed(
+    let (c, stopped) = merge_placed(
         &pool,
         &caps,
         &placed,
@@ -915,22 +926,9 @@ pub fn merge(
         false,
         Some(progress),
     )?;
-    if stopped {
-        c.stop_reason = StopReason::Stopped;
-    }
-    if let Err(what) = c.check_finite() {
-        return Err(RunError::NotFinite {
-            path: caps[0].path.display().to_string(),
-            what,
-        });
-    }
-    Ok(Outcome {
-        classification: Some(c),
-        stopped,
-        timings: Timings {
-            search: started.elapsed(),
-            ..Timings::default()
-        },
-        distinct_evaluations: 0,
-    })
+    let timings = Timings {
+        search: started.elapsed(),
+        ..Timings::default()
+    };
+    finish(c, stopped, &caps, timings, 0)
 }
