@@ -333,6 +333,16 @@ fn the_class_sheet_on_gl_matches_the_default_device() {
     );
 }
 
+/// Runs `repertoire ARGS --out OUT`, which must succeed, and gives the PNG's width and height.
+fn sheet_size(args: &[&std::ffi::OsStr], out: &std::path::Path) -> (u32, u32) {
+    let run = common::run(common::bin().args(args).arg("--out").arg(out));
+    assert!(run.status.success());
+    let decoder = png::Decoder::new(std::io::BufReader::new(std::fs::File::open(out).unwrap()));
+    let reader = decoder.read_info().unwrap();
+    let info = reader.info();
+    (info.width, info.height)
+}
+
 #[test]
 fn the_sheet_command_renders_a_saved_classification() {
     let tmp = common::scratch("render-sheet-cli");
@@ -356,25 +366,10 @@ fn the_sheet_command_renders_a_saved_classification() {
         .unwrap();
     assert!(status.success());
     let out = dir.join("sheet.png");
-    let run = std::process::Command::new(bin)
-        .arg("sheet")
-        .arg(&bvh_path)
-        .arg("--result")
-        .arg(&json)
-        .arg("--out")
-        .arg(&out)
-        .output()
-        .unwrap();
-    assert!(
-        run.status.success(),
-        "{}",
-        String::from_utf8_lossy(&run.stderr)
-    );
-    let decoder = png::Decoder::new(std::io::BufReader::new(std::fs::File::open(&out).unwrap()));
-    let reader = decoder.read_info().unwrap();
-    let info = reader.info();
+    let mut args: Vec<&std::ffi::OsStr> = vec!["sheet".as_ref(), bvh_path.as_os_str()];
+    args.extend(["--result".as_ref(), json.as_os_str()]);
     assert_eq!(
-        (info.width, info.height),
+        sheet_size(&args, &out),
         sheet::SheetLayout::default().size(3)
     );
 
@@ -440,22 +435,11 @@ fn the_sheet_of_several_captures_finds_them_through_the_result() {
         m.capture == 1 && m.end_frame > c.captures[0].frames
     }));
     let out = dir.join("sheet.png");
-    let run = std::process::Command::new(bin)
-        .args(["sheet", "--result"])
-        .arg(&json)
-        .arg("--out")
-        .arg(&out)
-        .output()
-        .unwrap();
-    assert!(
-        run.status.success(),
-        "{}",
-        String::from_utf8_lossy(&run.stderr)
-    );
-    let decoder = png::Decoder::new(std::io::BufReader::new(std::fs::File::open(&out).unwrap()));
-    let info = decoder.read_info().unwrap().info().clone();
     assert_eq!(
-        (info.width, info.height),
+        sheet_size(
+            &["sheet".as_ref(), "--result".as_ref(), json.as_os_str()],
+            &out
+        ),
         sheet::SheetLayout::default().size(c.classes.len())
     );
     // Naming one capture for a result of two is refused.

@@ -325,22 +325,28 @@ struct Placed<'a> {
     chunk: ChunkOut,
 }
 
-/// The chunks' classes as merge items: each class's medoid, the seconds its class covers and its
-/// own seconds, chunk by chunk.
-fn items(pool: &Pool, placed: &[Placed<'_>]) -> (Vec<Piece>, Vec<f64>, Vec<f64>) {
-    let mut pieces = Vec::new();
+/// The chunks' classes as merge items, chunk by chunk: the seconds each class covers and its
+/// medoid's own seconds (the medoids themselves are [`medoid_pieces`]).
+fn items(placed: &[Placed<'_>]) -> (Vec<f64>, Vec<f64>) {
     let mut weights = Vec::new();
     let mut lengths = Vec::new();
     for p in placed {
         let c = p.result;
         for class in &c.classes {
-            let s = c.segments[class.medoid_segment];
-            pieces.push(piece(pool, p.capture, &s));
             weights.push(c.class_secs(class.id));
-            lengths.push(c.segment_secs(&s));
+            lengths.push(c.segment_secs(&c.segments[class.medoid_segment]));
         }
     }
-    (pieces, weights, lengths)
+    (weights, lengths)
+}
+
+/// The medoid of each class of the chunk result `c` (of capture `capture`), as a piece: the
+/// merge's items, in the order of [`items`].
+fn medoid_pieces(pool: &Pool, capture: usize, c: &Classification) -> Vec<Piece> {
+    c.classes
+        .iter()
+        .map(|class| piece(pool, capture, &c.segments[class.medoid_segment]))
+        .collect()
 }
 
 fn piece(pool: &Pool, capture: usize, s: &SegmentOut) -> Piece {
@@ -611,7 +617,7 @@ fn merge_placed(
     stopped: bool,
     mut progress: Option<&mut Callback<'_>>,
 ) -> Result<(Classification, bool), RunError> {
-    let (_, weights, lengths) = items(pool, placed);
+    let (weights, lengths) = items(placed);
     let n = medoids.pieces.len();
     let ks = if stopped {
         let mut clipped = settings.clone();
@@ -738,12 +744,7 @@ pub(crate) fn hierarchical(
         let Some(result) = result else {
             break;
         };
-        let new: Vec<Piece> = result
-            .classes
-            .iter()
-            .map(|class| piece(&pool, chunk.capture, &result.segments[class.medoid_segment]))
-            .collect();
-        medoids.extend(&pool, &new);
+        medoids.extend(&pool, &medoid_pieces(&pool, chunk.capture, &result));
         done.push((chunk.capture, result));
         // A quick merge of the chunks so far, for the live view; skipped when the last one took
         // more than a fifth of the time since.
@@ -903,9 +904,7 @@ pub fn merge(
     let mut medoids = Medoids::default();
     let mut new = Vec::new();
     for (ci, c) in &done {
-        for class in &c.classes {
-            new.push(piece(&pool, *ci, &c.segments[class.medoid_segment]));
-        }
+        new.extend(medoid_pieces(&pool, *ci, c));
     }
     medoids.extend(&pool, &new);
     let _ = progress(Report::Stage(Stage::Merge));
