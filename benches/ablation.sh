@@ -48,7 +48,8 @@ if [[ $part != k ]]; then
 echo "## Strict Hungarian accuracy at K = number of labels, mean of seeds 1-3"
 printf '| variant |'; for c in "${captures[@]}"; do printf ' %s |' "$(basename "$c")"; done; printf ' mean |\n'
 printf '|---|'; for _ in "${captures[@]}"; do printf -- '---|'; done; printf -- '---|\n'
-variants=("" "--segment-distance utw --mirror false" "--mirror false" "--velocity-weight 0.01"
+variants=("" "--context-secs 0" "--refine-secs 0" "--context-secs 0 --refine-secs 0"
+    "--segment-distance utw --mirror false" "--mirror false" "--velocity-weight 0.01"
     "--kmedoids paper" "--objective paper" "--cut-every-secs 1" "--merge-short-tail true" "--faithful")
 for v in "${variants[@]}"; do
     printf '| %s |' "${v:-default}"

@@ -186,6 +186,7 @@ fn too_many_classes_is_a_clear_error() {
             runs_per_k: 1,
             seed: 1,
             select: sweep::KSelection::Fitness,
+            refine_secs: 0.0,
         },
         |_| {},
     )

@@ -228,6 +228,7 @@ fn a_sweep_reports_every_k_and_matches_the_engine_sweep() {
             runs_per_k: 1,
             seed: s.seed,
             select: s.k_select(),
+            refine_secs: s.refine_secs(),
         },
         |_| {},
     )

@@ -251,6 +251,70 @@ impl DistanceTable {
         }
     }
 
+    /// The table of *pose contexts*: the distance between frames `i` and `j` becomes the set
+    /// (chamfer) distance between the poses within `half` frames of `i` and those within `half`
+    /// frames of `j` (windows clipped at the capture's ends):
+    ///
+    /// `D(i, j) = ½ (mean over a near i of min over b near j of d(a, b) + the same from j)`.
+    ///
+    /// A frame is then judged with the movement around it, whatever its phase: the top of a toe
+    /// touch no longer matches the top of an arm circle. For a symmetric `d` (every table here,
+    /// the mirrored one included) the result is symmetric; the diagonal of a table with a zero
+    /// diagonal stays zero. Each row is computed on its own, in a fixed order, so the result does
+    /// not depend on the thread count.
+    pub fn in_context(&self, half: usize) -> DistanceTable {
+        let n = self.frames;
+        if half == 0 || n == 0 {
+            return self.clone();
+        }
+        // near[a * n + j] = min over b within `half` of j of d(a, b).
+        let mut near = vec![0f32; n * n];
+        near.par_chunks_mut(n).enumerate().for_each(|(a, out)| {
+            let row = self.row(a);
+            out.copy_from_slice(row);
+            for k in 1..=half.min(n - 1) {
+                // out[j] = min(out[j], row[j + k]) and min(out[j], row[j - k]).
+                for (o, v) in out[..n - k].iter_mut().zip(&row[k..]) {
+                    *o = o.min(*v);
+                }
+                for (o, v) in out[k..].iter_mut().zip(&row[..n - k]) {
+                    *o = o.min(*v);
+                }
+            }
+        });
+        // one_way[i * n + j] = mean over a within `half` of i of near[a * n + j].
+        let mut one_way = vec![0f32; n * n];
+        one_way.par_chunks_mut(n).enumerate().for_each(|(i, out)| {
+            let (lo, hi) = (i.saturating_sub(half), (i + half).min(n - 1));
+            let mut sum = vec![0f64; n];
+            for a in lo..=hi {
+                for (s, v) in sum.iter_mut().zip(&near[a * n..][..n]) {
+                    *s += *v as f64;
+                }
+            }
+            let count = (hi - lo + 1) as f64;
+            for (o, s) in out.iter_mut().zip(&sum) {
+                *o = (*s / count) as f32;
+            }
+        });
+        drop(near);
+        let mut values = vec![0f32; n * n];
+        values.par_chunks_mut(n).enumerate().for_each(|(i, out)| {
+            for (j, o) in out.iter_mut().enumerate() {
+                let (x, y) = (one_way[i * n + j], one_way[j * n + i]);
+                // Summed in a fixed order of the two, so that D(i, j) == D(j, i) to the bit.
+                let (x, y) = if i <= j { (x, y) } else { (y, x) };
+                *o = 0.5 * (x + y);
+            }
+        });
+        for i in 0..n {
+            if self.values[i * n + i] == 0.0 {
+                values[i * n + i] = 0.0;
+            }
+        }
+        Self::wrap(n, values)
+    }
+
     /// The number of analysis frames.
     pub fn frames(&self) -> usize {
         self.frames
@@ -297,5 +361,54 @@ mod tests {
             });
         }
         assert!(worst < 5e-7, "worst relative error {worst}");
+    }
+
+    /// A symmetric table with a zero diagonal from points on a line, `|x_a - x_b|`.
+    fn line_table(xs: &[f32]) -> DistanceTable {
+        let n = xs.len();
+        let values = (0..n * n).map(|k| (xs[k / n] - xs[k % n]).abs()).collect();
+        DistanceTable::from_values(n, values).unwrap()
+    }
+
+    #[test]
+    fn context_table_is_the_set_distance_of_windows() {
+        // Frames that zigzag, so that windows differ from single frames.
+        let xs: Vec<f32> = (0..23)
+            .map(|i| ((i * 7919) % 13) as f32 * 0.5 + (i / 8) as f32 * 3.0)
+            .collect();
+        let table = line_table(&xs);
+        let n = xs.len();
+        for half in [1usize, 3, 30] {
+            let ctx = table.in_context(half);
+            let window = |f: usize| f.saturating_sub(half)..(f + half + 1).min(n);
+            let one_way = |i: usize, j: usize| {
+                let w = window(i);
+                let sum: f64 = w
+                    .clone()
+                    .map(|a| {
+                        window(j)
+                            .map(|b| table.get(a, b))
+                            .fold(f64::INFINITY, f64::min)
+                    })
+                    .sum();
+                sum / w.len() as f64
+            };
+            for i in 0..n {
+                for j in 0..n {
+                    let want = 0.5 * (one_way(i, j) + one_way(j, i));
+                    let got = ctx.get(i, j);
+                    assert!(
+                        (got - want).abs() < 1e-5,
+                        "half {half} ({i}, {j}): {got} vs {want}"
+                    );
+                    assert_eq!(ctx.get(i, j), ctx.get(j, i));
+                }
+                assert_eq!(ctx.get(i, i), 0.0);
+            }
+            assert!(ctx.d_max() <= table.d_max());
+        }
+        // A window wider than the capture makes every frame alike.
+        assert_eq!(table.in_context(n).d_max(), 0.0);
+        assert_eq!(table.in_context(0), table);
     }
 }

@@ -103,6 +103,9 @@ pub struct Problem {
     engine: Engine,
     cache: Option<SegmentCache>,
     cells: Option<CellMins>,
+    /// The mirrored table (`d(a, mirror(b))` at `(a, b)`), kept for distances between segments
+    /// whose ends are not candidate cuts ([`Problem::refine_cuts`]).
+    mirror: Option<DistanceTable>,
 }
 
 impl Problem {
@@ -115,12 +118,15 @@ impl Problem {
             engine,
             cache,
             cells: None,
+            mirror: None,
         }
     }
 
-    /// Compares segments by the set distance over these cell minima instead of Eq. 1.
-    pub fn with_chamfer(mut self, cells: CellMins) -> Self {
+    /// Compares segments by the set distance over these cell minima instead of Eq. 1; `mirror`
+    /// is the mirrored table the minima were made from, if any.
+    pub fn with_chamfer(mut self, cells: CellMins, mirror: Option<DistanceTable>) -> Self {
         self.cells = Some(cells);
+        self.mirror = mirror;
         self
     }
 
@@ -197,6 +203,17 @@ impl Problem {
     ) -> Evaluation {
         let n = segments.len();
         let clustering = kmedoids::cluster(params.kmedoids, n, params.k, d);
+        self.scored(segments, clustering, params, d)
+    }
+
+    /// Scores a clustering of the segments (Eqs. 3 to 5 and the silhouette).
+    fn scored(
+        &self,
+        segments: Vec<Segment>,
+        clustering: kmedoids::Clustering,
+        params: &FitnessParams,
+        d: &impl Fn(usize, usize) -> f64,
+    ) -> Evaluation {
         let frames = self.cuts.frames() as f64;
         let floor = match params.objective {
             Objective::Paper => 0.0,
@@ -248,6 +265,143 @@ impl Problem {
             assignment: clustering.assignment,
         }
     }
+}
+
+/// The mean over the frames of `a` of the least value of `table` towards any frame of `b`.
+fn directed(table: &DistanceTable, a: (usize, usize), b: (usize, usize)) -> f64 {
+    let mut sum = 0.0;
+    for f in a.0..a.1 {
+        let row = &table.row(f)[b.0..b.1];
+        sum += row.iter().fold(f32::INFINITY, |m, &v| m.min(v)) as f64;
+    }
+    sum / (a.1 - a.0).max(1) as f64
+}
+
+impl Problem {
+    /// The segment distance of any two frame ranges, whether or not their ends are candidate
+    /// cuts, computed from the tables: the set distance (with mirroring when the problem has it),
+    /// or Eq. 1. On segments between candidate cuts it gives what [`Problem::segment_distance`]
+    /// gives, to the last bit.
+    pub fn frame_distance(&self, a: &Segment, b: &Segment) -> f64 {
+        if self.cells.is_none() {
+            return segment_distance(&self.table, a, b);
+        }
+        let (ra, rb) = ((a.start_frame, a.end_frame), (b.start_frame, b.end_frame));
+        let set = |t: &DistanceTable| 0.5 * (directed(t, ra, rb) + directed(t, rb, ra));
+        let plain = set(&self.table);
+        match &self.mirror {
+            Some(m) => plain.min(set(m)),
+            None => plain,
+        }
+    }
+
+    /// Moves the cuts of a classification to frame resolution, where that lowers the objective:
+    /// every cut between two segments of different classes (neither a medoid) moves to the
+    /// analysis frame within `radius` frames of where the search put it that most lowers the
+    /// two segments' length-weighted distances to their medoids, each segment keeping at least
+    /// half a cut spacing. Passes alternate over every other cut, so that no two moves touch one
+    /// segment, until nothing moves (at most `radius` passes). Then every segment goes to its
+    /// nearest medoid and the classification is scored again, so `E'` can only fall.
+    ///
+    /// The search itself sees only the candidate cuts, a cut spacing apart; this lets the
+    /// boundaries of its answer sit where the movements change. Each cut is judged on its own
+    /// and the moves are applied in a fixed order, so the result does not depend on the thread
+    /// count.
+    pub fn refine_cuts(
+        &self,
+        eval: &Evaluation,
+        params: &FitnessParams,
+        radius: usize,
+    ) -> Evaluation {
+        use rayon::prelude::*;
+        let mut segments = eval.segments.clone();
+        if radius == 0 || segments.len() < 2 {
+            return eval.clone();
+        }
+        // Half a cut spacing, in frames; one frame for cuts given frame by frame.
+        let spacing = self.cuts.spacing_secs() / self.cuts.frame_time_secs();
+        let shortest = if spacing.is_finite() {
+            (spacing / 2.0).round().max(1.0) as usize
+        } else {
+            1
+        };
+        let is_medoid: Vec<bool> = (0..segments.len())
+            .map(|i| eval.medoids.contains(&i))
+            .collect();
+        let medoid_of = |i: usize| segments_medoid(eval, i);
+        let original: Vec<usize> = segments.iter().map(|s| s.start_frame).collect();
+        for _ in 0..radius {
+            let mut moved = false;
+            for parity in [0, 1] {
+                let cuts: Vec<usize> = (1..segments.len())
+                    .filter(|&i| i % 2 == parity)
+                    .filter(|&i| {
+                        eval.assignment[i - 1] != eval.assignment[i]
+                            && !is_medoid[i - 1]
+                            && !is_medoid[i]
+                    })
+                    .collect();
+                let moves: Vec<Option<(usize, usize)>> = cuts
+                    .par_iter()
+                    .map(|&i| {
+                        let (a, b) = (segments[i - 1], segments[i]);
+                        let (ma, mb) =
+                            (eval.segments[medoid_of(i - 1)], eval.segments[medoid_of(i)]);
+                        let cost = |cut: usize| {
+                            let pa = Segment {
+                                end_frame: cut,
+                                ..a
+                            };
+                            let pb = Segment {
+                                start_frame: cut,
+                                ..b
+                            };
+                            pa.len_frames() as f64 * self.frame_distance(&pa, &ma)
+                                + pb.len_frames() as f64 * self.frame_distance(&pb, &mb)
+                        };
+                        let now = cost(a.end_frame);
+                        let lo = (original[i].saturating_sub(radius)).max(a.start_frame + shortest);
+                        let hi = (original[i] + radius).min(b.end_frame.saturating_sub(shortest));
+                        let mut best = (now, a.end_frame);
+                        for cut in lo..=hi {
+                            if cut == a.end_frame {
+                                continue;
+                            }
+                            let c = cost(cut);
+                            if c < best.0 - 1e-12 * best.0.abs() {
+                                best = (c, cut);
+                            }
+                        }
+                        (best.1 != a.end_frame).then_some((i, best.1))
+                    })
+                    .collect();
+                for (i, cut) in moves.into_iter().flatten() {
+                    segments[i - 1].end_frame = cut;
+                    segments[i].start_frame = cut;
+                    moved = true;
+                }
+            }
+            if !moved {
+                break;
+            }
+        }
+        let n = segments.len();
+        let own = segments.clone();
+        let d = |i: usize, j: usize| {
+            if i == j {
+                0.0
+            } else {
+                self.frame_distance(&own[i], &own[j])
+            }
+        };
+        let clustering = kmedoids::clustering_for(eval.medoids.clone(), n, &d, 0);
+        self.scored(segments, clustering, params, &d)
+    }
+}
+
+/// The segment index of the medoid of segment `i`'s class.
+fn segments_medoid(eval: &Evaluation, i: usize) -> usize {
+    eval.medoids[eval.assignment[i]]
 }
 
 #[cfg(test)]
@@ -344,5 +498,82 @@ mod tests {
             assert_eq!(e.fitness, 1.0 / 0.171875);
             assert_eq!(e.cost, 0.5);
         }
+    }
+
+    /// A table of frames on a line, `|x_a - x_b|`.
+    fn line_table(xs: &[f32]) -> DistanceTable {
+        let n = xs.len();
+        let values = (0..n * n).map(|k| (xs[k / n] - xs[k % n]).abs()).collect();
+        DistanceTable::from_values(n, values).unwrap()
+    }
+
+    #[test]
+    fn frame_distances_agree_with_the_cell_minima_on_candidate_cuts() {
+        // An irregular symmetric table, and its "mirror" another symmetric table.
+        let n = 20;
+        let value = |a: usize, b: usize, m: usize| {
+            if a == b && m == 0 {
+                0.0
+            } else {
+                ((a * b * 31 + (a + b) * 7 + m * 5) % 17) as f32 * 0.25
+            }
+        };
+        let table =
+            |m| DistanceTable::from_values(n, (0..n * n).map(|i| value(i / n, i % n, m)).collect());
+        let plain = table(0).unwrap();
+        let mirror = DistanceTable::wrap(n, (0..n * n).map(|i| value(i / n, i % n, 1)).collect());
+        let cuts = CandidateCuts::at_frames(n, vec![3, 7, 8, 12, 17]);
+        let cells = CellMins::new(&plain, &cuts, Some(&mirror));
+        let p = Problem::new(plain, cuts, Engine::Fast).with_chamfer(cells, Some(mirror));
+        let segments = p.cuts.decode(&Genome::all_cuts(5));
+        for a in &segments {
+            for b in &segments {
+                assert_eq!(
+                    p.frame_distance(a, b),
+                    p.segment_distance(a, b),
+                    "{a:?} {b:?}"
+                );
+            }
+        }
+    }
+
+    #[test]
+    fn refining_moves_a_cut_to_where_the_movement_changes() {
+        // The poses change at frame 11, between the candidate cuts at 8 and 12: 0 before, 5
+        // after, but 5.5 on frames 12..16 so that the medoid of the second movement is a later
+        // segment (a cut next to a medoid stays).
+        let xs: Vec<f32> = (0..24)
+            .map(|f| match f {
+                0..11 => 0.0,
+                12..16 => 5.5,
+                _ => 5.0,
+            })
+            .collect();
+        let table = line_table(&xs);
+        let cuts = CandidateCuts::at_frames(24, vec![4, 8, 12, 16, 20]);
+        let cells = CellMins::new(&table, &cuts, None);
+        let p = Problem::new(table, cuts, Engine::Fast).with_chamfer(cells, None);
+        let fitness = FitnessParams {
+            kmedoids: KMedoidsMethod::FasterPam,
+            ..params(2)
+        };
+        let e = p.evaluate(&Genome::all_cuts(5), &fitness);
+        assert_eq!(e.assignment, vec![0, 0, 0, 1, 1, 1]);
+        assert!(
+            e.medoids.iter().all(|&m| m != 2 && m != 3),
+            "{:?}",
+            e.medoids
+        );
+        // Within 3 frames the cut finds frame 11, and the error falls; within 0 it stays.
+        let r = p.refine_cuts(&e, &fitness, 3);
+        let ends: Vec<usize> = r.segments.iter().map(|s| s.end_frame).collect();
+        assert_eq!(ends, vec![4, 8, 11, 16, 20, 24]);
+        assert!(r.reconstruction_error < e.reconstruction_error);
+        assert!(r.fitness > e.fitness);
+        assert_eq!(r.medoids, e.medoids);
+        assert_eq!(p.refine_cuts(&e, &fitness, 0), e);
+        // The change is one frame from the cut at 12, so a radius of 1 reaches it.
+        let one = p.refine_cuts(&e, &fitness, 1);
+        assert_eq!(one.segments[2].end_frame, 11);
     }
 }

@@ -39,6 +39,8 @@ pub struct Source {
     pub analysis_frame_time_secs: f64,
     /// Analysis frames.
     pub frames: usize,
+    /// The half-width of the pose context in analysis frames ([`super::context_frames`]).
+    pub context: usize,
     kernel: RowKernel,
     mirror: Option<RowKernel>,
 }
@@ -56,11 +58,13 @@ impl Source {
         } else {
             None
         };
+        let analysis_frame_time_secs = motion.frame_time_secs() * stride as f64;
         Ok(Self {
             stride,
             source_frames: motion.len_frames(),
-            analysis_frame_time_secs: motion.frame_time_secs() * stride as f64,
+            analysis_frame_time_secs,
             frames: features.frames,
+            context: super::context_frames(params.context_secs, analysis_frame_time_secs),
             kernel: RowKernel::new(&features),
             mirror,
         })
@@ -122,9 +126,10 @@ impl Pool {
         match self.metric {
             SegmentMetric::Chamfer => {
                 let (sa, sb) = (&self.sources[a.capture], &self.sources[b.capture]);
-                let plain = chamfer(&sa.kernel, a, &sb.kernel, b);
+                let half = sa.context.max(sb.context);
+                let plain = chamfer(&sa.kernel, a, &sb.kernel, b, half);
                 match &sb.mirror {
-                    Some(m) => plain.min(chamfer(&sa.kernel, a, m, b)),
+                    Some(m) => plain.min(chamfer(&sa.kernel, a, m, b, half)),
                     None => plain,
                 }
             }
@@ -153,31 +158,98 @@ impl Pool {
 }
 
 /// The symmetric set distance of segment `a` (frames of `ka`) and `b` (frames of `kb`):
-/// `½ (mean over a of the nearest frame of b + mean over b of the nearest frame of a)`. A long
-/// segment is sampled at an even stride on both sides alike: the mean runs over its sampled
-/// frames, the nearest frame over the other's sampled frames (so a segment and its copy are at 0).
-fn chamfer(ka: &RowKernel, a: &Piece, kb: &RowKernel, b: &Piece) -> f64 {
+/// `½ (mean over a of the nearest frame of b + mean over b of the nearest frame of a)`, where two
+/// frames are compared in the context of the poses within `half` frames of each (the pose
+/// context of [`crate::analysis::distance::DistanceTable::in_context`]; 0 compares single poses).
+/// A long segment is sampled at an even stride on both sides alike: the mean runs over its
+/// sampled frames, the nearest frame over the other's sampled frames (so a segment and its copy
+/// are at 0).
+fn chamfer(ka: &RowKernel, a: &Piece, kb: &RowKernel, b: &Piece, half: usize) -> f64 {
     let step_a = a.len().div_ceil(MAX_ROW_FRAMES).max(1);
     let step_b = b.len().div_ceil(MAX_ROW_FRAMES).max(1);
-    let mut row = vec![0f32; b.len()];
-    let mut col_min = vec![f32::INFINITY; b.len()];
-    let mut rows = 0usize;
+    let fa: Vec<usize> = (a.start..a.end).step_by(step_a).collect();
+    let fb: Vec<usize> = (b.start..b.end).step_by(step_b).collect();
+    let d = context_block(ka, &fa, kb, &fb, half);
+    let (na, nb) = (fa.len(), fb.len());
     let mut row_sum = 0.0;
-    for f in (a.start..a.end).step_by(step_a) {
-        ka.fill_range_against(kb, f, b.start..b.end, &mut row);
-        let mut m = f32::INFINITY;
-        for (j, (c, &v)) in col_min.iter_mut().zip(&row).enumerate() {
-            if j % step_b == 0 {
-                m = m.min(v);
-            }
+    let mut col_min = vec![f32::INFINITY; nb];
+    for i in 0..na {
+        let row = &d[i * nb..][..nb];
+        row_sum += row.iter().fold(f32::INFINITY, |m, &v| m.min(v)) as f64;
+        for (c, &v) in col_min.iter_mut().zip(row) {
             *c = c.min(v);
         }
-        row_sum += m as f64;
-        rows += 1;
     }
-    let cols: Vec<f64> = col_min.iter().step_by(step_b).map(|&v| v as f64).collect();
-    let col_sum: f64 = cols.iter().sum();
-    0.5 * (row_sum / rows.max(1) as f64 + col_sum / cols.len().max(1) as f64)
+    let col_sum: f64 = col_min.iter().map(|&v| v as f64).sum();
+    0.5 * (row_sum / na.max(1) as f64 + col_sum / nb.max(1) as f64)
+}
+
+/// The distances in context between frames `fa` of `ka` and frames `fb` of `kb` (`fa.len()` rows
+/// of `fb.len()`): for two frames `i` and `j`, the set distance between the poses within `half`
+/// frames of `i` and those within `half` frames of `j`, windows clipped at each capture's ends.
+fn context_block(
+    ka: &RowKernel,
+    fa: &[usize],
+    kb: &RowKernel,
+    fb: &[usize],
+    half: usize,
+) -> Vec<f32> {
+    let (na, nb) = (fa.len(), fb.len());
+    let mut out = vec![0f32; na * nb];
+    if na == 0 || nb == 0 {
+        return out;
+    }
+    if half == 0 {
+        let (lo, hi) = (fb[0], fb[nb - 1] + 1);
+        let mut row = vec![0f32; hi - lo];
+        for (i, &f) in fa.iter().enumerate() {
+            ka.fill_range_against(kb, f, lo..hi, &mut row);
+            for (o, &j) in out[i * nb..][..nb].iter_mut().zip(fb) {
+                *o = row[j - lo];
+            }
+        }
+        return out;
+    }
+    let window = |f: usize, frames: usize| f.saturating_sub(half)..(f + half + 1).min(frames);
+    // The raw pose distances over the frames every window touches.
+    let ra = window(fa[0], ka.frames()).start..window(fa[na - 1], ka.frames()).end;
+    let rb = window(fb[0], kb.frames()).start..window(fb[nb - 1], kb.frames()).end;
+    let wb = rb.len();
+    let mut raw = vec![0f32; ra.len() * wb];
+    for (r, i) in ra.clone().enumerate() {
+        ka.fill_range_against(kb, i, rb.clone(), &mut raw[r * wb..][..wb]);
+    }
+    let raw_at = |i: usize, j: usize| raw[(i - ra.start) * wb + (j - rb.start)];
+    // From a: the mean over a's window of the least distance to b's window; and back.
+    let mut near_b = vec![0f32; ra.len()];
+    for (jb, &j) in fb.iter().enumerate() {
+        let wj = window(j, kb.frames());
+        for (r, v) in near_b.iter_mut().enumerate() {
+            let i = ra.start + r;
+            *v = wj.clone().fold(f32::INFINITY, |m, jj| m.min(raw_at(i, jj)));
+        }
+        for (ia, &i) in fa.iter().enumerate() {
+            let wi = window(i, ka.frames());
+            let sum: f64 = wi.clone().map(|ii| near_b[ii - ra.start] as f64).sum();
+            out[ia * nb + jb] = (sum / wi.len() as f64) as f32;
+        }
+    }
+    let mut near_a = vec![0f32; wb];
+    for (ia, &i) in fa.iter().enumerate() {
+        let wi = window(i, ka.frames());
+        for (c, v) in near_a.iter_mut().enumerate() {
+            let j = rb.start + c;
+            *v = wi.clone().fold(f32::INFINITY, |m, ii| m.min(raw_at(ii, j)));
+        }
+        for (jb, &j) in fb.iter().enumerate() {
+            let wj = window(j, kb.frames());
+            let sum: f64 = wj.clone().map(|jj| near_a[jj - rb.start] as f64).sum();
+            let back = (sum / wj.len() as f64) as f32;
+            let there = &mut out[ia * nb + jb];
+            *there = 0.5 * (*there + back);
+        }
+    }
+    out
 }
 
 /// A weighted K-medoids clustering of a few hundred items.
@@ -524,13 +596,11 @@ pub fn refine(
     changed
 }
 
-/// How far [`recut`] moves a cut, in analysis frames either way, and in what steps.
-pub const RECUT_SHIFTS: [isize; 6] = [-6, -4, -2, 2, 4, 6];
-
 /// Moves cuts where that lowers the objective: each cut between two segments of one capture in
-/// different classes (neither a medoid) tries the shifts of [`RECUT_SHIFTS`] (a fifth of a
-/// second either way at 30 fps, both segments keeping at least 4 frames), and takes the one
-/// that most lowers the two segments' length-weighted distances to their medoids. One pass, in
+/// different classes (neither a medoid) tries every analysis frame within `radius` of it (both
+/// segments keeping at least 4 frames), and takes the one that most lowers the two segments'
+/// length-weighted distances to their medoids: the frame-resolution cuts of the direct search's
+/// [`crate::analysis::fitness::Problem::refine_cuts`], for the merged classes. One pass, in
 /// parallel over every other cut and then the rest, so that no two moves touch one segment.
 /// `strides` gives each capture's source frames per analysis frame. Returns the cuts moved.
 pub fn recut(
@@ -538,7 +608,9 @@ pub fn recut(
     segments: &mut [Assigned],
     medoids: &[Piece],
     strides: &[usize],
+    radius: usize,
 ) -> usize {
+    let radius = radius as isize;
     let mut moved = 0;
     for parity in [0, 1] {
         let cuts: Vec<usize> = (1..segments.len())
@@ -564,7 +636,7 @@ pub fn recut(
                 let now = a.piece.len() as f64 * a.distance + b.piece.len() as f64 * b.distance;
                 let mut best: Option<(usize, isize, f64, f64)> = None;
                 let mut best_cost = now;
-                for &shift in &RECUT_SHIFTS {
+                for shift in (-radius..=radius).filter(|&s| s != 0) {
                     let cut = a.piece.end as isize + shift;
                     if cut < a.piece.start as isize + 4 || cut > b.piece.end as isize - 4 {
                         continue;
@@ -667,6 +739,51 @@ mod tests {
     }
 
     #[test]
+    fn pieces_in_context_compare_as_the_direct_search_compares_them() {
+        use crate::motion::synth;
+        let capture = synth::generate(&synth::SynthParams::default()).unwrap();
+        let params = AnalysisParams {
+            segment_metric: SegmentMetric::Chamfer,
+            mirror: true,
+            context_secs: 0.5,
+            cut_every_secs: 0.5,
+            ..AnalysisParams::default()
+        };
+        let prepared = crate::analysis::prepare(&capture.motion, &params).unwrap();
+        let pool = Pool {
+            sources: vec![Source::new(&capture.motion, &params).unwrap()],
+            metric: SegmentMetric::Chamfer,
+        };
+        assert!(pool.sources[0].context > 0);
+        let segments = prepared
+            .problem
+            .cuts
+            .decode(&crate::analysis::segments::Genome::all_cuts(
+                prepared.problem.cuts.bits(),
+            ));
+        // Short segments (no sampling), at the capture's start, middle and end.
+        let picks: Vec<_> = [0, 1, segments.len() / 2, segments.len() - 1]
+            .iter()
+            .map(|&i| segments[i])
+            .collect();
+        let piece = |s: &crate::analysis::segments::Segment| Piece {
+            capture: 0,
+            start: s.start_frame,
+            end: s.end_frame,
+        };
+        for a in &picks {
+            for b in &picks {
+                let direct = prepared.problem.segment_distance(a, b);
+                let merged = pool.distance(&piece(a), &piece(b));
+                assert!(
+                    (direct - merged).abs() <= 1e-5 * direct.max(1e-9),
+                    "{a:?} {b:?}: {direct} vs {merged}"
+                );
+            }
+        }
+    }
+
+    #[test]
     fn a_cut_moves_to_where_the_poses_change() {
         use crate::motion::synth;
         // Two held poses: frames 0..100 of one, 100..200 of the other, at 30 fps (stride 1).
@@ -703,13 +820,13 @@ mod tests {
             })
             .collect();
         assert!(segments[2].distance > 0.0);
-        assert_eq!(recut(&pool, &mut segments, &medoids, &[1]), 1);
+        assert_eq!(recut(&pool, &mut segments, &medoids, &[1], 6), 1);
         assert_eq!(segments[1].piece.end, 100);
         assert_eq!(segments[2].piece.start, 100);
         assert_eq!((segments[1].frames.1, segments[2].frames.0), (100, 100));
         assert_eq!(segments[2].distance, 0.0);
         // At the true cut, nothing moves again.
-        assert_eq!(recut(&pool, &mut segments, &medoids, &[1]), 0);
+        assert_eq!(recut(&pool, &mut segments, &medoids, &[1], 6), 0);
     }
 
     #[test]

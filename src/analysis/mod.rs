@@ -49,6 +49,9 @@ pub struct AnalysisParams {
     /// Whether a segment also matches the mirror image of another (left and right swapped), with
     /// the set distance only. Default false (the paper's).
     pub mirror: bool,
+    /// Half-width in seconds of the window of poses each frame is compared with (see
+    /// [`DistanceTable::in_context`]); 0 compares single poses. Default 0 (the paper's).
+    pub context_secs: f64,
 }
 
 impl Default for AnalysisParams {
@@ -61,6 +64,7 @@ impl Default for AnalysisParams {
             segment_metric: SegmentMetric::Utw,
             mirror: false,
             merge_short_tail: false,
+            context_secs: 0.0,
         }
     }
 }
@@ -137,6 +141,16 @@ pub fn analysis_stride(source_fps: f64, analysis_fps: f64) -> usize {
     (source_fps / analysis_fps).round().max(1.0) as usize
 }
 
+/// The half-width in analysis frames of a context of `secs` seconds (see
+/// [`DistanceTable::in_context`]).
+pub fn context_frames(secs: f64, analysis_frame_time_secs: f64) -> usize {
+    if secs > 0.0 && analysis_frame_time_secs > 0.0 {
+        (secs / analysis_frame_time_secs).round() as usize
+    } else {
+        0
+    }
+}
+
 /// Features, distance table and candidate cuts for a motion. The reference engine does all of it
 /// on one thread.
 pub fn prepare(motion: &Motion, params: &AnalysisParams) -> Result<Prepared, AnalysisError> {
@@ -206,8 +220,10 @@ fn prepare_here(
         .ok_or(AnalysisError::Stopped)?,
         Engine::Reference => DistanceTable::build_reference(&features),
     };
-    let mut table_time = started.elapsed();
     let analysis_frame_time_secs = motion.frame_time_secs() * stride as f64;
+    let half = context_frames(params.context_secs, analysis_frame_time_secs);
+    let table = table.in_context(half);
+    let mut table_time = started.elapsed();
     let cuts = CandidateCuts::regular(
         features.frames,
         analysis_frame_time_secs,
@@ -226,12 +242,14 @@ fn prepare_here(
             let mirrored = DistanceTable::build_between_reporting(&features, &mirror, &|f| {
                 progress(base + table_share * (1.0 + f))
             })
-            .ok_or(AnalysisError::Stopped)?;
-            CellMins::new(&problem.table, &problem.cuts, Some(&mirrored))
+            .ok_or(AnalysisError::Stopped)?
+            .in_context(half);
+            let cells = CellMins::new(&problem.table, &problem.cuts, Some(&mirrored));
+            (cells, Some(mirrored))
         } else {
-            CellMins::new(&problem.table, &problem.cuts, None)
+            (CellMins::new(&problem.table, &problem.cuts, None), None)
         };
-        problem = problem.with_chamfer(cells);
+        problem = problem.with_chamfer(cells.0, cells.1);
         table_time += started.elapsed();
     }
     Ok(Prepared {

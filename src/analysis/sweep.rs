@@ -307,6 +307,10 @@ pub struct SweepPlan {
     pub seed: u64,
     /// How K is chosen.
     pub select: KSelection,
+    /// How far, in seconds, the cuts of each K's best classification may move to frame
+    /// resolution once its runs are done ([`Problem::refine_cuts`]); 0 keeps them on the
+    /// candidate cuts (the paper).
+    pub refine_secs: f64,
 }
 
 /// Runs the GA `runs_per_k` times for every K of the plan and chooses K. `template` gives every
@@ -408,10 +412,25 @@ impl<'a> Sweeper<'a> {
         self.keep_if_best_at_k(result);
         self.run += 1;
         if self.run >= self.plan.runs_per_k {
-            self.best_per_k.extend(self.best_at_k.take());
+            let best = self.best_at_k.take().map(|r| self.refined(r));
+            self.best_per_k.extend(best);
             self.run = 0;
             self.k_index += 1;
         }
+    }
+
+    /// `result` with its cuts moved to frame resolution, as the plan says.
+    fn refined(&self, mut result: RunResult) -> RunResult {
+        let radius =
+            super::context_frames(self.plan.refine_secs, self.problem.cuts.frame_time_secs());
+        if radius > 0 {
+            let fitness = FitnessParams {
+                k: result.k,
+                ..self.template
+            };
+            result.best = Arc::new(self.problem.refine_cuts(&result.best, &fitness, radius));
+        }
+        result
     }
 
     /// Keeps `result` as the best at its K if it beats the one kept so far.
@@ -460,7 +479,8 @@ impl<'a> Sweeper<'a> {
         if let Some(result) = self.current_result() {
             self.keep_if_best_at_k(result);
         }
-        self.best_per_k.extend(self.best_at_k.take());
+        let best = self.best_at_k.take().map(|r| self.refined(r));
+        self.best_per_k.extend(best);
         if self.best_per_k.is_empty() {
             return None;
         }

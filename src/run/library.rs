@@ -454,7 +454,14 @@ fn merged(
         }
         if !stop() {
             let strides: Vec<usize> = pool.sources.iter().map(|s| s.stride).collect();
-            merge::recut(pool, &mut segments, &finals, &strides);
+            // The direct search's frame-resolution cuts, in the analysis frames of the captures
+            // (which share one rate).
+            let frame_time = pool
+                .sources
+                .first()
+                .map_or(0.0, |s| s.analysis_frame_time_secs);
+            let radius = crate::analysis::context_frames(params.settings.refine_secs(), frame_time);
+            merge::recut(pool, &mut segments, &finals, &strides, radius);
         }
     } else {
         for (s, &item) in segments.iter_mut().zip(&item_of_segment) {

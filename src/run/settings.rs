@@ -7,7 +7,8 @@
 //! K by the highest fitness over 5..20, cuts every second, a velocity term). [`Mode::Default`]
 //! departs from it where that was measured to pay (see `docs/quality.md`): the set distance with
 //! mirroring, FasterPAM, compression floored at 1 s per medoid, cuts every 0.5 s, no velocity
-//! term, K at the knee of `ln E'` over 2..20.
+//! term, K at the knee of `ln E'` over 2..20, each pose compared within its half-second context,
+//! and cuts moved to frame resolution once the search is done.
 //!
 //! A field that is an `Option` and says "the mode's choice" is `None` until the user sets it;
 //! [`RunSettings::resolved`] fills each in from the mode, and the accessors
@@ -145,6 +146,14 @@ pub struct RunSettings {
     /// [default: false in both modes: measured to make no difference].
     #[arg(long)]
     pub merge_short_tail: Option<bool>,
+    /// Half-width in seconds of the window of poses around each frame that the pose distance
+    /// compares (0: single poses) [default: 0.5; --faithful: 0].
+    #[arg(long)]
+    pub context_secs: Option<f64>,
+    /// How far, in seconds, the search's cuts may then move to frame resolution where that
+    /// lowers the objective (0: they stay on the candidate cuts) [default: 0.5; --faithful: 0].
+    #[arg(long)]
+    pub refine_secs: Option<f64>,
     /// Weight of pelvis height differences, per squared leg length.
     #[arg(long, default_value_t = 1.0)]
     pub height_weight: f64,
@@ -273,6 +282,8 @@ impl RunSettings {
             min_medoid_secs: 1.0,
             k_select: None,
             merge_short_tail: None,
+            context_secs: None,
+            refine_secs: None,
             height_weight: 1.0,
             velocity_weight: None,
             root_velocity_weight: 1.0,
@@ -306,6 +317,8 @@ impl RunSettings {
             })),
             k_select: Some(self.k_select()),
             merge_short_tail: Some(self.merge_short_tail.unwrap_or(false)),
+            context_secs: Some(self.context_secs()),
+            refine_secs: Some(self.refine_secs()),
             velocity_weight: Some(self.velocity_weight.unwrap_or(if faithful {
                 0.01
             } else {
@@ -328,6 +341,22 @@ impl RunSettings {
         self.cut_every_secs.unwrap_or(match self.mode {
             Mode::Default => 0.5,
             Mode::Faithful => 1.0,
+        })
+    }
+
+    /// Half-width of the pose context, in seconds.
+    pub fn context_secs(&self) -> f64 {
+        self.context_secs.unwrap_or(match self.mode {
+            Mode::Default => 0.5,
+            Mode::Faithful => 0.0,
+        })
+    }
+
+    /// How far the search's cuts may move to frame resolution, in seconds.
+    pub fn refine_secs(&self) -> f64 {
+        self.refine_secs.unwrap_or(match self.mode {
+            Mode::Default => 0.5,
+            Mode::Faithful => 0.0,
         })
     }
 
@@ -377,6 +406,8 @@ impl RunSettings {
             ("--velocity-weight", self.velocity_weight.unwrap_or(0.0)),
             ("--root-velocity-weight", self.root_velocity_weight),
             ("--chunk-secs", self.chunk_secs),
+            ("--context-secs", self.context_secs()),
+            ("--refine-secs", self.refine_secs()),
         ];
         numbers.extend(
             self.joint_weights
@@ -405,7 +436,7 @@ impl RunSettings {
     /// - every weight from 0 to 1e6 (the defaults are 0 to 1; a squared distance of a real
     ///   capture times 1e6 stays far inside `f64`).
     /// - a chunk from 5 s (a few cuts) to an hour.
-    pub const BOUNDS: [(&'static str, f64, f64); 8] = [
+    pub const BOUNDS: [(&'static str, f64, f64); 10] = [
         ("--cut-every-secs", 1e-3, 3600.0),
         ("--analysis-fps", 0.1, 10_000.0),
         ("--min-medoid-secs", 0.0, 3600.0),
@@ -414,6 +445,8 @@ impl RunSettings {
         ("--root-velocity-weight", 0.0, 1e6),
         ("--joint-weight", 0.0, 1e6),
         ("--chunk-secs", 5.0, 3600.0),
+        ("--context-secs", 0.0, 60.0),
+        ("--refine-secs", 0.0, 60.0),
     ];
 
     /// The bounds of every count: K and the K range at most 1,000 classes; at most 1,000 runs per
@@ -456,6 +489,7 @@ impl RunSettings {
             segment_metric: r.segment_distance.unwrap_or_default(),
             mirror: r.mirror.unwrap_or_default(),
             merge_short_tail: r.merge_short_tail.unwrap_or_default(),
+            context_secs: r.context_secs(),
             ..Default::default()
         };
         p.features.height_weight = r.height_weight;
@@ -537,6 +571,11 @@ impl RunSettings {
                 runs_per_k: self.runs_per_k.max(1),
                 seed: self.seed,
                 select: self.k_select(),
+                refine_secs: if self.baseline == Baseline::Uniform {
+                    0.0
+                } else {
+                    self.refine_secs()
+                },
             },
             warning,
         ))
