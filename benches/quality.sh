@@ -5,6 +5,7 @@
 #
 # Usage: benches/quality.sh [MODE ...]   where MODE is a quoted set of classify options, e.g.
 #        benches/quality.sh "" "--baseline uniform"
+#   QUALITY_SEEDS   the seeds (default "1 2 3"; "4 5" for the seeds no choice was made on)
 set -euo pipefail
 cd "$(dirname "$0")/.."
 cargo build --release --quiet
@@ -31,7 +32,7 @@ for mode in "$@"; do
         nlabels=$(tail -n +2 "$labels" | cut -d, -f3 | grep -v '^~' | sort -u | wc -l)
         for kspec in "--k $nlabels" "sweep"; do
             rows=()
-            for seed in 1 2 3; do
+            for seed in ${QUALITY_SEEDS:-1 2 3}; do
                 json=$out/${name}_${tag}_${kspec// /}_$seed.json
                 # shellcheck disable=SC2086
                 if [[ $kspec == sweep ]]; then

@@ -180,7 +180,8 @@ pub const CHUNK_K_MAX: usize = 10;
 
 /// Searches one chunk and returns its chunk result (or `None` when stopped before any
 /// generation), with whether it was stopped and its timings. The chunk sweeps K over the run's
-/// range up to [`CHUNK_K_MAX`] and keeps the K the run's K rule chooses.
+/// range up to [`CHUNK_K_MAX`] and keeps the K the run's K rule chooses; its cuts stay on the
+/// candidate cuts (the merge moves them). The result records the run's own settings.
 fn search_chunk(
     cap: &Capture,
     chunk: &PlannedChunk,
@@ -201,6 +202,11 @@ fn search_chunk(
     // must not depend on the other chunks of the run, which a batch job does not see.
     own.k_range = Some((a, b.min(CHUNK_K_MAX).max(a)));
     own.hierarchical = Hierarchical::Off;
+    // Cuts move to frame resolution once, at the end of the whole search: in the merge
+    // (`merge::recut`), over the merged classes. Moved inside a chunk as well, they leave
+    // slivers of a few frames that the merge then sends to the wrong class (30 s chunks at
+    // K = labels, seeds 1-3: 13_29 0.922 against 0.946, 14_14 0.933 against 0.982).
+    own.refine_secs = Some(0.0);
     let capture = Capture {
         path: cap.path.clone(),
         motion: Arc::new(piece),
