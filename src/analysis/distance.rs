@@ -262,53 +262,102 @@ impl DistanceTable {
     /// the mirrored one included) the result is symmetric; the diagonal of a table with a zero
     /// diagonal stays zero. Each row is computed on its own, in a fixed order, so the result does
     /// not depend on the thread count.
-    pub fn in_context(&self, half: usize) -> DistanceTable {
+    pub fn in_context(self, half: usize) -> DistanceTable {
+        /// Rows of the one-way table one task fills, sliding its window sum down them.
+        const ROWS: usize = 64;
         let n = self.frames;
         if half == 0 || n == 0 {
-            return self.clone();
+            return self;
         }
-        // near[a * n + j] = min over b within `half` of j of d(a, b).
+        let zero_diagonal: Vec<bool> = (0..n).map(|i| self.values[i * n + i] == 0.0).collect();
+        // near[a * n + j] = min over b within `half` of j of d(a, b): a sliding minimum along each
+        // row (van Herk / Gil-Werman: minima of blocks of the window's width, from the left and
+        // from the right, over the row padded with infinities), O(n) per row whatever the width.
+        let width = 2 * half + 1;
+        let padded = n + 2 * half;
         let mut near = vec![0f32; n * n];
-        near.par_chunks_mut(n).enumerate().for_each(|(a, out)| {
-            let row = self.row(a);
-            out.copy_from_slice(row);
-            for k in 1..=half.min(n - 1) {
-                // out[j] = min(out[j], row[j + k]) and min(out[j], row[j - k]).
-                for (o, v) in out[..n - k].iter_mut().zip(&row[k..]) {
-                    *o = o.min(*v);
+        near.par_chunks_mut(n).enumerate().for_each_init(
+            || {
+                (
+                    vec![f32::INFINITY; padded],
+                    vec![0f32; padded],
+                    vec![0f32; padded],
+                )
+            },
+            |(pad, from_left, from_right), (a, out)| {
+                pad[half..half + n].copy_from_slice(&self.values[a * n..][..n]);
+                for start in (0..padded).step_by(width) {
+                    let end = (start + width).min(padded);
+                    let mut m = f32::INFINITY;
+                    for k in start..end {
+                        m = m.min(pad[k]);
+                        from_left[k] = m;
+                    }
+                    let mut m = f32::INFINITY;
+                    for k in (start..end).rev() {
+                        m = m.min(pad[k]);
+                        from_right[k] = m;
+                    }
                 }
-                for (o, v) in out[k..].iter_mut().zip(&row[..n - k]) {
-                    *o = o.min(*v);
+                // The window of j is padded[j ..= j + 2 half].
+                for (j, o) in out.iter_mut().enumerate() {
+                    *o = from_right[j].min(from_left[j + 2 * half]);
                 }
-            }
-        });
-        // one_way[i * n + j] = mean over a within `half` of i of near[a * n + j].
+            },
+        );
+        drop(self.values);
+        // one_way[i * n + j] = mean over a within `half` of i of near[a * n + j]: a window sum
+        // slid down the rows, in fixed blocks of rows (so the sums do not depend on the thread
+        // count), in double precision.
         let mut one_way = vec![0f32; n * n];
-        one_way.par_chunks_mut(n).enumerate().for_each(|(i, out)| {
-            let (lo, hi) = (i.saturating_sub(half), (i + half).min(n - 1));
-            let mut sum = vec![0f64; n];
-            for a in lo..=hi {
-                for (s, v) in sum.iter_mut().zip(&near[a * n..][..n]) {
-                    *s += *v as f64;
+        one_way
+            .par_chunks_mut(n * ROWS)
+            .enumerate()
+            .for_each(|(block, out)| {
+                let first = block * ROWS;
+                let mut sum = vec![0f64; n];
+                let add = |sum: &mut [f64], a: usize, sign: f64| {
+                    for (s, v) in sum.iter_mut().zip(&near[a * n..][..n]) {
+                        *s += sign * *v as f64;
+                    }
+                };
+                let (mut lo, mut hi) = (first.saturating_sub(half), first.saturating_sub(half));
+                for (r, row) in out.chunks_mut(n).enumerate() {
+                    let i = first + r;
+                    let (want_lo, want_hi) = (i.saturating_sub(half), (i + half + 1).min(n));
+                    while hi < want_hi {
+                        add(&mut sum, hi, 1.0);
+                        hi += 1;
+                    }
+                    while lo < want_lo {
+                        add(&mut sum, lo, -1.0);
+                        lo += 1;
+                    }
+                    let count = (hi - lo) as f64;
+                    for (o, s) in row.iter_mut().zip(&sum) {
+                        *o = (*s / count) as f32;
+                    }
+                }
+            });
+        drop(near);
+        // D(i, j) = ½ (one_way(i, j) + one_way(j, i)), both halves from the one value, so the
+        // table is symmetric to the bit.
+        // In blocks, so that both sides stay in cache.
+        const BLOCK: usize = 64;
+        let mut values = one_way;
+        for ib in (0..n).step_by(BLOCK) {
+            for jb in (ib..n).step_by(BLOCK) {
+                for i in ib..(ib + BLOCK).min(n) {
+                    for j in jb.max(i + 1)..(jb + BLOCK).min(n) {
+                        let v = 0.5 * (values[i * n + j] + values[j * n + i]);
+                        values[i * n + j] = v;
+                        values[j * n + i] = v;
+                    }
                 }
             }
-            let count = (hi - lo + 1) as f64;
-            for (o, s) in out.iter_mut().zip(&sum) {
-                *o = (*s / count) as f32;
-            }
-        });
-        drop(near);
-        let mut values = vec![0f32; n * n];
-        values.par_chunks_mut(n).enumerate().for_each(|(i, out)| {
-            for (j, o) in out.iter_mut().enumerate() {
-                let (x, y) = (one_way[i * n + j], one_way[j * n + i]);
-                // Summed in a fixed order of the two, so that D(i, j) == D(j, i) to the bit.
-                let (x, y) = if i <= j { (x, y) } else { (y, x) };
-                *o = 0.5 * (x + y);
-            }
-        });
-        for i in 0..n {
-            if self.values[i * n + i] == 0.0 {
+        }
+        for (i, &zero) in zero_diagonal.iter().enumerate() {
+            if zero {
                 values[i * n + i] = 0.0;
             }
         }
@@ -379,7 +428,7 @@ mod tests {
         let table = line_table(&xs);
         let n = xs.len();
         for half in [1usize, 3, 30] {
-            let ctx = table.in_context(half);
+            let ctx = table.clone().in_context(half);
             let window = |f: usize| f.saturating_sub(half)..(f + half + 1).min(n);
             let one_way = |i: usize, j: usize| {
                 let w = window(i);
@@ -408,7 +457,7 @@ mod tests {
             assert!(ctx.d_max() <= table.d_max());
         }
         // A window wider than the capture makes every frame alike.
-        assert_eq!(table.in_context(n).d_max(), 0.0);
-        assert_eq!(table.in_context(0), table);
+        assert_eq!(table.clone().in_context(n).d_max(), 0.0);
+        assert_eq!(table.clone().in_context(0), table);
     }
 }
