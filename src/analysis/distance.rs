@@ -77,6 +77,21 @@ impl RowKernel {
         self.fill_range_against(other, a, from..other.frames, &mut row[from..other.frames]);
     }
 
+    /// The kernel of frames `frames` only, in that order (their distances to any frame are those
+    /// of this kernel, bit for bit).
+    pub fn gather(&self, frames: &[usize]) -> RowKernel {
+        let pick = |v: &[f32]| frames.iter().map(|&f| v[f]).collect::<Vec<f32>>();
+        RowKernel {
+            frames: frames.len(),
+            joints: self
+                .joints
+                .iter()
+                .map(|(w, [a, b, c, d])| (*w, [pick(a), pick(b), pick(c), pick(d)]))
+                .collect(),
+            linear: self.linear.iter().map(|(w, v)| (*w, pick(v))).collect(),
+        }
+    }
+
     /// The number of frames laid out.
     pub fn frames(&self) -> usize {
         self.frames

@@ -137,6 +137,77 @@ impl Pool {
         }
     }
 
+    /// The distances from the medoid `m` to every piece of capture `capture` that runs from
+    /// `rows.start` to a cut (`prefix`) or from a cut to `rows.end` (not `prefix`), for every cut
+    /// in `cuts` (each strictly inside `rows`), in the order of `cuts`. The set distance in
+    /// context, with mirroring when the sources carry it, over every frame of both (no
+    /// sampling): one block of frame distances serves every cut, which [`recut`] needs. Eq. 1
+    /// pieces by [`Pool::distance`].
+    fn split_distances(
+        &self,
+        capture: usize,
+        rows: Range<usize>,
+        m: &Piece,
+        cuts: Range<usize>,
+        prefix: bool,
+    ) -> Vec<f64> {
+        let piece = |cut: usize| Piece {
+            capture,
+            start: if prefix { rows.start } else { cut },
+            end: if prefix { cut } else { rows.end },
+        };
+        if self.metric != SegmentMetric::Chamfer {
+            return cuts.map(|c| self.distance(&piece(c), m)).collect();
+        }
+        let (sa, sm) = (&self.sources[capture], &self.sources[m.capture]);
+        let half = sa.context.max(sm.context);
+        let la = Lattice::of(rows.clone(), 1);
+        let lm = Lattice::of(m.start..m.end, 1);
+        let (na, nm) = (la.count, lm.count);
+        let mut best = vec![f64::INFINITY; cuts.len()];
+        for km in std::iter::once(&sm.kernel).chain(sm.mirror.as_ref()) {
+            let d = context_block(&sa.kernel, la, km, lm, half);
+            let row_min: Vec<f64> = (0..na)
+                .map(|i| {
+                    d[i * nm..][..nm]
+                        .iter()
+                        .fold(f32::INFINITY, |a, &v| a.min(v)) as f64
+                })
+                .collect();
+            // Rows in the order they join the piece as its cut moves away from its fixed end.
+            let order: Vec<usize> = if prefix {
+                (0..na).collect()
+            } else {
+                (0..na).rev().collect()
+            };
+            let mut col_min = vec![f32::INFINITY; nm];
+            let mut row_sum = 0.0;
+            // The piece's length in rows after k rows have joined, for each cut.
+            let wanted: Vec<usize> = cuts
+                .clone()
+                .map(|c| if prefix { c - rows.start } else { rows.end - c })
+                .collect();
+            let mut at = vec![f64::INFINITY; cuts.len()];
+            for (k, &i) in order.iter().enumerate() {
+                row_sum += row_min[i];
+                for (c, &v) in col_min.iter_mut().zip(&d[i * nm..][..nm]) {
+                    *c = c.min(v);
+                }
+                let len = k + 1;
+                for (slot, &w) in at.iter_mut().zip(&wanted) {
+                    if w == len {
+                        let back: f64 = col_min.iter().map(|&v| v as f64).sum::<f64>() / nm as f64;
+                        *slot = 0.5 * (row_sum / len as f64 + back);
+                    }
+                }
+            }
+            for (b, v) in best.iter_mut().zip(at) {
+                *b = b.min(v);
+            }
+        }
+        best
+    }
+
     /// Eq. 1 between two segments: the longer one's frames against the shorter one's at the same
     /// relative time.
     fn utw(&self, a: &Piece, b: &Piece) -> f64 {
@@ -165,12 +236,10 @@ impl Pool {
 /// sampled frames, the nearest frame over the other's sampled frames (so a segment and its copy
 /// are at 0).
 fn chamfer(ka: &RowKernel, a: &Piece, kb: &RowKernel, b: &Piece, half: usize) -> f64 {
-    let step_a = a.len().div_ceil(MAX_ROW_FRAMES).max(1);
-    let step_b = b.len().div_ceil(MAX_ROW_FRAMES).max(1);
-    let fa: Vec<usize> = (a.start..a.end).step_by(step_a).collect();
-    let fb: Vec<usize> = (b.start..b.end).step_by(step_b).collect();
-    let d = context_block(ka, &fa, kb, &fb, half);
-    let (na, nb) = (fa.len(), fb.len());
+    let la = Lattice::of(a.start..a.end, a.len().div_ceil(MAX_ROW_FRAMES));
+    let lb = Lattice::of(b.start..b.end, b.len().div_ceil(MAX_ROW_FRAMES));
+    let d = context_block(ka, la, kb, lb, half);
+    let (na, nb) = (la.count, lb.count);
     let mut row_sum = 0.0;
     let mut col_min = vec![f32::INFINITY; nb];
     for i in 0..na {
@@ -184,69 +253,163 @@ fn chamfer(ka: &RowKernel, a: &Piece, kb: &RowKernel, b: &Piece, half: usize) ->
     0.5 * (row_sum / na.max(1) as f64 + col_sum / nb.max(1) as f64)
 }
 
-/// The distances in context between frames `fa` of `ka` and frames `fb` of `kb` (`fa.len()` rows
-/// of `fb.len()`): for two frames `i` and `j`, the set distance between the poses within `half`
-/// frames of `i` and those within `half` frames of `j`, windows clipped at each capture's ends.
+/// Frames `first, first + step, …` (`count` of them) of one capture.
+#[derive(Clone, Copy, Debug)]
+struct Lattice {
+    first: usize,
+    step: usize,
+    count: usize,
+}
+
+impl Lattice {
+    /// Every `step`-th frame of `range`, from its start.
+    fn of(range: Range<usize>, step: usize) -> Self {
+        let step = step.max(1);
+        Self {
+            first: range.start,
+            step,
+            count: range.len().div_ceil(step),
+        }
+    }
+
+    /// This lattice carried `reach` steps further each way, within `0..frames`: its frames, and
+    /// the index in them of this lattice's first frame.
+    fn widened(&self, reach: usize, frames: usize) -> (Self, usize) {
+        let before = reach.min(self.first / self.step);
+        let last = self.first + (self.count.max(1) - 1) * self.step;
+        let after = reach.min(frames.saturating_sub(last + 1) / self.step);
+        (
+            Self {
+                first: self.first - before * self.step,
+                step: self.step,
+                count: before + self.count + after,
+            },
+            before,
+        )
+    }
+
+    fn frame(&self, k: usize) -> usize {
+        self.first + k * self.step
+    }
+}
+
+/// For every position `k` of `values`, the least value within `radius` of it (clipped at the
+/// ends): van Herk / Gil-Werman minima over blocks of the window's width, `O(len)` whatever the
+/// radius.
+fn sliding_min(values: &[f32], radius: usize) -> Vec<f32> {
+    let n = values.len();
+    let width = 2 * radius + 1;
+    let padded = n + 2 * radius;
+    let mut pad = vec![f32::INFINITY; padded];
+    pad[radius..radius + n].copy_from_slice(values);
+    let (mut from_left, mut from_right) = (vec![0f32; padded], vec![0f32; padded]);
+    for start in (0..padded).step_by(width) {
+        let end = (start + width).min(padded);
+        let mut m = f32::INFINITY;
+        for k in start..end {
+            m = m.min(pad[k]);
+            from_left[k] = m;
+        }
+        let mut m = f32::INFINITY;
+        for k in (start..end).rev() {
+            m = m.min(pad[k]);
+            from_right[k] = m;
+        }
+    }
+    (0..n)
+        .map(|k| from_right[k].min(from_left[k + 2 * radius]))
+        .collect()
+}
+
+/// The distances in context between the frames of lattice `la` of `ka` and those of `lb` of
+/// `kb` (`la.count` rows of `lb.count`): for two frames `i` and `j`, the set distance between the
+/// poses within `half` frames of `i` and those within `half` frames of `j`, windows clipped at
+/// each capture's ends. A window holds the frames of its lattice's stride, so a long segment
+/// sampled at a stride is compared in a context sampled at the same stride (at stride 1, every
+/// frame: the direct search's context).
 fn context_block(
     ka: &RowKernel,
-    fa: &[usize],
+    la: Lattice,
     kb: &RowKernel,
-    fb: &[usize],
+    lb: Lattice,
     half: usize,
 ) -> Vec<f32> {
-    let (na, nb) = (fa.len(), fb.len());
+    let (na, nb) = (la.count, lb.count);
     let mut out = vec![0f32; na * nb];
     if na == 0 || nb == 0 {
         return out;
     }
-    if half == 0 {
-        let (lo, hi) = (fb[0], fb[nb - 1] + 1);
-        let mut row = vec![0f32; hi - lo];
-        for (i, &f) in fa.iter().enumerate() {
-            ka.fill_range_against(kb, f, lo..hi, &mut row);
-            for (o, &j) in out[i * nb..][..nb].iter_mut().zip(fb) {
-                *o = row[j - lo];
-            }
+    // Each side's window, in steps of its lattice, and the widened lattices every window lies in.
+    let (ra, rb) = (half / la.step, half / lb.step);
+    let (wa, oa) = la.widened(ra, ka.frames());
+    let (wb, ob) = lb.widened(rb, kb.frames());
+    // The raw pose distances between the widened lattices (b's frames gathered, so that a
+    // stride computes only the frames it keeps).
+    let gathered;
+    let (kb, cols) = if wb.step == 1 {
+        (kb, wb.first..wb.first + wb.count)
+    } else {
+        let frames: Vec<usize> = (0..wb.count).map(|c| wb.frame(c)).collect();
+        gathered = kb.gather(&frames);
+        (&gathered, 0..wb.count)
+    };
+    let mut raw = vec![0f32; wa.count * wb.count];
+    for r in 0..wa.count {
+        ka.fill_range_against(
+            kb,
+            wa.frame(r),
+            cols.clone(),
+            &mut raw[r * wb.count..][..wb.count],
+        );
+    }
+    if half == 0 || (ra == 0 && rb == 0) {
+        for i in 0..na {
+            out[i * nb..][..nb].copy_from_slice(&raw[(i + oa) * wb.count + ob..][..nb]);
         }
         return out;
     }
-    let window = |f: usize, frames: usize| f.saturating_sub(half)..(f + half + 1).min(frames);
-    // The raw pose distances over the frames every window touches.
-    let ra = window(fa[0], ka.frames()).start..window(fa[na - 1], ka.frames()).end;
-    let rb = window(fb[0], kb.frames()).start..window(fb[nb - 1], kb.frames()).end;
-    let wb = rb.len();
-    let mut raw = vec![0f32; ra.len() * wb];
-    for (r, i) in ra.clone().enumerate() {
-        ka.fill_range_against(kb, i, rb.clone(), &mut raw[r * wb..][..wb]);
+    let (ca, cb) = (wa.count, wb.count);
+    // near_b[r][jb]: the least distance from widened row r to the window of b's frame jb; then
+    // there[ia][jb], its mean over the window of a's frame ia.
+    let mut near_b = vec![0f32; ca * nb];
+    for r in 0..ca {
+        let mins = sliding_min(&raw[r * cb..][..cb], rb);
+        near_b[r * nb..][..nb].copy_from_slice(&mins[ob..ob + nb]);
     }
-    let raw_at = |i: usize, j: usize| raw[(i - ra.start) * wb + (j - rb.start)];
-    // From a: the mean over a's window of the least distance to b's window; and back.
-    let mut near_b = vec![0f32; ra.len()];
-    for (jb, &j) in fb.iter().enumerate() {
-        let wj = window(j, kb.frames());
-        for (r, v) in near_b.iter_mut().enumerate() {
-            let i = ra.start + r;
-            *v = wj.clone().fold(f32::INFINITY, |m, jj| m.min(raw_at(i, jj)));
+    // And back: near_a[c][ia], the least distance from widened column c to the window of a's
+    // frame ia; its mean over the window of b's frame jb.
+    let mut near_a = vec![0f32; cb * na];
+    let mut column = vec![0f32; ca];
+    for c in 0..cb {
+        for (r, v) in column.iter_mut().enumerate() {
+            *v = raw[r * cb + c];
         }
-        for (ia, &i) in fa.iter().enumerate() {
-            let wi = window(i, ka.frames());
-            let sum: f64 = wi.clone().map(|ii| near_b[ii - ra.start] as f64).sum();
-            out[ia * nb + jb] = (sum / wi.len() as f64) as f32;
+        let mins = sliding_min(&column, ra);
+        near_a[c * na..][..na].copy_from_slice(&mins[oa..oa + na]);
+    }
+    // Window means by prefix sums, in double precision.
+    let mut sum_b = vec![0f64; (ca + 1) * nb];
+    for r in 0..ca {
+        for jb in 0..nb {
+            sum_b[(r + 1) * nb + jb] = sum_b[r * nb + jb] + near_b[r * nb + jb] as f64;
         }
     }
-    let mut near_a = vec![0f32; wb];
-    for (ia, &i) in fa.iter().enumerate() {
-        let wi = window(i, ka.frames());
-        for (c, v) in near_a.iter_mut().enumerate() {
-            let j = rb.start + c;
-            *v = wi.clone().fold(f32::INFINITY, |m, ii| m.min(raw_at(ii, j)));
+    let mut sum_a = vec![0f64; (cb + 1) * na];
+    for c in 0..cb {
+        for ia in 0..na {
+            sum_a[(c + 1) * na + ia] = sum_a[c * na + ia] + near_a[c * na + ia] as f64;
         }
-        for (jb, &j) in fb.iter().enumerate() {
-            let wj = window(j, kb.frames());
-            let sum: f64 = wj.clone().map(|jj| near_a[jj - rb.start] as f64).sum();
-            let back = (sum / wj.len() as f64) as f32;
-            let there = &mut out[ia * nb + jb];
-            *there = 0.5 * (*there + back);
+    }
+    let window = |k: usize, radius: usize, count: usize| {
+        (k.saturating_sub(radius), (k + radius + 1).min(count))
+    };
+    for ia in 0..na {
+        let (lo_a, hi_a) = window(ia + oa, ra, ca);
+        for jb in 0..nb {
+            let (lo_b, hi_b) = window(jb + ob, rb, cb);
+            let there = (sum_b[hi_a * nb + jb] - sum_b[lo_a * nb + jb]) / (hi_a - lo_a) as f64;
+            let back = (sum_a[hi_b * na + ia] - sum_a[lo_b * na + ia]) / (hi_b - lo_b) as f64;
+            out[ia * nb + jb] = 0.5 * (there as f32 + back as f32);
         }
     }
     out
@@ -629,19 +792,32 @@ pub fn recut(
             .map(|&i| {
                 let (a, b) = (segments[i - 1], segments[i]);
                 let (ma, mb) = (medoids[a.class], medoids[b.class]);
-                let cost = |pa: &Piece, pb: &Piece| {
-                    let (da, db) = (pool.distance(pa, &ma), pool.distance(pb, &mb));
-                    (pa.len() as f64 * da + pb.len() as f64 * db, da, db)
+                let here = a.piece.end as isize;
+                let lo = (here - radius).max(a.piece.start as isize + 4);
+                let hi = (here + radius).min(b.piece.end as isize - 4);
+                if lo > hi || lo > here || hi < here {
+                    return None;
+                }
+                let (lo, hi) = (lo as usize, hi as usize);
+                let rows = a.piece.start..b.piece.end;
+                let capture = a.piece.capture;
+                let to_a = pool.split_distances(capture, rows.clone(), &ma, lo..hi + 1, true);
+                let to_b = pool.split_distances(capture, rows.clone(), &mb, lo..hi + 1, false);
+                let cost = |cut: usize| {
+                    let k = cut - lo;
+                    (cut - rows.start) as f64 * to_a[k] + (rows.end - cut) as f64 * to_b[k]
                 };
-                let now = a.piece.len() as f64 * a.distance + b.piece.len() as f64 * b.distance;
-                let mut best: Option<(usize, isize, f64, f64)> = None;
+                let now = cost(a.piece.end);
+                let mut best: Option<usize> = None;
                 let mut best_cost = now;
-                for shift in (-radius..=radius).filter(|&s| s != 0) {
-                    let cut = a.piece.end as isize + shift;
-                    if cut < a.piece.start as isize + 4 || cut > b.piece.end as isize - 4 {
-                        continue;
+                for cut in lo..=hi {
+                    let c = cost(cut);
+                    if cut != a.piece.end && c < best_cost - 1e-12 * best_cost.abs() {
+                        best_cost = c;
+                        best = Some(cut);
                     }
-                    let cut = cut as usize;
+                }
+                best.map(|cut| {
                     let pa = Piece {
                         end: cut,
                         ..a.piece
@@ -650,13 +826,13 @@ pub fn recut(
                         start: cut,
                         ..b.piece
                     };
-                    let (c, da, db) = cost(&pa, &pb);
-                    if c < best_cost - 1e-12 * best_cost.abs() {
-                        best_cost = c;
-                        best = Some((i, shift, da, db));
-                    }
-                }
-                best
+                    (
+                        i,
+                        cut as isize - here,
+                        pool.distance(&pa, &ma),
+                        pool.distance(&pb, &mb),
+                    )
+                })
             })
             .collect();
         for (i, shift, da, db) in moves.into_iter().flatten() {
