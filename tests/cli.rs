@@ -92,7 +92,9 @@ fn classify_writes_the_documented_json() {
             .windows(2)
             .all(|w| w[1].best_fitness >= w[0].best_fitness)
     );
-    assert_eq!(c.history.last().unwrap().best_fitness, c.fitness);
+    // The result's F is the search's best with its cuts then moved to frame resolution, which
+    // only lowers E': never below the last generation's best, and above it when a cut moved.
+    assert!(c.fitness >= c.history.last().unwrap().best_fitness);
 }
 
 #[test]

@@ -96,8 +96,17 @@ fn a_slow_reader_gets_every_generation_once_and_the_latest_best() {
         panic!("no result: {:?}", events.last());
     };
     assert_eq!(result.k, 4);
-    assert_eq!(result.fitness, last_best.fitness);
-    assert_eq!(result.segments, last_best.segments);
+    // The final result is the last best with its cuts moved to frame resolution (within
+    // `--refine-secs` of where the search put them), which can only raise F.
+    assert!(result.fitness >= last_best.fitness);
+    assert_eq!(result.segments.len(), last_best.segments.len());
+    let secs = result.params.settings.refine_secs();
+    let frame_time = result.captures[0].frame_time_secs;
+    for (a, b) in result.segments.iter().zip(&last_best.segments) {
+        assert_eq!(a.class, b.class);
+        let moved = a.start_frame.abs_diff(b.start_frame) as f64 * frame_time;
+        assert!(moved <= secs + 1e-9, "{a:?} against {b:?}");
+    }
     assert_eq!(last_best.stop_reason, StopReason::Running);
     assert_eq!(result.stop_reason, StopReason::Generations);
     // The best fitness reported never falls.

@@ -155,6 +155,34 @@ fn asin_unit(y: f32) -> f32 {
     }
 }
 
+/// For every position `k` of `values`, the least value within `radius` of it (clipped at the
+/// ends): van Herk / Gil-Werman minima over blocks of the window's width, `O(len)` whatever the
+/// radius.
+pub fn sliding_min(values: &[f32], radius: usize) -> Vec<f32> {
+    let n = values.len();
+    let width = 2 * radius + 1;
+    let padded = n + 2 * radius;
+    let mut pad = vec![f32::INFINITY; padded];
+    pad[radius..radius + n].copy_from_slice(values);
+    let (mut from_left, mut from_right) = (vec![0f32; padded], vec![0f32; padded]);
+    for start in (0..padded).step_by(width) {
+        let end = (start + width).min(padded);
+        let mut m = f32::INFINITY;
+        for k in start..end {
+            m = m.min(pad[k]);
+            from_left[k] = m;
+        }
+        let mut m = f32::INFINITY;
+        for k in (start..end).rev() {
+            m = m.min(pad[k]);
+            from_right[k] = m;
+        }
+    }
+    (0..n)
+        .map(|k| from_right[k].min(from_left[k + 2 * radius]))
+        .collect()
+}
+
 /// A dense, symmetric table of pose distances.
 ///
 /// # Invariants
@@ -286,40 +314,11 @@ impl DistanceTable {
         }
         let zero_diagonal: Vec<bool> = (0..n).map(|i| self.values[i * n + i] == 0.0).collect();
         // near[a * n + j] = min over b within `half` of j of d(a, b): a sliding minimum along each
-        // row (van Herk / Gil-Werman: minima of blocks of the window's width, from the left and
-        // from the right, over the row padded with infinities), O(n) per row whatever the width.
-        let width = 2 * half + 1;
-        let padded = n + 2 * half;
+        // row, O(n) per row whatever the width.
         let mut near = vec![0f32; n * n];
-        near.par_chunks_mut(n).enumerate().for_each_init(
-            || {
-                (
-                    vec![f32::INFINITY; padded],
-                    vec![0f32; padded],
-                    vec![0f32; padded],
-                )
-            },
-            |(pad, from_left, from_right), (a, out)| {
-                pad[half..half + n].copy_from_slice(&self.values[a * n..][..n]);
-                for start in (0..padded).step_by(width) {
-                    let end = (start + width).min(padded);
-                    let mut m = f32::INFINITY;
-                    for k in start..end {
-                        m = m.min(pad[k]);
-                        from_left[k] = m;
-                    }
-                    let mut m = f32::INFINITY;
-                    for k in (start..end).rev() {
-                        m = m.min(pad[k]);
-                        from_right[k] = m;
-                    }
-                }
-                // The window of j is padded[j ..= j + 2 half].
-                for (j, o) in out.iter_mut().enumerate() {
-                    *o = from_right[j].min(from_left[j + 2 * half]);
-                }
-            },
-        );
+        near.par_chunks_mut(n).enumerate().for_each(|(a, out)| {
+            out.copy_from_slice(&sliding_min(&self.values[a * n..][..n], half));
+        });
         drop(self.values);
         // one_way[i * n + j] = mean over a within `half` of i of near[a * n + j]: a window sum
         // slid down the rows, in fixed blocks of rows (so the sums do not depend on the thread
@@ -408,7 +407,7 @@ impl DistanceTable {
 }
 
 #[cfg(test)]
-mod tests {
+pub(crate) mod tests {
     use super::*;
 
     #[test]
@@ -428,7 +427,7 @@ mod tests {
     }
 
     /// A symmetric table with a zero diagonal from points on a line, `|x_a - x_b|`.
-    fn line_table(xs: &[f32]) -> DistanceTable {
+    pub(crate) fn line_table(xs: &[f32]) -> DistanceTable {
         let n = xs.len();
         let values = (0..n * n).map(|k| (xs[k / n] - xs[k % n]).abs()).collect();
         DistanceTable::from_values(n, values).unwrap()

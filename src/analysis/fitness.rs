@@ -407,6 +407,7 @@ fn segments_medoid(eval: &Evaluation, i: usize) -> usize {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::analysis::distance::tests::line_table;
 
     /// Frames 0..8 where frames 0-3 are pose "a" and 4-7 pose "b" at distance 2, except frame 5
     /// which is 1 away from both. Symmetric, zero diagonal, d_max = 2.
@@ -498,13 +499,6 @@ mod tests {
             assert_eq!(e.fitness, 1.0 / 0.171875);
             assert_eq!(e.cost, 0.5);
         }
-    }
-
-    /// A table of frames on a line, `|x_a - x_b|`.
-    fn line_table(xs: &[f32]) -> DistanceTable {
-        let n = xs.len();
-        let values = (0..n * n).map(|k| (xs[k / n] - xs[k % n]).abs()).collect();
-        DistanceTable::from_values(n, values).unwrap()
     }
 
     #[test]

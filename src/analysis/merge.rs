@@ -18,7 +18,7 @@ use std::ops::Range;
 
 use rayon::prelude::*;
 
-use super::distance::RowKernel;
+use super::distance::{RowKernel, sliding_min};
 use super::features::PoseFeatures;
 use super::fitness::SegmentMetric;
 use super::sweep::SweepPoint;
@@ -291,34 +291,6 @@ impl Lattice {
     fn frame(&self, k: usize) -> usize {
         self.first + k * self.step
     }
-}
-
-/// For every position `k` of `values`, the least value within `radius` of it (clipped at the
-/// ends): van Herk / Gil-Werman minima over blocks of the window's width, `O(len)` whatever the
-/// radius.
-fn sliding_min(values: &[f32], radius: usize) -> Vec<f32> {
-    let n = values.len();
-    let width = 2 * radius + 1;
-    let padded = n + 2 * radius;
-    let mut pad = vec![f32::INFINITY; padded];
-    pad[radius..radius + n].copy_from_slice(values);
-    let (mut from_left, mut from_right) = (vec![0f32; padded], vec![0f32; padded]);
-    for start in (0..padded).step_by(width) {
-        let end = (start + width).min(padded);
-        let mut m = f32::INFINITY;
-        for k in start..end {
-            m = m.min(pad[k]);
-            from_left[k] = m;
-        }
-        let mut m = f32::INFINITY;
-        for k in (start..end).rev() {
-            m = m.min(pad[k]);
-            from_right[k] = m;
-        }
-    }
-    (0..n)
-        .map(|k| from_right[k].min(from_left[k + 2 * radius]))
-        .collect()
 }
 
 /// The distances in context between the frames of lattice `la` of `ka` and those of `lb` of

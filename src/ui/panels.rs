@@ -432,42 +432,22 @@ fn numbers_ui(s: &mut RunSettings, ui: &mut egui::Ui) {
             response
         });
         row(ui, "Pose context (s)", &mut |ui| {
-            // The mode's context until the user changes it.
-            let mut secs = s.context_secs();
-            let response = ui
-                .add(
-                    egui::DragValue::new(&mut secs)
-                        .range(0.0..=5.0)
-                        .speed(0.05)
-                        .fixed_decimals(2),
-                )
-                .on_hover_text(
-                    "Each pose is compared with the poses this many seconds either side of \
-                     it, so that one phase of a movement still looks like that movement (0: \
-                     single poses)",
-                );
-            if response.changed() {
-                s.context_secs = Some(secs);
-            }
-            response
+            seconds_ui(
+                ui,
+                s.context_secs(),
+                &mut s.context_secs,
+                "Each pose is compared with the poses this many seconds either side of it, so \
+                 that one phase of a movement still looks like that movement (0: single poses)",
+            )
         });
         row(ui, "Refine cuts (s)", &mut |ui| {
-            let mut secs = s.refine_secs();
-            let response = ui
-                .add(
-                    egui::DragValue::new(&mut secs)
-                        .range(0.0..=5.0)
-                        .speed(0.05)
-                        .fixed_decimals(2),
-                )
-                .on_hover_text(
-                    "Once the search is done, each cut may move this far, frame by frame, to \
-                     where the movement changes (0: cuts stay on the candidate cuts)",
-                );
-            if response.changed() {
-                s.refine_secs = Some(secs);
-            }
-            response
+            seconds_ui(
+                ui,
+                s.refine_secs(),
+                &mut s.refine_secs,
+                "Once the search is done, each cut may move this far, frame by frame, to where \
+                 the movement changes (0: cuts stay on the candidate cuts)",
+            )
         });
         row(ui, "Population", &mut |ui| {
             ui.add(egui::DragValue::new(&mut s.population).range(2..=5000))
@@ -526,6 +506,29 @@ fn numbers_ui(s: &mut RunSettings, ui: &mut egui::Ui) {
     if s.elites >= s.population {
         s.elites = s.population - 1;
     }
+}
+
+/// A number of seconds from 0 to 5 that shows the mode's value (`shown`) until the user changes
+/// it, which then sets `field`.
+fn seconds_ui(
+    ui: &mut egui::Ui,
+    shown: f64,
+    field: &mut Option<f64>,
+    hover: &str,
+) -> egui::Response {
+    let mut secs = shown;
+    let response = ui
+        .add(
+            egui::DragValue::new(&mut secs)
+                .range(0.0..=5.0)
+                .speed(0.05)
+                .fixed_decimals(2),
+        )
+        .on_hover_text(hover);
+    if response.changed() {
+        *field = Some(secs);
+    }
+    response
 }
 
 /// Run, Pause or Resume, Stop.
