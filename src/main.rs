@@ -48,6 +48,8 @@ struct Cli {
     after_generations: usize,
 }
 
+// One command is parsed once per process: the size of its largest variant costs nothing.
+#[allow(clippy::large_enum_variant)]
 #[derive(Subcommand)]
 enum Command {
     /// Find the movement classes of one or more captures (or folders of them).

@@ -537,10 +537,14 @@ mod tests {
         // after, but 5.5 on frames 12..16 so that the medoid of the second movement is a later
         // segment (a cut next to a medoid stays).
         let xs: Vec<f32> = (0..24)
-            .map(|f| match f {
-                0..11 => 0.0,
-                12..16 => 5.5,
-                _ => 5.0,
+            .map(|f| {
+                if f < 11 {
+                    0.0
+                } else if (12..16).contains(&f) {
+                    5.5
+                } else {
+                    5.0
+                }
             })
             .collect();
         let table = line_table(&xs);

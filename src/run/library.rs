@@ -205,7 +205,7 @@ fn search_chunk(
     // Cuts move to frame resolution once, at the end of the whole search: in the merge
     // (`merge::recut`), over the merged classes. Moved inside a chunk as well, they leave
     // slivers of a few frames that the merge then sends to the wrong class (30 s chunks at
-    // K = labels, seeds 1-3: 13_29 0.922 against 0.946, 14_14 0.933 against 0.982).
+    // K = labels, seeds 1-3: 13_29 0.920 against 0.946, 14_14 0.933 against 0.982).
     own.refine_secs = Some(0.0);
     let capture = Capture {
         path: cap.path.clone(),
