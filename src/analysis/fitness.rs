@@ -303,6 +303,10 @@ impl Problem {
     /// segment, until nothing moves (at most `radius` passes). Then every segment goes to its
     /// nearest medoid and the classification is scored again, so `E'` can only fall.
     ///
+    /// The moved segments keep the boundary indices of the candidate cuts they came from, which
+    /// no longer name their frames: compare them with [`Problem::frame_distance`], never through
+    /// the cache or the cell minima.
+    ///
     /// The search itself sees only the candidate cuts, a cut spacing apart; this lets the
     /// boundaries of its answer sit where the movements change. Each cut is judged on its own
     /// and the moves are applied in a fixed order, so the result does not depend on the thread
