@@ -823,7 +823,19 @@ impl<'de> Deserialize<'de> for Classification {
                 )));
             }
         }
+        upgrade_before_context(&mut value);
         Classification::deserialize(value).map_err(D::Error::custom)
+    }
+}
+
+/// A result written before the pose context and the frame-resolution cuts existed ran without
+/// them: its settings say so (0), not today's defaults, which a missing setting would take.
+fn upgrade_before_context(value: &mut serde_json::Value) {
+    let Some(params) = value.get_mut("params").and_then(|p| p.as_object_mut()) else {
+        return;
+    };
+    for key in ["context_secs", "refine_secs"] {
+        params.entry(key).or_insert(serde_json::json!(0.0));
     }
 }
 
@@ -1015,6 +1027,26 @@ mod tests {
         assert_eq!(c.other_members(0, 1), vec![0]);
         assert_eq!(c.other_members(0, 9), vec![0, 2, 6, 8, 10]);
         assert_eq!(c.other_members(7, 3), Vec::<usize>::new());
+    }
+
+    #[test]
+    fn a_result_from_before_the_context_says_it_ran_without_it() {
+        // A schema 1 file knew neither.
+        let mut c = Classification::parse(&v1("{}", "generations"), "old.json").unwrap();
+        assert_eq!(c.params.settings.context_secs, Some(0.0));
+        assert_eq!(c.params.settings.refine_secs, Some(0.0));
+        // A schema 2 file from before them neither; one that records them keeps them.
+        c.params.settings = RunSettings::default().resolved();
+        let mut value = serde_json::to_value(&c).unwrap();
+        assert_eq!(value["params"]["context_secs"], serde_json::json!(0.5));
+        let again: Classification = serde_json::from_value(value.clone()).unwrap();
+        assert_eq!(again.params.settings.refine_secs, Some(0.5));
+        let params = value["params"].as_object_mut().unwrap();
+        params.remove("context_secs");
+        params.remove("refine_secs");
+        let before: Classification = serde_json::from_value(value).unwrap();
+        assert_eq!(before.params.settings.context_secs, Some(0.0));
+        assert_eq!(before.params.settings.refine_secs, Some(0.0));
     }
 
     #[test]
