@@ -735,9 +735,12 @@ pub fn refine(
 /// different classes (neither a medoid) tries every analysis frame within `radius` of it (both
 /// segments keeping at least 4 frames), and takes the one that most lowers the two segments'
 /// length-weighted distances to their medoids: the frame-resolution cuts of the direct search's
-/// [`crate::analysis::fitness::Problem::refine_cuts`], for the merged classes. One pass, in
-/// parallel over every other cut and then the rest, so that no two moves touch one segment.
-/// `strides` gives each capture's source frames per analysis frame. Returns the cuts moved.
+/// [`crate::analysis::fitness::Problem::refine_cuts`], for the merged classes. The cuts of one
+/// junction are scored over every frame of both segments, from one block of frame distances per
+/// medoid; the distances stored for the moved segments are
+/// [`Pool::distance`]'s. One pass, in parallel over every other cut and then the rest, so that
+/// no two moves touch one segment. `strides` gives each capture's source frames per analysis
+/// frame. Returns the cuts moved.
 pub fn recut(
     pool: &Pool,
     segments: &mut [Assigned],
