@@ -303,8 +303,9 @@ impl DistanceTable {
     /// A frame is then judged with the movement around it, whatever its phase: the top of a toe
     /// touch no longer matches the top of an arm circle. For a symmetric `d` (every table here,
     /// the mirrored one included) the result is symmetric; the diagonal of a table with a zero
-    /// diagonal stays zero. Each row is computed on its own, in a fixed order, so the result does
-    /// not depend on the thread count.
+    /// diagonal stays zero. The work is split into rows and fixed blocks of rows, each summed in
+    /// a fixed order, so the result does not depend on the thread count. `O(frames²)` whatever
+    /// the window.
     pub fn in_context(self, half: usize) -> DistanceTable {
         /// Rows of the one-way table one task fills, sliding its window sum down them.
         const ROWS: usize = 64;

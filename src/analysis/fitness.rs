@@ -332,7 +332,7 @@ impl Problem {
         let is_medoid: Vec<bool> = (0..segments.len())
             .map(|i| eval.medoids.contains(&i))
             .collect();
-        let medoid_of = |i: usize| segments_medoid(eval, i);
+        let medoid_of = |i: usize| eval.medoids[eval.assignment[i]];
         let original: Vec<usize> = segments.iter().map(|s| s.start_frame).collect();
         for _ in 0..radius {
             let mut moved = false;
@@ -401,11 +401,6 @@ impl Problem {
         let clustering = kmedoids::clustering_for(eval.medoids.clone(), n, &d, 0);
         self.scored(segments, clustering, params, &d)
     }
-}
-
-/// The segment index of the medoid of segment `i`'s class.
-fn segments_medoid(eval: &Evaluation, i: usize) -> usize {
-    eval.medoids[eval.assignment[i]]
 }
 
 #[cfg(test)]

@@ -39,7 +39,7 @@ pub struct Source {
     pub analysis_frame_time_secs: f64,
     /// Analysis frames.
     pub frames: usize,
-    /// The half-width of the pose context in analysis frames ([`super::context_frames`]).
+    /// The half-width of the pose context in analysis frames ([`super::secs_to_frames`]).
     pub context: usize,
     kernel: RowKernel,
     mirror: Option<RowKernel>,
@@ -64,7 +64,7 @@ impl Source {
             source_frames: motion.len_frames(),
             analysis_frame_time_secs,
             frames: features.frames,
-            context: super::context_frames(params.context_secs, analysis_frame_time_secs),
+            context: super::secs_to_frames(params.context_secs, analysis_frame_time_secs),
             kernel: RowKernel::new(&features),
             mirror,
         })
@@ -182,11 +182,16 @@ impl Pool {
             };
             let mut col_min = vec![f32::INFINITY; nm];
             let mut row_sum = 0.0;
-            // The piece's length in rows after k rows have joined, for each cut.
-            let wanted: Vec<usize> = cuts
-                .clone()
-                .map(|c| if prefix { c - rows.start } else { rows.end - c })
-                .collect();
+            // After `len` rows have joined, the piece is the one of the cut at this index into
+            // `cuts`, if that cut is among them.
+            let slot = |len: usize| {
+                let cut = if prefix {
+                    rows.start + len
+                } else {
+                    rows.end - len
+                };
+                cuts.contains(&cut).then(|| cut - cuts.start)
+            };
             let mut at = vec![f64::INFINITY; cuts.len()];
             for (k, &i) in order.iter().enumerate() {
                 row_sum += row_min[i];
@@ -194,11 +199,9 @@ impl Pool {
                     *c = c.min(v);
                 }
                 let len = k + 1;
-                for (slot, &w) in at.iter_mut().zip(&wanted) {
-                    if w == len {
-                        let back: f64 = col_min.iter().map(|&v| v as f64).sum::<f64>() / nm as f64;
-                        *slot = 0.5 * (row_sum / len as f64 + back);
-                    }
+                if let Some(s) = slot(len) {
+                    let back: f64 = col_min.iter().map(|&v| v as f64).sum::<f64>() / nm as f64;
+                    at[s] = 0.5 * (row_sum / len as f64 + back);
                 }
             }
             for (b, v) in best.iter_mut().zip(at) {

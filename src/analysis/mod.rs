@@ -141,9 +141,10 @@ pub fn analysis_stride(source_fps: f64, analysis_fps: f64) -> usize {
     (source_fps / analysis_fps).round().max(1.0) as usize
 }
 
-/// The half-width in analysis frames of a context of `secs` seconds (see
-/// [`DistanceTable::in_context`]).
-pub fn context_frames(secs: f64, analysis_frame_time_secs: f64) -> usize {
+/// `secs` seconds in analysis frames `analysis_frame_time_secs` apart, rounded; 0 for none. The
+/// half-width of the pose context ([`DistanceTable::in_context`]) and the radius of the
+/// frame-resolution cuts are both given this way.
+pub fn secs_to_frames(secs: f64, analysis_frame_time_secs: f64) -> usize {
     if secs > 0.0 && analysis_frame_time_secs > 0.0 {
         (secs / analysis_frame_time_secs).round() as usize
     } else {
@@ -221,7 +222,7 @@ fn prepare_here(
         Engine::Reference => DistanceTable::build_reference(&features),
     };
     let analysis_frame_time_secs = motion.frame_time_secs() * stride as f64;
-    let half = context_frames(params.context_secs, analysis_frame_time_secs);
+    let half = secs_to_frames(params.context_secs, analysis_frame_time_secs);
     let table = table.in_context(half);
     let mut table_time = started.elapsed();
     let cuts = CandidateCuts::regular(

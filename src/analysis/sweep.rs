@@ -422,7 +422,7 @@ impl<'a> Sweeper<'a> {
     /// `result` with its cuts moved to frame resolution, as the plan says.
     fn refined(&self, mut result: RunResult) -> RunResult {
         let radius =
-            super::context_frames(self.plan.refine_secs, self.problem.cuts.frame_time_secs());
+            super::secs_to_frames(self.plan.refine_secs, self.problem.cuts.frame_time_secs());
         if radius > 0 {
             let fitness = FitnessParams {
                 k: result.k,

@@ -466,7 +466,7 @@ fn merged(
                 .sources
                 .first()
                 .map_or(0.0, |s| s.analysis_frame_time_secs);
-            let radius = crate::analysis::context_frames(params.settings.refine_secs(), frame_time);
+            let radius = crate::analysis::secs_to_frames(params.settings.refine_secs(), frame_time);
             merge::recut(pool, &mut segments, &finals, &strides, radius);
         }
     } else {
