@@ -12,6 +12,8 @@
 #   LIBRARY_CHUNK_SECS  the chunk lengths of the hierarchical rows (default "30 15"). A capture
 #                     is cut into ceil(length / chunk) chunks: 86_01, 13_29 and 14_14 (38-39 s)
 #                     into 2 at 30 s and 3 at 15 s
+#   LIBRARY_ARGS      more classify options for every run (default none), such as
+#                     "--compare-joints directions"; results go to target/library/ARGS/
 #   LIBRARY_REUSE=1   keep a result already in target/library/ rather than classify again
 #   REPERTOIRE_DATA   the data folder (default tests/data)
 # Needs python3 (benches/library.py prints the tables and checks eval's figures against the
@@ -30,7 +32,9 @@ cd "$(dirname "$0")/.."
 data=${REPERTOIRE_DATA:-tests/data}
 seeds=${LIBRARY_SEEDS:-1 2 3}
 chunk_secs=${LIBRARY_CHUNK_SECS:-30 15}
+read -r -a extra <<<"${LIBRARY_ARGS:-}"
 out=target/library
+if ((${#extra[@]})); then out=$out/$(echo "${extra[*]}" | tr -c 'a-zA-Z0-9\n' '_'); fi
 mkdir -p "$out"
 # A copy, so that a rebuild while this runs cannot change the binary under it.
 cp -- "$bin_given" "$out/repertoire"
@@ -76,7 +80,8 @@ classify() {
         rm -f -- "$json"
         local t0 t1 rc=0
         t0=$(date +%s.%N)
-        "$bin" classify "$@" --seed "$seed" --json "$json" -q >/dev/null 2>"$out/$tag.err" || rc=$?
+        "$bin" classify "$@" ${extra[@]+"${extra[@]}"} --seed "$seed" --json "$json" -q \
+            >/dev/null 2>"$out/$tag.err" || rc=$?
         t1=$(date +%s.%N)
         wall=$(awk -v a="$t0" -v b="$t1" 'BEGIN { printf "%.1f", b - a }')
         echo "$wall" >"$out/$tag.wall"
@@ -99,7 +104,7 @@ classify() {
     echo "  $tag: $status, ${wall} s" >&2
 }
 
-echo "binary: $bin_given; $(nproc) cores; $(date -u '+%Y-%m-%d %H:%M UTC'); load $(cut -d' ' -f1-3 /proc/loadavg)"
+echo "binary: $bin_given; options: ${LIBRARY_ARGS:-none}; $(nproc) cores; $(date -u '+%Y-%m-%d %H:%M UTC'); load $(cut -d' ' -f1-3 /proc/loadavg)"
 echo
 
 if [[ $part != hier ]]; then

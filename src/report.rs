@@ -1044,9 +1044,16 @@ mod tests {
         let params = value["params"].as_object_mut().unwrap();
         params.remove("context_secs");
         params.remove("refine_secs");
+        assert_eq!(params["compare_joints"], serde_json::json!("rotations"));
+        params.remove("compare_joints");
         let before: Classification = serde_json::from_value(value).unwrap();
         assert_eq!(before.params.settings.context_secs, Some(0.0));
         assert_eq!(before.params.settings.refine_secs, Some(0.0));
+        // Joints were compared by rotation before they could be compared otherwise.
+        assert_eq!(
+            before.params.settings.compare_joints(),
+            crate::analysis::features::JointCompare::Rotations
+        );
     }
 
     #[test]

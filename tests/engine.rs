@@ -10,12 +10,12 @@ use std::sync::Arc;
 
 use glam::{DQuat, DVec3};
 use repertoire::analysis::distance::DistanceTable;
-use repertoire::analysis::features::{FeatureParams, PoseFeatures, counterparts};
+use repertoire::analysis::features::{FeatureParams, JointCompare, PoseFeatures, counterparts};
 use repertoire::analysis::fitness::{Engine, FitnessParams};
 use repertoire::analysis::ga::{Ga, GaError, GaParams};
 use repertoire::analysis::prepare;
 use repertoire::analysis::sweep;
-use repertoire::motion::{Motion, Pose, bvh};
+use repertoire::motion::{Motion, Pose, Skeleton, bvh};
 use repertoire::run::{Mode, RunSettings};
 
 fn load(rel: &str) -> Motion {
@@ -81,21 +81,105 @@ fn parallel_table_equals_reference_table() {
     assert!(a.d_max() > 0.0);
 }
 
+/// The default features, comparing joints by `compare`, with the paper's velocity term on so
+/// that every term is exercised.
+fn compared_by(compare: JointCompare) -> FeatureParams {
+    FeatureParams {
+        compare,
+        velocity_weight: 0.01,
+        ..FeatureParams::default()
+    }
+}
+
 #[test]
 fn single_precision_kernel_matches_the_definition() {
     let motion = load(common::CMU_86_01);
-    let features = PoseFeatures::extract(&motion, 4, &FeatureParams::default()).unwrap();
-    let table = DistanceTable::build_parallel(&features);
-    let n = features.frames;
-    let mut worst = 0f64;
-    for a in (0..n).step_by(37) {
-        for b in (0..n).step_by(23) {
-            let exact = features.distance(a, b);
-            let err = (table.get(a, b) - exact).abs() / exact.max(1e-3);
-            worst = worst.max(err);
+    for compare in [JointCompare::Rotations, JointCompare::Directions] {
+        let features = PoseFeatures::extract(&motion, 4, &compared_by(compare)).unwrap();
+        let table = DistanceTable::build_parallel(&features);
+        let n = features.frames;
+        let mut worst = 0f64;
+        for a in (0..n).step_by(37) {
+            for b in (0..n).step_by(23) {
+                let exact = features.distance(a, b);
+                let err = (table.get(a, b) - exact).abs() / exact.max(1e-3);
+                worst = worst.max(err);
+            }
+        }
+        assert!(worst < 1e-4, "{compare:?}: worst relative error {worst}");
+        assert!(table.d_max() > 0.0, "{compare:?}");
+    }
+}
+
+/// `motion` on a skeleton whose rest pose sets up `joint` differently: its bones (its children's
+/// offsets) turned by `turn`, and its rotation and its children's undoing that turn, so that
+/// every joint is where it was in every frame. Two performers of one rig differ like this.
+fn rest_pose_turned(motion: &Motion, joint: &str, turn: DQuat) -> Motion {
+    let skeleton = motion.skeleton();
+    let j = skeleton.find(joint).unwrap();
+    let children: Vec<usize> = skeleton.children(j).collect();
+    let mut joints = skeleton.joints().to_vec();
+    for &c in &children {
+        joints[c].offset = turn * joints[c].offset;
+    }
+    let poses = motion
+        .poses()
+        .iter()
+        .map(|p| {
+            let mut p = p.clone();
+            p.rotations[j] *= turn.conjugate();
+            for &c in &children {
+                p.translations[c] = turn * p.translations[c];
+                p.rotations[c] = turn * p.rotations[c];
+            }
+            p
+        })
+        .collect();
+    let skeleton = Arc::new(Skeleton::new(joints).unwrap());
+    Motion::new(skeleton, motion.frame_time_secs(), poses).unwrap()
+}
+
+#[test]
+fn bone_directions_ignore_how_a_rest_pose_is_set_up_and_rotations_do_not() {
+    let motion = load("cmu_exercise/13_29.bvh");
+    let turn = DQuat::from_axis_angle(DVec3::new(0.3, 1.0, -0.5).normalize(), 0.4);
+    let turned = rest_pose_turned(&motion, "LeftArm", turn);
+    // The same places in every frame.
+    for (a, b) in motion.poses().iter().zip(turned.poses()).step_by(50) {
+        let (pa, pb) = (
+            a.world_positions(motion.skeleton()),
+            b.world_positions(turned.skeleton()),
+        );
+        for (x, y) in pa.iter().zip(&pb) {
+            assert!((*x - *y).length() < 1e-9, "{x} vs {y}");
         }
     }
-    assert!(worst < 1e-4, "worst relative error {worst}");
+    let gap = |compare: JointCompare| {
+        let params = compared_by(compare);
+        let a = PoseFeatures::extract(&motion, 8, &params).unwrap();
+        let b = PoseFeatures::extract(&turned, 8, &params).unwrap();
+        let (ka, kb) = (
+            repertoire::analysis::distance::RowKernel::new(&a),
+            repertoire::analysis::distance::RowKernel::new(&b),
+        );
+        let mut row = vec![0f32; a.frames];
+        let mut worst = 0f64;
+        for f in 0..a.frames {
+            ka.fill_row_against(&kb, f, 0, &mut row);
+            worst = worst.max(row[f] as f64);
+        }
+        worst
+    };
+    let directions = gap(JointCompare::Directions);
+    let rotations = gap(JointCompare::Rotations);
+    assert!(
+        directions < 1e-5,
+        "the same poses {directions} apart by bone directions"
+    );
+    assert!(
+        rotations > 0.1,
+        "the same poses only {rotations} apart by rotations"
+    );
 }
 
 /// The same motion, turned about the vertical and moved across the floor.
@@ -286,6 +370,67 @@ fn mirrored_cmu(motion: &Motion) -> Motion {
         })
         .collect();
     Motion::new(Arc::clone(skeleton), motion.frame_time_secs(), poses).unwrap()
+}
+
+/// [`mirrored_cmu`] with the skeleton mirrored too (each joint takes its counterpart's offsets,
+/// reflected), so that every joint of every frame is exactly where the reflection puts its
+/// counterpart: CMU's offsets are not quite symmetric (its spine leans a little to one side).
+fn mirrored_cmu_skeleton_too(motion: &Motion) -> Motion {
+    let skeleton = motion.skeleton();
+    let pairs = counterparts(skeleton);
+    let reflect = |v: DVec3| DVec3::new(-v.x, v.y, v.z);
+    let mut joints = skeleton.joints().to_vec();
+    for (j, &other) in pairs.iter().enumerate() {
+        joints[j].offset = reflect(skeleton.joints()[other].offset);
+        joints[j].end_site = skeleton.joints()[other].end_site.map(reflect);
+    }
+    let rotations = mirrored_cmu(motion);
+    let poses = motion
+        .poses()
+        .iter()
+        .zip(rotations.poses())
+        .map(|(p, m)| {
+            let mut out = m.clone();
+            for (j, &other) in pairs.iter().enumerate() {
+                out.translations[j] = reflect(p.translations[other]);
+            }
+            out
+        })
+        .collect();
+    let skeleton = Arc::new(Skeleton::new(joints).unwrap());
+    Motion::new(skeleton, motion.frame_time_secs(), poses).unwrap()
+}
+
+#[test]
+fn mirrored_bone_directions_are_those_of_the_mirrored_motion() {
+    let motion = load("cmu_exercise/13_29.bvh");
+    let params = compared_by(JointCompare::Directions);
+    let features = PoseFeatures::extract(&motion, 4, &params).unwrap();
+    assert!(
+        features.bone_joints.len() >= 8,
+        "{:?}",
+        features.bone_joints
+    );
+    let claimed = features.mirrored(&motion).unwrap();
+    let actual = PoseFeatures::extract(&mirrored_cmu_skeleton_too(&motion), 4, &params).unwrap();
+    let pairs = [
+        (&claimed.bones, &actual.bones, 1e-9),
+        (&claimed.bone_velocities, &actual.bone_velocities, 1e-6),
+    ];
+    for (claimed, actual, tolerance) in pairs {
+        assert_eq!(claimed.len(), actual.len());
+        for (a, b) in claimed.iter().zip(actual) {
+            assert!((*a - *b).length() < tolerance, "{a} vs {b}");
+        }
+    }
+    // Not the plain features: the capture is not its own mirror image.
+    let moved = features
+        .bones
+        .iter()
+        .zip(&claimed.bones)
+        .map(|(a, b)| (*a - *b).length())
+        .fold(0f64, f64::max);
+    assert!(moved > 0.5, "mirroring moved no bone by more than {moved}");
 }
 
 #[test]

@@ -57,6 +57,15 @@ impl RowKernel {
                 f.root_velocities.iter().map(|v| v[axis] as f32).collect(),
             ));
         }
+        let d = f.bone_weights.len();
+        for (k, &w) in f.bone_weights.iter().enumerate() {
+            for (weight, values) in [(w, &f.bones), (f.velocity_weight * w, &f.bone_velocities)] {
+                let component = |axis: usize| -> Vec<f32> {
+                    (0..n).map(|t| values[t * d + k][axis] as f32).collect()
+                };
+                linear.extend([0, 1, 2].map(|axis| (weight as f32, component(axis))));
+            }
+        }
         linear.retain(|(w, _)| *w != 0.0);
         Self {
             frames: n,

@@ -119,6 +119,19 @@ impl BodyPart {
     }
 }
 
+/// What the pose distance compares of each weighted joint other than the pelvis.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize, clap::ValueEnum)]
+#[serde(rename_all = "lowercase")]
+pub enum JointCompare {
+    /// Its local rotation, by geodesic angle (the paper's reference \[3\]).
+    #[default]
+    Rotations,
+    /// The direction of its bone (towards its children) in the pelvis's heading frame, by chord
+    /// length: blind to twist about the bone, and to how a skeleton's rest pose sets up its joint
+    /// frames, which may differ between the skeletons of one rig.
+    Directions,
+}
+
 /// Parameters of the pose features and the pose distance.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(default)]
@@ -133,6 +146,9 @@ pub struct FeatureParams {
     /// Joint weights by exact joint name, overriding the body-part defaults
     /// ([`BodyPart::default_weight`]). Dimensionless.
     pub joint_weights: BTreeMap<String, f64>,
+    /// What is compared of each weighted joint but the pelvis (whose tilt is always compared as
+    /// a rotation). Default [`JointCompare::Rotations`].
+    pub compare: JointCompare,
 }
 
 impl Default for FeatureParams {
@@ -142,6 +158,7 @@ impl Default for FeatureParams {
             velocity_weight: 0.01,
             root_velocity_weight: 1.0,
             joint_weights: BTreeMap::new(),
+            compare: JointCompare::Rotations,
         }
     }
 }
@@ -282,7 +299,8 @@ pub fn leg_length(skeleton: &Skeleton, pose: &Pose) -> f64 {
 ///
 /// # Invariants
 /// `rotations.len() == frames * weights.len()`, `angular_velocities` likewise, `heights` and
-/// `root_velocities` have `frames` entries.
+/// `root_velocities` have `frames` entries, `bones.len() == frames * bone_weights.len()` and
+/// `bone_velocities` likewise.
 #[derive(Clone, Debug)]
 pub struct PoseFeatures {
     /// The number of analysis frames.
@@ -301,6 +319,14 @@ pub struct PoseFeatures {
     pub heights: Vec<f64>,
     /// Pelvis linear velocity in its heading frame, leg lengths per second.
     pub root_velocities: Vec<DVec3>,
+    /// Weight of each compared bone direction ([`JointCompare::Directions`]; empty otherwise).
+    pub bone_weights: Vec<f64>,
+    /// Skeleton indices of the joints whose bones are compared, in the order of `bone_weights`.
+    pub bone_joints: Vec<usize>,
+    /// Bone directions, frame-major: unit vectors in the pelvis's heading frame.
+    pub bones: Vec<DVec3>,
+    /// Their rates of change, per second, frame-major.
+    pub bone_velocities: Vec<DVec3>,
     /// The pelvis joint index.
     pub pelvis: usize,
     /// The leg length in file units used to normalise lengths.
@@ -353,6 +379,61 @@ fn velocities(
     (angular_velocities, root_velocities)
 }
 
+/// Where a bone ends: at a child joint, or at an end site (an offset in the joint's frame).
+#[derive(Clone, Copy, Debug)]
+enum BoneEnd {
+    Child(usize),
+    Site(DVec3),
+}
+
+type BoneEnds = Vec<BoneEnd>;
+
+/// The ends of joint `j`'s bone: the nearest joints below it that sit away from it (through
+/// children at its own place, as CMU's `Spine1` reaches its neck and shoulders), a bone towards
+/// several ends pointing at their mean; or, for a joint without children, its end site. Empty
+/// when the joint has no bone of non-zero length.
+fn bone_ends(skeleton: &Skeleton, j: usize) -> BoneEnds {
+    let away = |v: DVec3| v.length() > 1e-9;
+    let joints = skeleton.joints();
+    if skeleton.children(j).next().is_none() {
+        return match joints[j].end_site {
+            Some(site) if away(site) => vec![BoneEnd::Site(site)],
+            _ => Vec::new(),
+        };
+    }
+    let mut ends = Vec::new();
+    let mut stack: Vec<usize> = skeleton.children(j).collect();
+    stack.reverse();
+    while let Some(c) = stack.pop() {
+        if away(joints[c].offset) {
+            ends.push(BoneEnd::Child(c));
+        } else {
+            let below = stack.len();
+            stack.extend(skeleton.children(c));
+            stack[below..].reverse();
+        }
+    }
+    ends
+}
+
+/// The rate of change of each of the `d` bone directions per frame (`frames` of them, `dt`
+/// seconds apart), by central differences, one-sided at the ends; zero for a single frame.
+fn bone_rates(bones: &[DVec3], d: usize, frames: usize, dt: f64) -> Vec<DVec3> {
+    let mut out = Vec::with_capacity(frames * d);
+    for f in 0..frames {
+        let (a, b) = (f.saturating_sub(1), (f + 1).min(frames - 1));
+        let span = (b - a) as f64 * dt;
+        for k in 0..d {
+            out.push(if span > 0.0 {
+                (bones[b * d + k] - bones[a * d + k]) / span
+            } else {
+                DVec3::ZERO
+            });
+        }
+    }
+    out
+}
+
 impl PoseFeatures {
     /// Extracts the features of every `stride`-th frame of `motion` (frames 0, stride, 2 stride, ...).
     pub fn extract(
@@ -367,15 +448,31 @@ impl PoseFeatures {
         let first = motion.poses().first().ok_or(FeatureError::NoFrames)?;
         let pelvis = find_pelvis(motion);
         let leg = leg_length(skeleton, first);
-        let compared: Vec<usize> = (0..skeleton.len())
-            .filter(|&j| weights_all[j] > 0.0)
+        let weighted = (0..skeleton.len()).filter(|&j| weights_all[j] > 0.0);
+        let (compared, bone_joints): (Vec<usize>, Vec<usize>) = match params.compare {
+            JointCompare::Rotations => (weighted.collect(), Vec::new()),
+            JointCompare::Directions => {
+                let (pelvis_only, others): (Vec<usize>, Vec<usize>) =
+                    weighted.partition(|&j| j == pelvis);
+                let bones = others
+                    .into_iter()
+                    .filter(|&j| !bone_ends(skeleton, j).is_empty())
+                    .collect();
+                (pelvis_only, bones)
+            }
+        };
+        let ends: Vec<BoneEnds> = bone_joints
+            .iter()
+            .map(|&j| bone_ends(skeleton, j))
             .collect();
         let poses: Vec<&Pose> = motion.poses().iter().step_by(stride).collect();
         let frames = poses.len();
         let dt = motion.frame_time_secs() * stride as f64;
 
-        // Per frame: the compared rotations (the pelvis as its tilt), pelvis height and position.
+        // Per frame: the compared rotations (the pelvis as its tilt), the compared bones'
+        // directions, pelvis height and position.
         let mut rotations = Vec::with_capacity(frames * compared.len());
+        let mut bones = Vec::with_capacity(frames * bone_joints.len());
         let mut heights = Vec::with_capacity(frames);
         let mut pelvis_world = Vec::with_capacity(frames);
         for pose in &poses {
@@ -385,12 +482,22 @@ impl PoseFeatures {
             for &j in &compared {
                 rotations.push(if j == pelvis { tilt } else { pose.rotations[j] });
             }
+            for (&j, ends) in bone_joints.iter().zip(&ends) {
+                let (rotation, position) = world[j];
+                let end = ends.iter().fold(DVec3::ZERO, |sum, e| match e {
+                    BoneEnd::Child(c) => sum + world[*c].1,
+                    BoneEnd::Site(offset) => sum + position + rotation * *offset,
+                }) / ends.len() as f64;
+                let direction = (end - position).try_normalize().unwrap_or(DVec3::Y);
+                bones.push(heading.conjugate() * direction);
+            }
             heights.push(pelvis_position.y / leg);
             pelvis_world.push((heading, pelvis_position));
         }
 
         let (angular_velocities, root_velocities) =
             velocities(&rotations, compared.len(), &pelvis_world, dt, leg);
+        let bone_velocities = bone_rates(&bones, bone_joints.len(), frames, dt);
 
         Ok(Self {
             frames,
@@ -404,6 +511,10 @@ impl PoseFeatures {
             angular_velocities,
             heights,
             root_velocities,
+            bone_weights: bone_joints.iter().map(|&j| weights_all[j]).collect(),
+            bone_joints,
+            bones,
+            bone_velocities,
             pelvis,
             leg_length: leg,
             height_weight: params.height_weight,
@@ -414,7 +525,8 @@ impl PoseFeatures {
 
     /// The pose distance between analysis frames `a` and `b`:
     /// `sum_j w_j theta_j^2 + w_h (h_a - h_b)^2 + nu (sum_j w_j |omega_a,j - omega_b,j|^2 + w_v |v_a - v_b|^2)`,
-    /// with `theta_j` the geodesic angle between the two rotations of joint `j`.
+    /// with `theta_j` the geodesic angle between the two rotations of joint `j`; a compared bone
+    /// direction `u_j` adds `w_j |u_a,j - u_b,j|^2` and its rate `nu w_j |u'_a,j - u'_b,j|^2`.
     ///
     ///
     /// This is the definition in double precision; the table is built by the equivalent
@@ -435,6 +547,13 @@ impl PoseFeatures {
             let angle = rotation_angle_between(ra[k], rb[k]);
             pose += self.weights[k] * angle * angle;
             velocity += self.weights[k] * (va[k] - vb[k]).length_squared();
+        }
+        let d = self.bone_weights.len();
+        for (k, w) in self.bone_weights.iter().enumerate() {
+            pose += w * (self.bones[a * d + k] - self.bones[b * d + k]).length_squared();
+            velocity += w
+                * (self.bone_velocities[a * d + k] - self.bone_velocities[b * d + k])
+                    .length_squared();
         }
         let dh = self.heights[a] - self.heights[b];
         pose += self.height_weight * dh * dh;
@@ -477,6 +596,23 @@ impl PoseFeatures {
             }
             source.push(other);
         }
+        let d = self.bone_joints.len();
+        let mut bone_source = Vec::with_capacity(d);
+        for (k, &j) in self.bone_joints.iter().enumerate() {
+            let asymmetric = || FeatureError::Asymmetric {
+                joint: skeleton.joints()[j].name.clone(),
+                counterpart: skeleton.joints()[pairs[j]].name.clone(),
+            };
+            let other = self
+                .bone_joints
+                .iter()
+                .position(|&b| b == pairs[j])
+                .ok_or_else(asymmetric)?;
+            if self.bone_weights[other] != self.bone_weights[k] {
+                return Err(asymmetric());
+            }
+            bone_source.push(other);
+        }
         let pelvis_slot = slot[self.pelvis];
         // The performer's lateral axis in the heading frame: the pelvis's lateral axis carried by
         // the tilt, laid flat, averaged over the capture.
@@ -517,6 +653,12 @@ impl PoseFeatures {
                     -reflect(self.angular_velocities[from], lateral.unit());
             }
             out.root_velocities[f] = reflect(self.root_velocities[f], heading_lateral);
+            for (k, &other) in bone_source.iter().enumerate() {
+                let from = f * d + other;
+                out.bones[f * d + k] = reflect(self.bones[from], heading_lateral);
+                out.bone_velocities[f * d + k] =
+                    reflect(self.bone_velocities[from], heading_lateral);
+            }
         }
         Ok(out)
     }

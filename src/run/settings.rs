@@ -18,6 +18,7 @@ use serde::{Deserialize, Serialize};
 use thiserror::Error;
 
 use crate::analysis::AnalysisParams;
+use crate::analysis::features::JointCompare;
 use crate::analysis::fitness::{Engine, FitnessParams, Objective, SegmentMetric};
 use crate::analysis::ga::GaParams;
 use crate::analysis::kmedoids::KMedoidsMethod;
@@ -163,6 +164,10 @@ pub struct RunSettings {
     /// Weight of pelvis linear velocity inside the velocity term, per squared leg length.
     #[arg(long, default_value_t = 1.0)]
     pub root_velocity_weight: f64,
+    /// What the pose distance compares of each weighted joint but the pelvis: its local rotation
+    /// or its bone's direction in the body's heading frame [default: rotations].
+    #[arg(long, value_enum)]
+    pub compare_joints: Option<JointCompare>,
     /// Override a joint's weight: NAME=WEIGHT (repeatable).
     #[arg(long = "joint-weight", value_parser = parse_joint_weight)]
     pub joint_weights: Vec<(String, f64)>,
@@ -288,6 +293,7 @@ impl RunSettings {
             velocity_weight: None,
             root_velocity_weight: 1.0,
             joint_weights: Vec::new(),
+            compare_joints: None,
             hierarchical: Hierarchical::Auto,
             chunk_secs: 30.0,
         }
@@ -319,6 +325,7 @@ impl RunSettings {
             merge_short_tail: Some(self.merge_short_tail.unwrap_or(false)),
             context_secs: Some(self.context_secs()),
             refine_secs: Some(self.refine_secs()),
+            compare_joints: Some(self.compare_joints()),
             velocity_weight: Some(self.velocity_weight.unwrap_or(if faithful {
                 0.01
             } else {
@@ -326,6 +333,11 @@ impl RunSettings {
             })),
             ..self.clone()
         }
+    }
+
+    /// What the pose distance compares of each weighted joint.
+    pub fn compare_joints(&self) -> JointCompare {
+        self.compare_joints.unwrap_or(JointCompare::Rotations)
     }
 
     /// The K range swept when `k` is `None`, both ends included.
@@ -496,6 +508,7 @@ impl RunSettings {
         p.features.velocity_weight = r.velocity_weight.unwrap_or_default();
         p.features.root_velocity_weight = r.root_velocity_weight;
         p.features.joint_weights = r.joint_weights.iter().cloned().collect();
+        p.features.compare = r.compare_joints();
         p
     }
 
@@ -703,6 +716,13 @@ mod tests {
         );
         assert_eq!(d.k_select(), KSelection::LogKnee);
         assert_eq!(f.k_select(), KSelection::Fitness);
+        for s in [&d, &f] {
+            assert_eq!(
+                s.analysis_params().features.compare,
+                JointCompare::Rotations
+            );
+            assert_eq!(s.resolved().compare_joints, Some(JointCompare::Rotations));
+        }
     }
 
     #[test]
@@ -723,8 +743,14 @@ mod tests {
             "false",
             "--joint-weight",
             "Hips=2",
+            "--compare-joints",
+            "directions",
         ]);
         assert_eq!(s.k_range(), (3, 9));
+        assert_eq!(
+            s.analysis_params().features.compare,
+            JointCompare::Directions
+        );
         assert_eq!(s.objective, Some(Objective::FlooredCompression));
         assert_eq!(s.kmedoids, Some(KMedoidsMethod::FasterPam));
         assert_eq!(s.mirror, Some(false));

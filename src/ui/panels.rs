@@ -13,6 +13,7 @@ use super::commands::{Action, Capture, Loading, Message};
 use super::pictures::{Pictures, StripKey};
 use super::playback::{PlaySource, Playback};
 use super::run::{Run, RunStatus};
+use crate::analysis::features::JointCompare;
 use crate::analysis::sweep::KSelection;
 use crate::render::geometry::{self, Orbit, Scene, class_color_srgb};
 use crate::render::gpu::Look;
@@ -448,6 +449,31 @@ fn numbers_ui(s: &mut RunSettings, ui: &mut egui::Ui) {
                 "Once the search is done, each cut may move this far, frame by frame, to where \
                  the movement changes (0: cuts stay on the candidate cuts)",
             )
+        });
+        row(ui, "Compare joints", &mut |ui| {
+            let name = |c: JointCompare| match c {
+                JointCompare::Rotations => "Rotations",
+                JointCompare::Directions => "Bone directions",
+            };
+            let mut compare = s.compare_joints();
+            let response = egui::ComboBox::from_id_salt("compare_joints")
+                .selected_text(name(compare))
+                .show_ui(ui, |ui| {
+                    for c in [JointCompare::Rotations, JointCompare::Directions] {
+                        ui.selectable_value(&mut compare, c, name(c));
+                    }
+                })
+                .response
+                .on_hover_text(
+                    "What a pose compares of each joint: its rotation (the paper's), or the \
+                     direction of its bone in the body's frame, blind to twist about the bone \
+                     and to how each skeleton sets up its rest pose (for takes of several \
+                     performers)",
+                );
+            if compare != s.compare_joints() {
+                s.compare_joints = Some(compare);
+            }
+            response
         });
         row(ui, "Population", &mut |ui| {
             ui.add(egui::DragValue::new(&mut s.population).range(2..=5000))
