@@ -467,8 +467,8 @@ fn numbers_ui(s: &mut RunSettings, ui: &mut egui::Ui) {
                 .on_hover_text(
                     "What a pose compares of each joint: its rotation (the paper's), or the \
                      direction of its bone in the body's frame, blind to twist about the bone \
-                     and to how each skeleton sets up its rest pose (for takes of several \
-                     performers)",
+                     and to how each skeleton sets up its rest pose (tried for takes of \
+                     several performers: see docs/quality.md)",
                 );
             if compare != s.compare_joints() {
                 s.compare_joints = Some(compare);
