@@ -113,7 +113,7 @@ fn single_precision_kernel_matches_the_definition() {
 
 /// `motion` on a skeleton whose rest pose sets up `joint` differently: its bones (its children's
 /// offsets) turned by `turn`, and its rotation and its children's undoing that turn, so that
-/// every joint is where it was in every frame. Two performers of one rig differ like this.
+/// every joint is where it was in every frame. Two skeletons of one rig can differ like this.
 fn rest_pose_turned(motion: &Motion, joint: &str, turn: DQuat) -> Motion {
     let skeleton = motion.skeleton();
     let j = skeleton.find(joint).unwrap();
