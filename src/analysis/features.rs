@@ -449,22 +449,20 @@ impl PoseFeatures {
         let pelvis = find_pelvis(motion);
         let leg = leg_length(skeleton, first);
         let weighted = (0..skeleton.len()).filter(|&j| weights_all[j] > 0.0);
-        let (compared, bone_joints): (Vec<usize>, Vec<usize>) = match params.compare {
+        let (compared, bones): (Vec<usize>, Vec<(usize, BoneEnds)>) = match params.compare {
             JointCompare::Rotations => (weighted.collect(), Vec::new()),
             JointCompare::Directions => {
                 let (pelvis_only, others): (Vec<usize>, Vec<usize>) =
                     weighted.partition(|&j| j == pelvis);
                 let bones = others
                     .into_iter()
-                    .filter(|&j| !bone_ends(skeleton, j).is_empty())
+                    .map(|j| (j, bone_ends(skeleton, j)))
+                    .filter(|(_, ends)| !ends.is_empty())
                     .collect();
                 (pelvis_only, bones)
             }
         };
-        let ends: Vec<BoneEnds> = bone_joints
-            .iter()
-            .map(|&j| bone_ends(skeleton, j))
-            .collect();
+        let (bone_joints, ends): (Vec<usize>, Vec<BoneEnds>) = bones.into_iter().unzip();
         let poses: Vec<&Pose> = motion.poses().iter().step_by(stride).collect();
         let frames = poses.len();
         let dt = motion.frame_time_secs() * stride as f64;

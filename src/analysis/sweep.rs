@@ -412,11 +412,16 @@ impl<'a> Sweeper<'a> {
         self.keep_if_best_at_k(result);
         self.run += 1;
         if self.run >= self.plan.runs_per_k {
-            let best = self.best_at_k.take().map(|r| self.refined(r));
-            self.best_per_k.extend(best);
+            self.close_k();
             self.run = 0;
             self.k_index += 1;
         }
+    }
+
+    /// Keeps the best of the K that ends, its cuts moved to frame resolution.
+    fn close_k(&mut self) {
+        let best = self.best_at_k.take().map(|r| self.refined(r));
+        self.best_per_k.extend(best);
     }
 
     /// `result` with its cuts moved to frame resolution, as the plan says.
@@ -479,8 +484,7 @@ impl<'a> Sweeper<'a> {
         if let Some(result) = self.current_result() {
             self.keep_if_best_at_k(result);
         }
-        let best = self.best_at_k.take().map(|r| self.refined(r));
-        self.best_per_k.extend(best);
+        self.close_k();
         if self.best_per_k.is_empty() {
             return None;
         }
