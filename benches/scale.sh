@@ -10,11 +10,17 @@
 #   k8                also time `--k 8` at every length, in columns of its own
 #   SCALE_MINUTES     the lengths, in minutes (default "2.5 5 10 20 30"); each is rounded to a
 #                     whole number of repeats of 86_01 (38.2 s)
+#   SCALE_RUNS        run every length this many times (default 1), in rounds over all the
+#                     lengths, and report the least wall time of each (times on a shared
+#                     machine vary by 20 % and more between runs; the least is the one least
+#                     slowed by the rest of the machine) and every run's; the peak RSS is the
+#                     largest
 #   SCALE_TIMEOUT     give up on one run after this many seconds (default: never)
 #   REPERTOIRE_DATA   the data folder (default tests/data)
 # Reads JSON with python3, or jq when there is no python3. Needs nothing else beyond the binary
-# and the repository. The long captures (up to 160 MB each) go to a temporary folder, one at a
-# time, removed at the end. Run it on an idle machine: the figures are wall times.
+# and the repository. The long captures (up to 160 MB each, 0.6 GB in all) are written to a
+# temporary folder first and removed at the end. Run it on an idle machine: the figures are wall
+# times.
 set -euo pipefail
 if (($# < 1 || $# > 2)) || { (($# == 2)) && [[ $2 != k8 ]]; }; then
     echo "usage: $0 BINARY [k8]" >&2
@@ -28,6 +34,8 @@ data=${REPERTOIRE_DATA:-tests/data}
 src=$data/cmu86/86_01.bvh
 minutes_list=${SCALE_MINUTES:-2.5 5 10 20 30}
 timeout_secs=${SCALE_TIMEOUT:-}
+runs=${SCALE_RUNS:-1}
+[[ $runs =~ ^[1-9][0-9]?$ ]] || { echo "$0: SCALE_RUNS must be 1 to 99, not $runs" >&2; exit 2; }
 [[ -f $src ]] || { echo "$0: $src: no such file" >&2; exit 2; }
 [[ -x /usr/bin/time ]] || { echo "$0: needs /usr/bin/time (GNU time)" >&2; exit 2; }
 
@@ -99,58 +107,102 @@ ratio() {
 echo "binary: $bin_given; $(nproc) cores; $(date -u '+%Y-%m-%d %H:%M UTC')"
 echo "load before: $(cut -d' ' -f1-3 /proc/loadavg)"
 echo "source: $src, $src_frames frames at $(awk -v t="$frame_time" 'BEGIN { printf "%.0f", 1 / t }') fps ($src_secs s)"
+if ((runs > 1)); then
+    echo "each length run $runs times, in rounds over every length; wall s is the least of them"
+fi
 echo
 header='| minutes | repeats | frames | wall s | wall s per capture minute | peak RSS GiB | path | chunks | K | time / previous |'
 rule='|---|---|---|---|---|---|---|---|---|---|'
+if ((runs > 1)); then
+    header+=' every run wall s |'
+    rule+='---|'
+fi
 if [[ -n $k8 ]]; then
     # shellcheck disable=SC2016  # the backquotes are markdown
     header+=' `--k 8` wall s | `--k 8` s per minute | `--k 8` peak RSS GiB | `--k 8` path | `--k 8` chunks | `--k 8` time / previous |'
     rule+='---|---|---|---|---|---|'
 fi
-echo "$header"
-echo "$rule"
 
-notes=()
-prev=""
-prev8=""
 per_minute() {
     awk -v w="$1" -v m="$2" 'BEGIN { if (w + 0 > 0 && m + 0 > 0) printf "%.1f", w / m; else printf "-" }'
 }
 
-# row LABEL REPEATS FRAMES FILE: one row of the table (and, with k8, its `--k 8` columns).
-row() {
-    local minutes=$1 repeats=$2 frames=$3 file=$4 status
-    local mins
-    mins=$(awk -v f="$frames" -v t="$frame_time" 'BEGIN { printf "%.4f", f * t / 60 }')
-    local a why
-    { read -r a; read -r why; } < <(run "$file")
-    # shellcheck disable=SC2086
-    set -- $a
-    local line
-    line="| $minutes | $repeats | $frames | $1 | $(per_minute "$1" "$mins") | $2 | $3 | $4 | $5 | $(ratio "$prev" "$1") |"
-    status=$6
-    [[ $status == ok ]] && prev=$1 || prev=""
-    notes+=("$minutes min: $status; why: $why")
-    if [[ -n $k8 ]]; then
-        { read -r a; read -r why; } < <(run "$file" --k 8)
-        # shellcheck disable=SC2086
-        set -- $a
-        line+=" $1 | $(per_minute "$1" "$mins") | $2 | $3 | $4 | $(ratio "$prev8" "$1") |"
-        [[ $6 == ok ]] && prev8=$1 || prev8=""
-        notes+=("$minutes min, --k 8: $6; why: $why")
-    fi
-    echo "$line"
-}
-
-row "$(awk -v s="$src_secs" 'BEGIN { printf "%.2f", s / 60 }') (86_01 alone)" 1 "$src_frames" "$src"
+# The lengths: 86_01 alone, then each of SCALE_MINUTES as whole repeats, all written first so
+# that the rounds can go over them in turn.
+labels=("$(awk -v s="$src_secs" 'BEGIN { printf "%.2f", s / 60 }') (86_01 alone)")
+counts=(1)
+files=("$src")
 for minutes in $minutes_list; do
     repeats=$(awk -v m="$minutes" -v s="$src_secs" 'BEGIN { r = int(m * 60 / s + 0.5); print (r < 1 ? 1 : r) }')
     long=$tmp/86_01x$repeats.bvh
-    benches/make_long.sh "$src" "$repeats" "$long"
-    row "$(awk -v r="$repeats" -v s="$src_secs" 'BEGIN { printf "%.1f", r * s / 60 }')" "$repeats" \
-        "$((repeats * src_frames))" "$long"
-    rm -f -- "$long"
+    [[ -f $long ]] || benches/make_long.sh "$src" "$repeats" "$long"
+    labels+=("$(awk -v r="$repeats" -v s="$src_secs" 'BEGIN { printf "%.1f", r * s / 60 }')")
+    counts+=("$repeats")
+    files+=("$long")
+done
+n=${#files[@]}
+
+# result[i] is "wall rss path chunks k status" of length i's best run so far (least wall time);
+# walls[i] every run's wall time; why[i] the search's reason; the same for `--k 8`.
+declare -a result walls why result8 why8
+# better OLD NEW: NEW if it succeeded with a smaller wall time than OLD (or OLD failed), else OLD.
+better() {
+    local old=$1 new=$2
+    # shellcheck disable=SC2086
+    set -- $old
+    local old_wall=${1:-} old_status=${6:-}
+    # shellcheck disable=SC2086
+    set -- $new
+    if [[ -z $old ]] || { [[ ${6:-} == ok ]] && { [[ $old_status != ok ]] ||
+        awk -v a="$1" -v b="$old_wall" 'BEGIN { exit !(a + 0 < b + 0) }'; }; }; then
+        echo "$new"
+    else
+        echo "$old"
+    fi
+}
+peak() {
+    awk -v a="$1" -v b="$2" 'BEGIN { if (a == "" || b + 0 > a + 0) print b; else print a }'
+}
+declare -a rss rss8
+for ((r = 1; r <= runs; r++)); do
+    for ((i = 0; i < n; i++)); do
+        { read -r a; read -r w; } < <(run "${files[i]}")
+        result[i]=$(better "${result[i]:-}" "$a")
+        walls[i]="${walls[i]:+${walls[i]} / }${a%% *}"
+        rss[i]=$(peak "${rss[i]:-}" "$(cut -d' ' -f2 <<<"$a")")
+        why[i]=$w
+        if [[ -n $k8 ]]; then
+            { read -r a; read -r w; } < <(run "${files[i]}" --k 8)
+            result8[i]=$(better "${result8[i]:-}" "$a")
+            rss8[i]=$(peak "${rss8[i]:-}" "$(cut -d' ' -f2 <<<"$a")")
+            why8[i]=$w
+        fi
+    done
+done
+
+echo "$header"
+echo "$rule"
+notes=()
+prev=""
+prev8=""
+for ((i = 0; i < n; i++)); do
+    frames=$((counts[i] * src_frames))
+    mins=$(awk -v f="$frames" -v t="$frame_time" 'BEGIN { printf "%.4f", f * t / 60 }')
+    # shellcheck disable=SC2086
+    set -- ${result[i]}
+    line="| ${labels[i]} | ${counts[i]} | $frames | $1 | $(per_minute "$1" "$mins") | ${rss[i]} | $3 | $4 | $5 | $(ratio "$prev" "$1") |"
+    [[ $6 == ok ]] && prev=$1 || prev=""
+    ((runs > 1)) && line+=" ${walls[i]} |"
+    notes+=("${labels[i]} min: $6; why: ${why[i]}")
+    if [[ -n $k8 ]]; then
+        # shellcheck disable=SC2086
+        set -- ${result8[i]}
+        line+=" $1 | $(per_minute "$1" "$mins") | ${rss8[i]} | $3 | $4 | $(ratio "$prev8" "$1") |"
+        [[ $6 == ok ]] && prev8=$1 || prev8=""
+        notes+=("${labels[i]} min, --k 8: $6; why: ${why8[i]}")
+    fi
+    echo "$line"
 done
 echo
-for n in "${notes[@]}"; do echo "- $n"; done
+for note in "${notes[@]}"; do echo "- $note"; done
 echo "load after: $(cut -d' ' -f1-3 /proc/loadavg)"

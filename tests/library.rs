@@ -421,8 +421,80 @@ fn a_stop_in_the_first_chunk_keeps_the_classes_so_far_even_with_a_large_k() {
     let c = outcome.classification.unwrap();
     assert_eq!(c.stop_reason, repertoire::report::StopReason::Stopped);
     assert!(c.k < 9, "K = {}", c.k);
-    assert!(!c.is_complete());
-    assert!(c.segments.iter().all(|s| s.capture == 0));
+    // The first chunk's classes are kept. The second chunk, searched beside it when the machine
+    // has the threads, keeps what it had found by then, if anything; without it, the second
+    // capture has no classes.
+    assert!(c.segments.iter().any(|s| s.capture == 0));
+    assert_eq!(
+        c.is_complete(),
+        c.segments.iter().any(|s| s.capture == 1),
+        "{:?}",
+        c.search
+    );
     assert_eq!(c.check_segments(), Ok(()));
     assert!(merge_said);
+}
+
+/// Chunks searched side by side (two threads, so two chunks at once) report as if one ran after
+/// another, every generation under its own chunk's stage, and give the classes the one-thread
+/// run gives, where they run one at a time.
+#[test]
+fn chunks_searched_side_by_side_report_in_order_and_give_the_one_at_a_time_classes() {
+    use repertoire::run::{self, Capture, Control, Report, RunSettings, Stage};
+    let capture = |seed| Capture {
+        path: PathBuf::from(format!("side{seed}.bvh")),
+        motion: std::sync::Arc::new(
+            synth::generate(&synth::SynthParams {
+                seed,
+                fps: 30.0,
+                duration_secs: 30.0,
+            })
+            .unwrap()
+            .motion,
+        ),
+    };
+    let captures = [capture(21), capture(22), capture(23)];
+    let settings = RunSettings {
+        k_range: Some((2, 4)),
+        population: 20,
+        elites: 2,
+        generations: 30,
+        ..RunSettings::default()
+    };
+    let in_pool = |threads: usize| {
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .build()
+            .unwrap();
+        let mut stages = Vec::new();
+        let mut misplaced = Vec::new();
+        let mut bests = 0;
+        let outcome = pool
+            .install(|| {
+                run::classify(&captures, &settings, &mut |r: Report| {
+                    match r {
+                        Report::Stage(s) => stages.push(s),
+                        Report::Generation(p) if Some(&p.stage) != stages.last() => {
+                            misplaced.push((p.stage, stages.last().copied()))
+                        }
+                        Report::Best(_) => bests += 1,
+                        _ => {}
+                    }
+                    Control::Continue
+                })
+            })
+            .unwrap();
+        assert!(misplaced.is_empty(), "{threads} threads: {misplaced:?}");
+        stages.dedup();
+        let chunks: Vec<Stage> = (0..3).map(|index| Stage::Chunk { index, of: 3 }).collect();
+        assert_eq!(stages[..3], chunks[..], "{threads} threads");
+        assert_eq!(stages[3..], [Stage::Merge], "{threads} threads");
+        assert!(bests >= 1, "{threads} threads: no best between the chunks");
+        assert!(!outcome.stopped);
+        let c = outcome.classification.unwrap();
+        assert_eq!(c.check_segments(), Ok(()));
+        assert!(c.is_complete());
+        facts(&c)
+    };
+    assert_eq!(in_pool(2), in_pool(1));
 }

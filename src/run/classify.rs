@@ -107,9 +107,12 @@ impl Progress {
 /// (several), `Prepared`, then `Generation`, `Best` and `KFinished` interleaved.
 ///
 /// On the hierarchical path: `Prepared` once (the plan: the merge's K, every chunk's cuts and
-/// frames), then for each chunk `Stage(Chunk)`, its `Preparing` and `Generation` reports (the
-/// chunk's own), and a `Best` when it finishes: the chunks finished so far merged, marked
-/// running, with only their segments (so it does not yet tile the captures). Then `Stage(Merge)`,
+/// frames), then for each chunk in turn `Stage(Chunk)`, its `Preparing` and `Generation` reports
+/// (the chunk's own), and a `Best` when it finishes (but the last, and while quick merges would
+/// take more than a sixth of the time): the chunks finished so far merged, marked running, with
+/// only their segments (so it does not yet tile the captures). Chunks are searched side by side,
+/// but only the first unfinished one reports, so a chunk already under way when its turn comes
+/// reports from where it stands (its `Preparing` may not come at all). Then `Stage(Merge)`,
 /// a `KFinished` per K of the merge, `Stage(Merge)` again between the merge's steps, and the
 /// end. A `Stop` answered to any of them ends the merge with the quick one (each segment in its
 /// chunk class's class), within a step of the merge.
@@ -252,7 +255,8 @@ pub enum RunError {
 }
 
 /// The callback [`classify`] reports to. It may be called from another thread while the table
-/// is built (never two calls at once), hence `Send`.
+/// is built, and from the chunks' threads on the hierarchical path (never two calls at once),
+/// hence `Send`.
 pub type Callback<'a> = dyn FnMut(Report) -> Control + Send + 'a;
 
 /// Classifies `captures` under `settings`: prepares the capture, runs the sweep (or the

@@ -13,7 +13,8 @@
 
 use std::ops::Range;
 use std::path::Path;
-use std::sync::Arc;
+use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
+use std::sync::{Arc, Mutex, PoisonError, mpsc};
 use std::time::{Duration, Instant};
 
 use rayon::prelude::*;
@@ -172,14 +173,12 @@ fn seed_name(path: &Path) -> String {
         .unwrap_or_default()
 }
 
-/// Searches one chunk and returns its chunk result (or `None` when stopped before any
-/// generation), with whether it was stopped and its timings.
 /// The largest K a chunk's own sweep goes to: a chunk of half a minute seldom holds more
 /// movements, and every K costs a GA run.
 pub const CHUNK_K_MAX: usize = 10;
 
 /// Searches one chunk and returns its chunk result (or `None` when stopped before any
-/// generation), with whether it was stopped and its timings. The chunk sweeps K over the run's
+/// generation) and its timings. The chunk sweeps K over the run's
 /// range up to [`CHUNK_K_MAX`] and keeps the K the run's K rule chooses; its cuts stay on the
 /// candidate cuts (the merge moves them). The result records the run's own settings.
 fn search_chunk(
@@ -188,7 +187,7 @@ fn search_chunk(
     stage: Stage,
     settings: &RunSettings,
     progress: &mut Callback<'_>,
-) -> Result<(Option<Classification>, bool, Timings, usize), RunError> {
+) -> Result<ChunkRun, RunError> {
     let motion = &cap.motion;
     let poses = motion.poses()[chunk.frames.clone()].to_vec();
     let piece = Motion::new(motion.skeleton().clone(), motion.frame_time_secs(), poses)
@@ -222,7 +221,6 @@ fn search_chunk(
         }
     };
     let d = direct(&capture, &own, &mut forward)?;
-    let stopped = d.outcome.stopped;
     let result = d.outcome.classification.map(|mut c| {
         c.captures = vec![CaptureInfo::of(&cap.path, motion)];
         for s in &mut c.segments {
@@ -248,17 +246,201 @@ fn search_chunk(
         };
         c
     });
-    Ok((
+    Ok(ChunkRun {
         result,
-        stopped,
-        d.outcome.timings,
-        d.outcome.distinct_evaluations,
-    ))
+        timings: d.outcome.timings,
+        distinct: d.outcome.distinct_evaluations,
+    })
+}
+
+/// A chunk's search as [`search_chunk`] ended it.
+struct ChunkRun {
+    /// The chunk result; `None` when stopped before its first generation.
+    result: Option<Classification>,
+    timings: Timings,
+    distinct: usize,
+}
+
+/// The most bytes the distance tables of the chunks searched at once may take together. With
+/// the default 30 s chunks a table takes a few megabytes, so this only binds for chunks of
+/// several minutes.
+const IN_FLIGHT_TABLE_BYTES: f64 = 2.0 * 1024.0 * 1024.0 * 1024.0;
+
+/// How many chunks are searched at once: one per thread of the pool, as many as the largest
+/// chunk's distance tables (`largest` analysis frames, two tables when `mirror`) allow within
+/// [`IN_FLIGHT_TABLE_BYTES`], at least one and at most every chunk.
+fn in_flight(largest: usize, mirror: bool, threads: usize, chunks: usize) -> usize {
+    let tables = if mirror { 2.0 } else { 1.0 };
+    let bytes = (largest as f64).powi(2) * 4.0 * tables;
+    let by_memory = (IN_FLIGHT_TABLE_BYTES / bytes.max(1.0)).floor() as usize;
+    threads.min(by_memory).min(chunks).max(1)
+}
+
+/// The run's callback, shared by the chunks searched at once. Only the lead chunk (the first
+/// not yet handed on, in canonical order) reports, so that the reports read as if the chunks
+/// ran one after another. The others' reports are not passed on, but they wait while the
+/// callback holds (a pause), and they end their search once the run is stopped. A `Stop`
+/// answered to any report stops every chunk.
+struct Relay<'p, 'a> {
+    progress: Mutex<&'p mut Callback<'a>>,
+    lead: AtomicUsize,
+    stopped: AtomicBool,
+}
+
+impl Relay<'_, '_> {
+    /// Passes `report` on; `Stop` from then on once the callback says it.
+    fn send(&self, report: Report) -> Control {
+        let mut progress = self.progress.lock().unwrap_or_else(PoisonError::into_inner);
+        if (*progress)(report) == Control::Stop {
+            self.stop();
+        }
+        self.control()
+    }
+
+    /// A report of chunk `chunk` (its index in the run).
+    fn chunk_report(&self, chunk: usize, report: Report) -> Control {
+        if self.lead.load(Ordering::Acquire) == chunk {
+            return self.send(report);
+        }
+        // Held here while the lead's report is (a pause holds it).
+        drop(self.progress.lock().unwrap_or_else(PoisonError::into_inner));
+        self.control()
+    }
+
+    fn stop(&self) {
+        self.stopped.store(true, Ordering::Release);
+    }
+
+    fn control(&self) -> Control {
+        if self.stopped.load(Ordering::Acquire) {
+            Control::Stop
+        } else {
+            Control::Continue
+        }
+    }
+}
+
+/// Stops the run when dropped by a panic.
+struct StopOnPanic<'r, 'p, 'a>(&'r Relay<'p, 'a>);
+
+impl Drop for StopOnPanic<'_, '_, '_> {
+    fn drop(&mut self) {
+        if std::thread::panicking() {
+            self.0.stop();
+        }
+    }
+}
+
+/// Searches the planned chunks, [`in_flight`] of them at once in a thread pool as large as the
+/// calling one, and hands each chunk's run to `each` on the calling thread, in canonical order,
+/// with the relay to report through. Reports `Stage(Chunk)` as each chunk becomes the lead. Once
+/// the run is stopped no chunk starts, and the chunks searching end at their next generation;
+/// the chunks started are always a prefix of the plan, and every one is handed on. Gives whether
+/// the run was stopped, or the first error in canonical order.
+///
+/// Each chunk's result depends only on its frames, its seed and the settings, and the results
+/// are handed on in one order, so how many run at once changes nothing but the time.
+fn search_chunks(
+    caps: &[&Capture],
+    pool: &Pool,
+    planned: &[PlannedChunk],
+    settings: &RunSettings,
+    progress: &mut Callback<'_>,
+    mut each: impl FnMut(usize, ChunkRun, &Relay<'_, '_>),
+) -> Result<bool, RunError> {
+    let of = planned.len();
+    let threads = rayon::current_num_threads();
+    let largest = planned
+        .iter()
+        .map(|c| {
+            c.frames
+                .len()
+                .div_ceil(pool.sources[c.capture].stride.max(1))
+        })
+        .max()
+        .unwrap_or(0);
+    let width = in_flight(largest, settings.analysis_params().mirror, threads, of);
+    // The chunks' own parallel work runs in a pool the size of the caller's (the app's is a
+    // thread short of the machine). Without one, the chunks search on the global pool.
+    let searching = rayon::ThreadPoolBuilder::new()
+        .num_threads(threads)
+        .thread_name(|i| format!("chunk-{i}"))
+        .build()
+        .ok();
+    let relay = Relay {
+        progress: Mutex::new(progress),
+        lead: AtomicUsize::new(0),
+        stopped: AtomicBool::new(false),
+    };
+    if of == 0 {
+        return Ok(false);
+    }
+    if relay.send(Report::Stage(Stage::Chunk { index: 0, of })) == Control::Stop {
+        return Ok(true);
+    }
+    let next = AtomicUsize::new(0);
+    let mut slots: Vec<Option<Result<ChunkRun, RunError>>> = (0..of).map(|_| None).collect();
+    let mut failure = None;
+    std::thread::scope(|s| {
+        let (tx, rx) = mpsc::channel();
+        for _ in 0..width {
+            let tx = tx.clone();
+            let (relay, next, searching) = (&relay, &next, &searching);
+            s.spawn(move || {
+                // A panic here stops the other chunks too; the scope passes it on.
+                let _stop_on_panic = StopOnPanic(relay);
+                while relay.control() == Control::Continue {
+                    let gi = next.fetch_add(1, Ordering::AcqRel);
+                    let Some(chunk) = planned.get(gi) else {
+                        break;
+                    };
+                    let stage = Stage::Chunk { index: gi, of };
+                    let search = || {
+                        let mut report = |r: Report| relay.chunk_report(gi, r);
+                        search_chunk(caps[chunk.capture], chunk, stage, settings, &mut report)
+                    };
+                    let run = match searching {
+                        Some(p) => p.install(search),
+                        None => search(),
+                    };
+                    if run.is_err() {
+                        relay.stop();
+                    }
+                    if tx.send((gi, run)).is_err() {
+                        break;
+                    }
+                }
+            });
+        }
+        drop(tx);
+        let mut lead = 0;
+        for (gi, run) in rx {
+            slots[gi] = Some(run);
+            while let Some(run) = slots.get_mut(lead).and_then(Option::take) {
+                match run {
+                    Ok(run) if failure.is_none() => each(lead, run, &relay),
+                    Ok(_) => {}
+                    Err(e) => {
+                        failure.get_or_insert(e);
+                    }
+                }
+                lead += 1;
+                if lead < of && relay.control() == Control::Continue {
+                    relay.send(Report::Stage(Stage::Chunk { index: lead, of }));
+                }
+                relay.lead.store(lead, Ordering::Release);
+            }
+        }
+    });
+    match failure {
+        Some(e) => Err(e),
+        None => Ok(relay.control() == Control::Stop),
+    }
 }
 
 /// The first stage alone: every chunk's result, in canonical order (what `classify
-/// --chunks-only` writes). Stopping ends it after the chunk running; the results so far are
-/// returned.
+/// --chunks-only` writes). Stopping ends the chunks searching at their next generation and
+/// starts no more; the results so far are returned.
 pub fn classify_chunks(
     captures: &[Capture],
     settings: &RunSettings,
@@ -274,20 +456,10 @@ pub fn classify_chunks(
     let caps = ordered(captures)?;
     let pool = pool(&caps, settings)?;
     let planned = plan(&caps, &pool, settings);
-    let of = planned.len();
-    let mut out = Vec::with_capacity(of);
-    for (gi, chunk) in planned.iter().enumerate() {
-        let stage = Stage::Chunk { index: gi, of };
-        if progress(Report::Stage(stage)) == Control::Stop {
-            break;
-        }
-        let (result, stopped, _, _) =
-            search_chunk(caps[chunk.capture], chunk, stage, settings, progress)?;
-        out.extend(result);
-        if stopped {
-            break;
-        }
-    }
+    let mut out = Vec::with_capacity(planned.len());
+    search_chunks(&caps, &pool, &planned, settings, progress, |_, run, _| {
+        out.extend(run.result)
+    })?;
     Ok(out)
 }
 
@@ -695,8 +867,8 @@ fn merge_placed(
     Ok((c, halted))
 }
 
-/// The hierarchical path in one process: every chunk searched in turn (each with the whole
-/// thread pool), a quick merge shown after each, then the full merge.
+/// The hierarchical path in one process: the chunks searched side by side ([`search_chunks`]),
+/// a quick merge shown as each finishes in canonical order, then the full merge.
 pub(crate) fn hierarchical(
     captures: &[Capture],
     settings: &RunSettings,
@@ -738,43 +910,51 @@ pub(crate) fn hierarchical(
     let mut timings = Timings::default();
     let mut distinct = 0;
     let mut last_quick: Option<(Instant, Duration)> = None;
-    for (gi, chunk) in planned.iter().enumerate() {
-        if stopped {
-            break;
-        }
-        let stage = Stage::Chunk { index: gi, of };
-        if progress(Report::Stage(stage)) == Control::Stop {
-            stopped = true;
-            break;
-        }
-        let (result, chunk_stopped, t, d) =
-            search_chunk(caps[chunk.capture], chunk, stage, settings, progress)?;
-        timings.features += t.features;
-        timings.table += t.table;
-        timings.search += t.search;
-        distinct += d;
-        stopped |= chunk_stopped;
-        let Some(result) = result else {
-            break;
-        };
-        medoids.extend(&pool, &medoid_pieces(&pool, chunk.capture, &result));
-        done.push((chunk.capture, result));
-        // A quick merge of the chunks so far, for the live view; skipped when the last one took
-        // more than a fifth of the time since.
-        let due = last_quick.is_none_or(|(at, took)| at.elapsed() >= took * 5);
-        if gi + 1 < of && due && !stopped {
-            let quick_started = Instant::now();
-            let placed = place(&done);
-            if let Ok((mut c, _)) = merge_placed(
-                &pool, &caps, &placed, &medoids, settings, &why, false, stopped, None,
-            ) {
-                c.stop_reason = StopReason::Running;
-                if progress(Report::Best(Arc::new(c))) == Control::Stop {
-                    stopped = true;
+    let chunks_started = Instant::now();
+    if !stopped {
+        stopped = search_chunks(
+            &caps,
+            &pool,
+            &planned,
+            settings,
+            progress,
+            |gi, run, relay| {
+                timings.features += run.timings.features;
+                timings.table += run.timings.table;
+                timings.search += run.timings.search;
+                distinct += run.distinct;
+                let Some(result) = run.result else {
+                    return;
+                };
+                let capture = planned[gi].capture;
+                medoids.extend(&pool, &medoid_pieces(&pool, capture, &result));
+                done.push((capture, result));
+                // A quick merge of the chunks so far, for the live view; skipped when the last one
+                // took more than a fifth of the time since.
+                let due = last_quick.is_none_or(|(at, took)| at.elapsed() >= took * 5);
+                if gi + 1 < of && due && relay.control() == Control::Continue {
+                    let quick_started = Instant::now();
+                    let placed = place(&done);
+                    if let Ok((mut c, _)) = merge_placed(
+                        &pool, &caps, &placed, &medoids, settings, &why, false, false, None,
+                    ) {
+                        c.stop_reason = StopReason::Running;
+                        relay.send(Report::Best(Arc::new(c)));
+                    }
+                    last_quick = Some((Instant::now(), quick_started.elapsed()));
                 }
-            }
-            last_quick = Some((Instant::now(), quick_started.elapsed()));
-        }
+            },
+        )?;
+    }
+    // Chunks searched side by side each count their own time: their phases are shared out
+    // over the stage's wall time, so that they add up to it.
+    let sum = timings.features + timings.table + timings.search;
+    let wall = chunks_started.elapsed();
+    if sum > wall {
+        let share = wall.as_secs_f64() / sum.as_secs_f64();
+        timings.features = timings.features.mul_f64(share);
+        timings.table = timings.table.mul_f64(share);
+        timings.search = timings.search.mul_f64(share);
     }
     if done.is_empty() {
         return Ok(Outcome {
@@ -943,4 +1123,24 @@ pub fn merge(
         ..Timings::default()
     };
     finish(c, stopped, &caps, timings, 0)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn chunks_in_flight_are_one_per_thread_unless_their_tables_would_not_fit() {
+        // 30 s chunks at 30 analysis frames a second: a few megabytes each.
+        assert_eq!(in_flight(900, true, 2, 60), 2);
+        assert_eq!(in_flight(900, true, 8, 3), 3);
+        assert_eq!(in_flight(900, true, 1, 60), 1);
+        // 10-minute chunks take 1.2 GiB a table, so one at a time; 400 s chunks 0.54 GiB.
+        assert_eq!(in_flight(18_000, false, 2, 6), 1);
+        assert_eq!(in_flight(12_000, false, 8, 6), 3);
+        assert_eq!(in_flight(12_000, true, 8, 6), 1);
+        // Never none, even for a table past the budget.
+        assert_eq!(in_flight(40_000, true, 2, 2), 1);
+        assert_eq!(in_flight(0, false, 2, 0), 1);
+    }
 }
