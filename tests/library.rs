@@ -377,10 +377,9 @@ fn ctrl_c_ends_a_run_at_once_and_writes_no_result() {
     assert_eq!(left.len(), 2, "{left:?}");
 }
 
-#[test]
-fn a_stop_in_the_first_chunk_keeps_the_classes_so_far_even_with_a_large_k() {
-    use repertoire::run::{self, Capture, Control, Report, RunSettings, Stage};
-    let capture = |seed| Capture {
+/// A 30 s synthetic capture in memory, named `sSEED.bvh`.
+fn synthetic_capture(seed: u64) -> repertoire::run::Capture {
+    repertoire::run::Capture {
         path: PathBuf::from(format!("s{seed}.bvh")),
         motion: std::sync::Arc::new(
             synth::generate(&synth::SynthParams {
@@ -391,8 +390,13 @@ fn a_stop_in_the_first_chunk_keeps_the_classes_so_far_even_with_a_large_k() {
             .unwrap()
             .motion,
         ),
-    };
-    let captures = [capture(12), capture(13)];
+    }
+}
+
+#[test]
+fn a_stop_in_the_first_chunk_keeps_the_classes_so_far_even_with_a_large_k() {
+    use repertoire::run::{self, Control, Report, RunSettings, Stage};
+    let captures = [synthetic_capture(12), synthetic_capture(13)];
     let settings = RunSettings {
         k: Some(9),
         generations: 200,
@@ -440,20 +444,12 @@ fn a_stop_in_the_first_chunk_keeps_the_classes_so_far_even_with_a_large_k() {
 /// run gives, where they run one at a time.
 #[test]
 fn chunks_searched_side_by_side_report_in_order_and_give_the_one_at_a_time_classes() {
-    use repertoire::run::{self, Capture, Control, Report, RunSettings, Stage};
-    let capture = |seed| Capture {
-        path: PathBuf::from(format!("side{seed}.bvh")),
-        motion: std::sync::Arc::new(
-            synth::generate(&synth::SynthParams {
-                seed,
-                fps: 30.0,
-                duration_secs: 30.0,
-            })
-            .unwrap()
-            .motion,
-        ),
-    };
-    let captures = [capture(21), capture(22), capture(23)];
+    use repertoire::run::{self, Control, Report, RunSettings, Stage};
+    let captures = [
+        synthetic_capture(21),
+        synthetic_capture(22),
+        synthetic_capture(23),
+    ];
     let settings = RunSettings {
         k_range: Some((2, 4)),
         population: 20,
