@@ -278,13 +278,16 @@ fn in_flight(largest: usize, mirror: bool, threads: usize, chunks: usize) -> usi
 
 /// The run's callback, shared by the chunks searched at once. Only the lead chunk (the first
 /// not yet handed on, in canonical order) reports, so that the reports read as if the chunks
-/// ran one after another. The others' reports are not passed on, but they wait while the
-/// callback holds (a pause), and they end their search once the run is stopped. A `Stop`
-/// answered to any report stops every chunk.
+/// ran one after another. The others' reports are not passed on, but the latest is kept, to be
+/// passed on when the chunk's turn comes (so the bar starts where the chunk stands); they wait
+/// while the callback holds (a pause), and they end their search once the run is stopped. A
+/// `Stop` answered to any report stops every chunk.
 struct Relay<'p, 'a> {
     progress: Mutex<&'p mut Callback<'a>>,
     lead: AtomicUsize,
     stopped: AtomicBool,
+    /// Each chunk's latest `Preparing` or `Generation` report not passed on.
+    latest: Mutex<Vec<Option<Report>>>,
 }
 
 impl Relay<'_, '_> {
@@ -297,10 +300,35 @@ impl Relay<'_, '_> {
         self.control()
     }
 
-    /// A report of chunk `chunk` (its index in the run).
+    /// Chunk `chunk` leads from now on: its `Stage`, then its latest report kept, if any.
+    fn lead(&self, chunk: usize, of: usize) {
+        if self.control() == Control::Continue {
+            self.send(Report::Stage(Stage::Chunk { index: chunk, of }));
+            let kept = self
+                .latest
+                .lock()
+                .unwrap_or_else(PoisonError::into_inner)
+                .get_mut(chunk)
+                .and_then(Option::take);
+            if let Some(report) = kept {
+                self.send(report);
+            }
+        }
+        self.lead.store(chunk, Ordering::Release);
+    }
+
+    /// A report of chunk `chunk` (its index in the run): `Preparing` and `Generation` only.
     fn chunk_report(&self, chunk: usize, report: Report) -> Control {
         if self.lead.load(Ordering::Acquire) == chunk {
             return self.send(report);
+        }
+        if let Some(kept) = self
+            .latest
+            .lock()
+            .unwrap_or_else(PoisonError::into_inner)
+            .get_mut(chunk)
+        {
+            *kept = Some(report);
         }
         // Held here while the lead's report is (a pause holds it).
         drop(self.progress.lock().unwrap_or_else(PoisonError::into_inner));
@@ -371,6 +399,7 @@ fn search_chunks(
         progress: Mutex::new(progress),
         lead: AtomicUsize::new(0),
         stopped: AtomicBool::new(false),
+        latest: Mutex::new((0..of).map(|_| None).collect()),
     };
     if of == 0 {
         return Ok(false);
@@ -425,10 +454,9 @@ fn search_chunks(
                     }
                 }
                 lead += 1;
-                if lead < of && relay.control() == Control::Continue {
-                    relay.send(Report::Stage(Stage::Chunk { index: lead, of }));
+                if lead < of {
+                    relay.lead(lead, of);
                 }
-                relay.lead.store(lead, Ordering::Release);
             }
         }
     });
