@@ -135,6 +135,11 @@ impl Prepared {
     }
 }
 
+/// The bytes of one distance table over `frames` analysis frames (single precision, full square).
+pub fn table_bytes(frames: usize) -> f64 {
+    (frames as f64).powi(2) * 4.0
+}
+
 /// The integer frame step for analysing a `source_fps` capture at about `analysis_fps`, never
 /// faster than the source.
 pub fn analysis_stride(source_fps: f64, analysis_fps: f64) -> usize {
@@ -196,7 +201,7 @@ fn prepare_here(
     }
     let stride = analysis_stride(motion.fps(), params.analysis_fps);
     let frames = motion.len_frames().div_ceil(stride);
-    let bytes = (frames as f64).powi(2) * 4.0;
+    let bytes = table_bytes(frames);
     if bytes > MAX_TABLE_BYTES {
         return Err(AnalysisError::TooLong {
             frames,

@@ -114,8 +114,8 @@ impl Progress {
 /// but only the first unfinished one reports, so a chunk already under way when its turn comes
 /// reports from where it stands: after its `Stage`, the latest report it made before. Then
 /// `Stage(Merge)`, a `KFinished` per K of the merge, `Stage(Merge)` again between the merge's
-/// steps, and the end. A `Stop` answered to any of them ends the merge with the quick one (each segment in its
-/// chunk class's class), within a step of the merge.
+/// steps, and the end. A `Stop` answered to any of them ends the merge with the quick one (each
+/// segment in its chunk class's class), within a step of the merge.
 #[derive(Clone, Debug)]
 pub enum Report {
     /// A stage starts (the hierarchical path only).

@@ -25,7 +25,7 @@ use super::classify::{
 use super::settings::{Hierarchical, RunSettings};
 use crate::analysis::fitness::Objective;
 use crate::analysis::merge::{self, Assigned, Piece, Pool, Scoring, Source};
-use crate::analysis::{analysis_stride, chunks, sweep};
+use crate::analysis::{self, analysis_stride, chunks, sweep};
 use crate::motion::Motion;
 use crate::report::{
     CaptureInfo, ChunkOut, ClassOut, Classification, RunParams, SCHEMA, SearchInfo, SearchPath,
@@ -271,7 +271,7 @@ const IN_FLIGHT_TABLE_BYTES: f64 = 2.0 * 1024.0 * 1024.0 * 1024.0;
 /// [`IN_FLIGHT_TABLE_BYTES`], at least one and at most every chunk.
 fn in_flight(largest: usize, mirror: bool, threads: usize, chunks: usize) -> usize {
     let tables = if mirror { 2.0 } else { 1.0 };
-    let bytes = (largest as f64).powi(2) * 4.0 * tables;
+    let bytes = analysis::table_bytes(largest) * tables;
     let by_memory = (IN_FLIGHT_TABLE_BYTES / bytes.max(1.0)).floor() as usize;
     threads.min(by_memory).min(chunks).max(1)
 }
@@ -377,6 +377,9 @@ fn search_chunks(
     mut each: impl FnMut(usize, ChunkRun, &Relay<'_, '_>),
 ) -> Result<bool, RunError> {
     let of = planned.len();
+    if of == 0 {
+        return Ok(false);
+    }
     let threads = rayon::current_num_threads();
     let largest = planned
         .iter()
@@ -401,9 +404,6 @@ fn search_chunks(
         stopped: AtomicBool::new(false),
         latest: Mutex::new((0..of).map(|_| None).collect()),
     };
-    if of == 0 {
-        return Ok(false);
-    }
     if relay.send(Report::Stage(Stage::Chunk { index: 0, of })) == Control::Stop {
         return Ok(true);
     }
