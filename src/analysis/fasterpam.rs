@@ -47,26 +47,43 @@ const REL_EPS: f64 = 1e-12;
 ///
 /// The first is the item with the least total distance to all items; each next one is the
 /// non-medoid whose addition gives the least total distance of every item to its nearest medoid.
-/// Ties go to the lower index. Costs `O(n² k)` calls of `d`; `k = 0` or `n = 0` gives no medoids.
+/// Ties go to the lower index. Costs `n²` calls of `d`, `O(n² k)` arithmetic and `n²` numbers of
+/// memory; `k = 0` or `n = 0` gives no medoids.
 pub fn build_init(n: usize, k: usize, d: &impl Fn(usize, usize) -> f64) -> Vec<usize> {
     let k = k.min(n);
     let mut medoids = Vec::with_capacity(k);
     let mut is_medoid = vec![false; n];
     // The distance of each item to its nearest chosen medoid; infinite before the first.
     let mut nearest = vec![f64::INFINITY; n];
+    // Each item's distance to every candidate, looked up once rather than once per medoid
+    // chosen: row `o` holds `d(o, c)` for every `c`.
+    let mut table = Vec::with_capacity(n * n);
+    for o in 0..n {
+        table.extend((0..n).map(|c| d(o, c)));
+    }
+    // `totals[c]` is the total distance with `c` added. Every candidate's total is summed over
+    // the items in index order, as a sum per candidate would be, but the candidates' sums run
+    // side by side (items outer, candidates inner): the additions for one item do not wait for
+    // each other, and the totals come out the same, bit for bit.
+    let mut totals = vec![0.0; n];
     while medoids.len() < k {
+        totals.iter_mut().for_each(|t| *t = 0.0);
+        for (row, &near) in table.chunks_exact(n).zip(&nearest) {
+            for (total, &dist) in totals.iter_mut().zip(row) {
+                *total += near.min(dist);
+            }
+        }
         let mut best: Option<(f64, usize)> = None;
         for c in (0..n).filter(|&c| !is_medoid[c]) {
-            let total: f64 = (0..n).map(|o| nearest[o].min(d(o, c))).sum();
-            if best.is_none_or(|(b, _)| total < b) {
-                best = Some((total, c));
+            if best.is_none_or(|(b, _)| totals[c] < b) {
+                best = Some((totals[c], c));
             }
         }
         let Some((_, c)) = best else { break };
         medoids.push(c);
         is_medoid[c] = true;
-        for (o, near) in nearest.iter_mut().enumerate() {
-            *near = near.min(d(o, c));
+        for (near, row) in nearest.iter_mut().zip(table.chunks_exact(n)) {
+            *near = near.min(row[c]);
         }
     }
     medoids
@@ -214,6 +231,8 @@ struct Search<'a, D> {
     removal: Vec<f64>,
     /// The current total deviation, `Σ dn(o)`.
     cost: f64,
+    /// Room for [`Search::best_swap`]'s changes per cluster, kept from one candidate to the next.
+    deltas: Vec<f64>,
 }
 
 impl<'a, D: Fn(usize, usize) -> f64> Search<'a, D> {
@@ -230,6 +249,7 @@ impl<'a, D: Fn(usize, usize) -> f64> Search<'a, D> {
             removal: vec![0.0; medoids.len()],
             medoids,
             cost: 0.0,
+            deltas: Vec::new(),
         };
         search.near = (0..n).map(|o| search.scan(o)).collect();
         search.update_losses();
@@ -287,7 +307,7 @@ impl<'a, D: Fn(usize, usize) -> f64> Search<'a, D> {
 
     /// The best swap of the non-medoid `x` (with `dist_x[o] = d(o, x)`): the change in cost and
     /// the cluster whose medoid `x` replaces, ties to the lower cluster.
-    fn best_swap(&self, dist_x: &[f64]) -> (f64, usize) {
+    fn best_swap(&mut self, dist_x: &[f64]) -> (f64, usize) {
         if self.medoids.len() == 1 {
             // With one medoid the swap replaces it outright; there is no second medoid to fall
             // back to, so the removal loss would be infinite and the decomposition undefined.
@@ -299,7 +319,9 @@ impl<'a, D: Fn(usize, usize) -> f64> Search<'a, D> {
                 .sum();
             return (delta, 0);
         }
-        let mut delta = self.removal.clone();
+        let mut delta = std::mem::take(&mut self.deltas);
+        delta.clear();
+        delta.extend_from_slice(&self.removal);
         let mut shared = 0.0;
         for (near, &dx) in self.near.iter().zip(dist_x) {
             if dx < near.d_nearest {
@@ -317,7 +339,9 @@ impl<'a, D: Fn(usize, usize) -> f64> Search<'a, D> {
             .iter()
             .position(|&change| change <= least + tolerance)
             .unwrap_or(0);
-        (delta[i] + shared, i)
+        let best = (delta[i] + shared, i);
+        self.deltas = delta;
+        best
     }
 
     /// Makes the non-medoid `x` the medoid of cluster `i` and brings the caches up to date.
@@ -503,6 +527,55 @@ mod tests {
         assert_eq!(build_init(0, 3, &line(&p)), Vec::<usize>::new());
     }
 
+    /// BUILD as its definition reads: one candidate's total at a time, each summed over the
+    /// items in index order.
+    fn build_one_at_a_time(n: usize, k: usize, d: &impl Fn(usize, usize) -> f64) -> Vec<usize> {
+        let mut medoids = Vec::new();
+        let mut nearest = vec![f64::INFINITY; n];
+        while medoids.len() < k.min(n) {
+            let mut best: Option<(f64, usize)> = None;
+            for c in (0..n).filter(|c| !medoids.contains(c)) {
+                let total: f64 = (0..n).map(|o| nearest[o].min(d(o, c))).sum();
+                if best.is_none_or(|(b, _)| total < b) {
+                    best = Some((total, c));
+                }
+            }
+            let Some((_, c)) = best else { break };
+            medoids.push(c);
+            for (o, near) in nearest.iter_mut().enumerate() {
+                *near = near.min(d(o, c));
+            }
+        }
+        medoids
+    }
+
+    #[test]
+    fn build_sums_side_by_side_choose_as_one_at_a_time() {
+        // The totals are summed in the same order, so the same medoids come out, ties included:
+        // on random points, on whole-number ties and on ties in tenths.
+        let mut rng = ChaCha8Rng::seed_from_u64(11);
+        for round in 0..300 {
+            let n = rng.random_range(1..40);
+            let k = rng.random_range(0..=n.min(12));
+            let m = match round % 3 {
+                0 => random_points(&mut rng, n),
+                1 => random_ties(&mut rng, n),
+                // Tenths: totals equal as real numbers differ in their last bits by the order
+                // of their additions.
+                _ => random_ties(&mut rng, n)
+                    .into_iter()
+                    .map(|row| row.into_iter().map(|v| v * 0.1).collect())
+                    .collect(),
+            };
+            let d = matrix(&m);
+            assert_eq!(
+                build_init(n, k, &d),
+                build_one_at_a_time(n, k, &d),
+                "round {round}: n = {n}, k = {k}"
+            );
+        }
+    }
+
     #[test]
     fn fasterpam_by_hand_after_build() {
         // From [2, 3] (cost 4, R = [24, 16]): x = 0 gives ΔTD = [0, 14], not a decrease; x = 1
@@ -602,7 +675,8 @@ mod tests {
             let d = matrix(&m);
             let mut search = Search::new(n, (0..k).collect(), &d);
             for _ in 0..3 {
-                for x in (0..n).filter(|&x| !search.is_medoid[x]) {
+                let candidates: Vec<usize> = (0..n).filter(|&x| !search.is_medoid[x]).collect();
+                for x in candidates {
                     let dist_x: Vec<f64> = (0..n).map(|o| d(o, x)).collect();
                     let (delta, i) = search.best_swap(&dist_x);
                     let before = cost_of(n, &search.medoids, &d);

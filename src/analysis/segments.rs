@@ -204,10 +204,25 @@ impl CandidateCuts {
 }
 
 /// A bit string `b_1 .. b_{N-1}`: bit `m` set means candidate cut `m` is taken.
-#[derive(Clone, Debug, PartialEq, Eq, Hash, PartialOrd, Ord)]
+#[derive(Clone, Debug, PartialEq, Eq, PartialOrd, Ord)]
 pub struct Genome {
     /// One flag per candidate cut.
     pub bits: Vec<bool>,
+}
+
+/// Hashed 64 bits to a word (the GA looks every genome of every generation up among those it
+/// has scored), rather than one byte per bit as the derived hash would.
+impl std::hash::Hash for Genome {
+    fn hash<H: std::hash::Hasher>(&self, state: &mut H) {
+        state.write_usize(self.bits.len());
+        for word in self.bits.chunks(64) {
+            let packed = word
+                .iter()
+                .enumerate()
+                .fold(0u64, |w, (i, &b)| w | (u64::from(b) << i));
+            state.write_u64(packed);
+        }
+    }
 }
 
 impl Genome {
