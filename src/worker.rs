@@ -118,10 +118,10 @@ impl Worker {
                     pending: Vec::new(),
                     wake,
                 };
-                // The search runs in a pool one thread smaller than the machine, so the UI
-                // thread always has a core of its own.
-                let threads = std::thread::available_parallelism()
-                    .map_or(1, |n| n.get().saturating_sub(1).max(1));
+                let threads = search_threads(
+                    std::env::var("RAYON_NUM_THREADS").ok().as_deref(),
+                    std::thread::available_parallelism().map_or(1, |n| n.get()),
+                );
                 let pool = rayon::ThreadPoolBuilder::new()
                     .num_threads(threads)
                     .thread_name(|i| format!("ga-worker-{i}"))
@@ -492,10 +492,37 @@ pub mod gallery {
     }
 }
 
+/// The most search threads `RAYON_NUM_THREADS` may ask the app for.
+pub const MAX_SEARCH_THREADS: usize = 256;
+
+/// How many threads the app's search runs on, on a machine of `cores`: one fewer than the
+/// machine, so the UI thread always has a core of its own, unless `rayon_num_threads` (the
+/// value of `RAYON_NUM_THREADS`, which sets the command line's threads too) is a whole number
+/// from 1 to [`MAX_SEARCH_THREADS`]. Anything else there, as for rayon, means the default.
+pub fn search_threads(rayon_num_threads: Option<&str>, cores: usize) -> usize {
+    rayon_num_threads
+        .and_then(|v| v.trim().parse::<usize>().ok())
+        .filter(|n| (1..=MAX_SEARCH_THREADS).contains(n))
+        .unwrap_or_else(|| cores.saturating_sub(1).max(1))
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
     use crate::analysis::ga::GenerationReport;
+
+    #[test]
+    fn the_search_leaves_the_ui_a_core_unless_told_otherwise() {
+        assert_eq!(search_threads(None, 8), 7);
+        assert_eq!(search_threads(None, 2), 1);
+        assert_eq!(search_threads(None, 1), 1);
+        assert_eq!(search_threads(Some("3"), 2), 3);
+        assert_eq!(search_threads(Some(" 4 "), 2), 4);
+        assert_eq!(search_threads(Some("256"), 2), 256);
+        for ignored in ["0", "257", "-1", "two", "", "1e3"] {
+            assert_eq!(search_threads(Some(ignored), 4), 3, "{ignored:?}");
+        }
+    }
 
     fn progress(generation: usize) -> Progress {
         Progress {

@@ -465,6 +465,8 @@ fn chunks_searched_side_by_side_report_in_order_and_give_the_one_at_a_time_class
         let mut stages = Vec::new();
         let mut misplaced = Vec::new();
         let mut bests = 0;
+        // The generations reported of each GA run, by chunk, K and run.
+        let mut curves = std::collections::BTreeMap::<_, Vec<usize>>::new();
         let outcome = pool
             .install(|| {
                 run::classify(&captures, &settings, &mut |r: Report| {
@@ -472,6 +474,10 @@ fn chunks_searched_side_by_side_report_in_order_and_give_the_one_at_a_time_class
                         Report::Stage(s) => stages.push(s),
                         Report::Generation(p) if Some(&p.stage) != stages.last() => {
                             misplaced.push((p.stage, stages.last().copied()))
+                        }
+                        Report::Generation(p) => {
+                            let key = (format!("{:?}", p.stage), p.k, p.run);
+                            curves.entry(key).or_default().push(p.report.generation);
                         }
                         Report::Best(_) => bests += 1,
                         _ => {}
@@ -490,7 +496,15 @@ fn chunks_searched_side_by_side_report_in_order_and_give_the_one_at_a_time_class
         let c = outcome.classification.unwrap();
         assert_eq!(c.check_segments(), Ok(()));
         assert!(c.is_complete());
-        facts(&c)
+        (facts(&c), curves)
     };
-    assert_eq!(in_pool(2), in_pool(1));
+    let (alone, every_run) = in_pool(1);
+    let (beside, curves) = in_pool(2);
+    assert_eq!(beside, alone);
+    // A chunk that searched beside the lead reports, when its turn comes, the whole of the GA
+    // run it is in (earlier runs of its sweep are not passed on): each run reported is reported
+    // from its first generation, as one chunk at a time reports it.
+    for (run, generations) in &curves {
+        assert_eq!(Some(generations), every_run.get(run), "{run:?}");
+    }
 }

@@ -112,7 +112,8 @@ impl Progress {
 /// take more than a sixth of the time): the chunks finished so far merged, marked running, with
 /// only their segments (so it does not yet tile the captures). Chunks are searched side by side,
 /// but only the first unfinished one reports, so a chunk already under way when its turn comes
-/// reports from where it stands: after its `Stage`, the latest report it made before. Then
+/// reports from where it stands: after its `Stage`, the `Generation` reports of the GA run it is
+/// in (or its latest `Preparing`, while it builds its table), from the run's first. Then
 /// `Stage(Merge)`, a `KFinished` per K of the merge, `Stage(Merge)` again between the merge's
 /// steps, and the end. A `Stop` answered to any of them ends the merge with the quick one (each
 /// segment in its chunk class's class), within a step of the merge.

@@ -278,16 +278,18 @@ fn in_flight(largest: usize, mirror: bool, threads: usize, chunks: usize) -> usi
 
 /// The run's callback, shared by the chunks searched at once. Only the lead chunk (the first
 /// not yet handed on, in canonical order) reports, so that the reports read as if the chunks
-/// ran one after another. The others' reports are not passed on, but the latest is kept, to be
-/// passed on when the chunk's turn comes (so the bar starts where the chunk stands); they wait
-/// while the callback holds (a pause), and they end their search once the run is stopped. A
-/// `Stop` answered to any report stops every chunk.
+/// ran one after another. The others' reports are not passed on but kept, those of the chunk's
+/// current GA run, to be passed on when the chunk's turn comes (so the bar starts where the
+/// chunk stands and a plot of the run is whole); they wait while the callback holds (a pause),
+/// and they end their search once the run is stopped. A `Stop` answered to any report stops
+/// every chunk.
 struct Relay<'p, 'a> {
     progress: Mutex<&'p mut Callback<'a>>,
     lead: AtomicUsize,
     stopped: AtomicBool,
-    /// Each chunk's latest `Preparing` or `Generation` report not passed on.
-    latest: Mutex<Vec<Option<Report>>>,
+    /// Each chunk's reports not passed on: its latest `Preparing`, or every `Generation` of its
+    /// current GA run, so that the run's curve can be drawn whole once the chunk leads.
+    kept: Mutex<Vec<Vec<Report>>>,
 }
 
 impl Relay<'_, '_> {
@@ -300,18 +302,21 @@ impl Relay<'_, '_> {
         self.control()
     }
 
-    /// Chunk `chunk` leads from now on: its `Stage`, then its latest report kept, if any.
+    /// Chunk `chunk` leads from now on: its `Stage`, then the reports kept for it, in order.
     fn lead(&self, chunk: usize, of: usize) {
         if self.control() == Control::Continue {
             self.send(Report::Stage(Stage::Chunk { index: chunk, of }));
             let kept = self
-                .latest
+                .kept
                 .lock()
                 .unwrap_or_else(PoisonError::into_inner)
                 .get_mut(chunk)
-                .and_then(Option::take);
-            if let Some(report) = kept {
-                self.send(report);
+                .map(std::mem::take)
+                .unwrap_or_default();
+            for report in kept {
+                if self.send(report) == Control::Stop {
+                    break;
+                }
             }
         }
         self.lead.store(chunk, Ordering::Release);
@@ -323,12 +328,21 @@ impl Relay<'_, '_> {
             return self.send(report);
         }
         if let Some(kept) = self
-            .latest
+            .kept
             .lock()
             .unwrap_or_else(PoisonError::into_inner)
             .get_mut(chunk)
         {
-            *kept = Some(report);
+            let same_run = match (kept.last(), &report) {
+                (Some(Report::Generation(a)), Report::Generation(b)) => {
+                    (a.k, a.run) == (b.k, b.run)
+                }
+                _ => false,
+            };
+            if !same_run {
+                kept.clear();
+            }
+            kept.push(report);
         }
         // Held here while the lead's report is (a pause holds it).
         drop(self.progress.lock().unwrap_or_else(PoisonError::into_inner));
@@ -402,7 +416,7 @@ fn search_chunks(
         progress: Mutex::new(progress),
         lead: AtomicUsize::new(0),
         stopped: AtomicBool::new(false),
-        latest: Mutex::new((0..of).map(|_| None).collect()),
+        kept: Mutex::new((0..of).map(|_| Vec::new()).collect()),
     };
     if relay.send(Report::Stage(Stage::Chunk { index: 0, of })) == Control::Stop {
         return Ok(true);
