@@ -303,50 +303,54 @@ impl Relay<'_, '_> {
     }
 
     /// Chunk `chunk` leads from now on: its `Stage`, then the reports kept for it, in order.
+    ///
+    /// The callback is held from before the chunk becomes the lead until its kept reports are
+    /// passed on, and the lead changes only under the lock of the kept reports: so a report the
+    /// chunk makes meanwhile is either kept in time to be passed on here, or passed on by the
+    /// chunk itself after these.
     fn lead(&self, chunk: usize, of: usize) {
-        if self.control() == Control::Continue {
-            self.send(Report::Stage(Stage::Chunk { index: chunk, of }));
-            let kept = self
-                .kept
-                .lock()
-                .unwrap_or_else(PoisonError::into_inner)
-                .get_mut(chunk)
-                .map(std::mem::take)
-                .unwrap_or_default();
-            for report in kept {
-                if self.send(report) == Control::Stop {
-                    break;
-                }
+        let mut progress = self.progress.lock().unwrap_or_else(PoisonError::into_inner);
+        let kept = {
+            let mut kept = self.kept.lock().unwrap_or_else(PoisonError::into_inner);
+            self.lead.store(chunk, Ordering::Release);
+            kept.get_mut(chunk).map(std::mem::take).unwrap_or_default()
+        };
+        if self.control() == Control::Stop {
+            return;
+        }
+        let stage = Report::Stage(Stage::Chunk { index: chunk, of });
+        for report in std::iter::once(stage).chain(kept) {
+            if (*progress)(report) == Control::Stop {
+                self.stop();
+                return;
             }
         }
-        self.lead.store(chunk, Ordering::Release);
     }
 
     /// A report of chunk `chunk` (its index in the run): `Preparing` and `Generation` only.
     fn chunk_report(&self, chunk: usize, report: Report) -> Control {
-        if self.lead.load(Ordering::Acquire) == chunk {
-            return self.send(report);
-        }
-        if let Some(kept) = self
-            .kept
-            .lock()
-            .unwrap_or_else(PoisonError::into_inner)
-            .get_mut(chunk)
         {
-            let same_run = match (kept.last(), &report) {
-                (Some(Report::Generation(a)), Report::Generation(b)) => {
-                    (a.k, a.run) == (b.k, b.run)
+            let mut kept = self.kept.lock().unwrap_or_else(PoisonError::into_inner);
+            if self.lead.load(Ordering::Acquire) != chunk {
+                if let Some(kept) = kept.get_mut(chunk) {
+                    let same_run = match (kept.last(), &report) {
+                        (Some(Report::Generation(a)), Report::Generation(b)) => {
+                            (a.k, a.run) == (b.k, b.run)
+                        }
+                        _ => false,
+                    };
+                    if !same_run {
+                        kept.clear();
+                    }
+                    kept.push(report);
                 }
-                _ => false,
-            };
-            if !same_run {
-                kept.clear();
+                drop(kept);
+                // Held here while the lead's report is (a pause holds it).
+                drop(self.progress.lock().unwrap_or_else(PoisonError::into_inner));
+                return self.control();
             }
-            kept.push(report);
         }
-        // Held here while the lead's report is (a pause holds it).
-        drop(self.progress.lock().unwrap_or_else(PoisonError::into_inner));
-        self.control()
+        self.send(report)
     }
 
     fn stop(&self) {
