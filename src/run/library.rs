@@ -296,7 +296,12 @@ impl Relay<'_, '_> {
     /// Passes `report` on; `Stop` from then on once the callback says it.
     fn send(&self, report: Report) -> Control {
         let mut progress = self.progress.lock().unwrap_or_else(PoisonError::into_inner);
-        if (*progress)(report) == Control::Stop {
+        self.forward(&mut **progress, report)
+    }
+
+    /// Passes `report` to `progress`, the callback already held; as [`Relay::send`].
+    fn forward(&self, progress: &mut Callback<'_>, report: Report) -> Control {
+        if progress(report) == Control::Stop {
             self.stop();
         }
         self.control()
@@ -320,8 +325,7 @@ impl Relay<'_, '_> {
         }
         let stage = Report::Stage(Stage::Chunk { index: chunk, of });
         for report in std::iter::once(stage).chain(kept) {
-            if (*progress)(report) == Control::Stop {
-                self.stop();
+            if self.forward(&mut **progress, report) == Control::Stop {
                 return;
             }
         }
@@ -329,28 +333,27 @@ impl Relay<'_, '_> {
 
     /// A report of chunk `chunk` (its index in the run): `Preparing` and `Generation` only.
     fn chunk_report(&self, chunk: usize, report: Report) -> Control {
-        {
-            let mut kept = self.kept.lock().unwrap_or_else(PoisonError::into_inner);
-            if self.lead.load(Ordering::Acquire) != chunk {
-                if let Some(kept) = kept.get_mut(chunk) {
-                    let same_run = match (kept.last(), &report) {
-                        (Some(Report::Generation(a)), Report::Generation(b)) => {
-                            (a.k, a.run) == (b.k, b.run)
-                        }
-                        _ => false,
-                    };
-                    if !same_run {
-                        kept.clear();
-                    }
-                    kept.push(report);
-                }
-                drop(kept);
-                // Held here while the lead's report is (a pause holds it).
-                drop(self.progress.lock().unwrap_or_else(PoisonError::into_inner));
-                return self.control();
-            }
+        let mut kept = self.kept.lock().unwrap_or_else(PoisonError::into_inner);
+        if self.lead.load(Ordering::Acquire) == chunk {
+            drop(kept);
+            return self.send(report);
         }
-        self.send(report)
+        if let Some(run) = kept.get_mut(chunk) {
+            let same_run = match (run.last(), &report) {
+                (Some(Report::Generation(a)), Report::Generation(b)) => {
+                    (a.k, a.run) == (b.k, b.run)
+                }
+                _ => false,
+            };
+            if !same_run {
+                run.clear();
+            }
+            run.push(report);
+        }
+        drop(kept);
+        // Held here while the lead's report is (a pause holds it).
+        drop(self.progress.lock().unwrap_or_else(PoisonError::into_inner));
+        self.control()
     }
 
     fn stop(&self) {
@@ -420,7 +423,7 @@ fn search_chunks(
         progress: Mutex::new(progress),
         lead: AtomicUsize::new(0),
         stopped: AtomicBool::new(false),
-        kept: Mutex::new((0..of).map(|_| Vec::new()).collect()),
+        kept: Mutex::new(vec![Vec::new(); of]),
     };
     if relay.send(Report::Stage(Stage::Chunk { index: 0, of })) == Control::Stop {
         return Ok(true);
