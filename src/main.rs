@@ -540,6 +540,27 @@ fn merge_cmd(args: &MergeArgs) -> Result<()> {
         }
     }
     let captures = load_captures(&paths)?;
+    // A job given one capture takes the one-capture pose context; a run over several takes a
+    // wider one unless told (`RunSettings::for_captures`).
+    let together = RunSettings {
+        context_secs: None,
+        ..settings.clone()
+    }
+    .for_captures(captures.len());
+    if captures.len() > 1 && together.context_secs() != settings.context_secs() {
+        eprintln!(
+            "warning: {}",
+            shown(&format!(
+                "{first_name}: the chunks were searched with a pose context of {} s, but \
+                 `classify` over these {} captures in one process uses {} s: to merge into its \
+                 classes, give every chunk job `--context-secs {}`",
+                settings.context_secs(),
+                captures.len(),
+                together.context_secs(),
+                together.context_secs()
+            ))
+        );
+    }
     let bar = progress_bar(args.quiet, 0);
     let first_capture = captures[0].path.clone();
     let mut on_report = reporter(&bar, &first_capture);

@@ -75,7 +75,12 @@ fn two_captures_get_one_repertoire_whatever_their_order_and_the_labels_agree() {
     let (a, la) = synthetic(tmp.path(), "a", 3, 90.0);
     let (b, lb) = synthetic(tmp.path(), "b", 4, 90.0);
     let json = tmp.path().join("ab.json");
-    let ab = classify(&[a.as_os_str(), b.as_os_str()], &json);
+    // At the one-capture pose context: the library's wider default, chosen on recorded takes,
+    // does worse on this synthetic pair (strict purity 0.80 against 0.96 here; docs/quality.md,
+    // "Several performers"), and this test is about the one repertoire, not the context. The
+    // library default itself is held to the recorded captures in tests/quality.rs.
+    let narrow = ["--context-secs", "0.5"].map(std::ffi::OsStr::new);
+    let ab = classify(&[a.as_os_str(), b.as_os_str(), narrow[0], narrow[1]], &json);
     assert_eq!(ab.search.path, SearchPath::Hierarchical);
     assert_eq!(ab.captures.len(), 2);
     assert!(ab.is_complete());
@@ -104,14 +109,17 @@ fn two_captures_get_one_repertoire_whatever_their_order_and_the_labels_agree() {
         .map(|i| (predicted[i].as_slice(), &labels[i], 1.0 / 30.0))
         .collect();
     let scores = eval::scores::score_captures(&parts).unwrap();
-    // (0.926 today; each capture searched alone directly gets 0.959 and 0.964.)
+    // (0.962 on 2026-12-22; each capture searched alone directly gets 0.959 and 0.964.)
     assert!(
         scores.strict.purity >= 0.85,
         "strict purity {:.3} over both captures",
         scores.strict.purity
     );
     // Given the other way round, the result is the same.
-    let ba = classify(&[b.as_os_str(), a.as_os_str()], &tmp.path().join("ba.json"));
+    let ba = classify(
+        &[b.as_os_str(), a.as_os_str(), narrow[0], narrow[1]],
+        &tmp.path().join("ba.json"),
+    );
     assert_eq!(facts(&ab), facts(&ba));
     // And with one thread instead of the machine's.
     let out = run(bin()
@@ -119,7 +127,7 @@ fn two_captures_get_one_repertoire_whatever_their_order_and_the_labels_agree() {
         .arg("classify")
         .arg(&a)
         .arg(&b)
-        .args(["--quiet", "--json"])
+        .args(["--context-secs", "0.5", "--quiet", "--json"])
         .arg(tmp.path().join("one.json")));
     assert!(out.status.success());
     let one = Classification::load(&tmp.path().join("one.json")).unwrap();
@@ -157,14 +165,17 @@ fn merging_chunk_results_gives_the_one_process_classes() {
     args.extend(settings.iter().map(std::ffi::OsStr::new));
     let whole = classify(&args, &dir.join("whole.json"));
     assert_eq!(whole.search.chunks.len(), 3 + 2);
-    // The first stage, one job per capture as a batch engine would run it.
+    // Two captures together take the library's pose context.
+    assert_eq!(whole.params.settings.context_secs, Some(1.0));
+    // The first stage, one job per capture as a batch engine would run it. A job sees one
+    // capture, so it is told the context of the run it belongs to, as the README's line does.
     let chunks = dir.join("chunks");
     for capture in [&b, &a] {
         let out = run(bin()
             .arg("classify")
             .arg(capture)
             .args(settings)
-            .args(["--quiet", "--chunks-only", "--out"])
+            .args(["--context-secs", "1", "--quiet", "--chunks-only", "--out"])
             .arg(&chunks));
         assert!(out.status.success());
     }
@@ -186,8 +197,14 @@ fn merging_chunk_results_gives_the_one_process_classes() {
         .args(["--quiet", "--json"])
         .arg(&merged));
     assert!(out.status.success());
+    assert!(
+        !String::from_utf8_lossy(&out.stderr).contains("warning"),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
     let merged = Classification::load(&merged).unwrap();
     assert_eq!(facts(&merged), facts(&whole));
+    assert_eq!(merged.params.settings, whole.params.settings);
     assert_eq!(merged.sweep, whole.sweep);
     assert_eq!(merged.search.chunks, whole.search.chunks);
     // A missing chunk is named.
@@ -239,6 +256,30 @@ fn merging_chunk_results_gives_the_one_process_classes() {
         .arg(dir.join("k200.json")));
     assert!(!out.status.success());
     assert!(String::from_utf8_lossy(&out.stderr).contains("fewer than K = 200"));
+    // Chunks searched with the one-capture context merge with a warning that says what to do.
+    let narrow = dir.join("narrow");
+    std::fs::create_dir_all(&narrow).unwrap();
+    let mut narrow_files = Vec::new();
+    for f in &files {
+        let mut value: serde_json::Value =
+            serde_json::from_str(&std::fs::read_to_string(f).unwrap()).unwrap();
+        assert_eq!(value["params"]["context_secs"], serde_json::json!(1.0));
+        value["params"]["context_secs"] = serde_json::json!(0.5);
+        let to = narrow.join(f.file_name().unwrap());
+        std::fs::write(&to, serde_json::to_string(&value).unwrap()).unwrap();
+        narrow_files.push(to);
+    }
+    let out = run(bin()
+        .arg("merge")
+        .args(&narrow_files)
+        .args(["--quiet", "--k", "3", "--json"])
+        .arg(dir.join("narrow.json")));
+    assert!(out.status.success());
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        err.contains("warning") && err.contains("--context-secs 1"),
+        "{err}"
+    );
 }
 
 #[test]

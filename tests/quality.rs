@@ -80,3 +80,61 @@ fn at_k_labels_the_default_mode_beats_the_paper_on_86_01() {
         paper.strict.hungarian
     );
 }
+
+#[test]
+#[ignore = "slow"]
+fn the_four_cmu_captures_together_get_one_repertoire_at_the_automatic_k() {
+    // The Scale issue's library target at automatic K: 86_01, 13_29, 13_30 and 14_14 classified
+    // together, scored over all their frames with the labels unified by name (11 in all).
+    let rels = [
+        "cmu86/86_01",
+        "cmu_exercise/13_29",
+        "cmu_exercise/13_30",
+        "cmu_exercise/14_14",
+    ];
+    let captures: Vec<Capture> = rels
+        .iter()
+        .map(|rel| {
+            let path = common::data(&format!("{rel}.bvh"));
+            let motion = Arc::new(bvh::load(&path).unwrap().motion);
+            Capture { path, motion }
+        })
+        .collect();
+    let settings = RunSettings::default();
+    let outcome = run::classify(&captures, &settings, &mut |_| Control::Continue).unwrap();
+    let c = outcome.classification.unwrap();
+    // Several captures take the library's pose context, and the result says so.
+    assert_eq!(c.params.settings.context_secs, Some(1.0));
+    let labels: Vec<Labels> = rels
+        .iter()
+        .map(|rel| Labels::load(common::data(&format!("{rel}.labels.csv"))).unwrap())
+        .collect();
+    // The result lists the captures in its own order (by file name): score each with its labels.
+    let predicted: Vec<Vec<usize>> = (0..captures.len())
+        .map(|i| c.capture_frame_classes(i))
+        .collect();
+    let parts: Vec<eval::scores::Part<'_>> = c
+        .captures
+        .iter()
+        .enumerate()
+        .map(|(i, info)| {
+            let at = rels
+                .iter()
+                .position(|rel| info.path.ends_with(&format!("{rel}.bvh")))
+                .unwrap();
+            (
+                predicted[i].as_slice(),
+                &labels[at],
+                captures[at].motion.frame_time_secs(),
+            )
+        })
+        .collect();
+    let s = eval::scores::score_captures(&parts).unwrap();
+    // (K = 14 and 0.945 at seed 1; at the one-capture context the K rule picks 6, 0.58.)
+    assert!(
+        (8..=14).contains(&c.k) && s.strict.purity >= 0.90,
+        "K = {}: strict purity {:.3}",
+        c.k,
+        s.strict.purity
+    );
+}

@@ -269,6 +269,7 @@ pub fn classify(
     settings: &RunSettings,
     progress: &mut Callback<'_>,
 ) -> Result<Outcome, RunError> {
+    let settings = &settings.for_captures(captures.len());
     let (path, why) = super::library::choose_path(captures, settings)?;
     match path {
         SearchPath::Direct => {

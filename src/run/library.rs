@@ -495,6 +495,7 @@ pub fn classify_chunks(
     settings: &RunSettings,
     progress: &mut Callback<'_>,
 ) -> Result<Vec<Classification>, RunError> {
+    let settings = &settings.for_captures(captures.len());
     settings.check().map_err(|cause| RunError::Settings {
         path: captures
             .first()
@@ -1083,6 +1084,7 @@ pub fn merge(
     progress: &mut Callback<'_>,
 ) -> Result<Outcome, RunError> {
     let started = Instant::now();
+    let settings = &settings.for_captures(captures.len());
     let caps = ordered(captures)?;
     let pool = pool(&caps, settings)?;
     // Each chunk result to its capture, by the capture's file.

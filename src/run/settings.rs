@@ -7,8 +7,9 @@
 //! K by the highest fitness over 5..20, cuts every second, a velocity term). [`Mode::Default`]
 //! departs from it where that was measured to pay (see `docs/quality.md`): the set distance with
 //! mirroring, FasterPAM, compression floored at 1 s per medoid, cuts every 0.5 s, no velocity
-//! term, K at the knee of `ln E'` over 2..20, each pose compared within its half-second context,
-//! and cuts moved to frame resolution once the search is done.
+//! term, K at the knee of `ln E'` over 2..20, each pose compared within its half-second context
+//! (a second when several captures are classified together), and cuts moved to frame resolution
+//! once the search is done.
 //!
 //! A field that is an `Option` and says "the mode's choice" is `None` until the user sets it;
 //! [`RunSettings::resolved`] fills each in from the mode, and the accessors
@@ -23,6 +24,12 @@ use crate::analysis::fitness::{Engine, FitnessParams, Objective, SegmentMetric};
 use crate::analysis::ga::GaParams;
 use crate::analysis::kmedoids::KMedoidsMethod;
 use crate::analysis::sweep::{KSelection, SweepPlan};
+
+/// The default mode's pose context, in seconds, when several captures are classified together
+/// ([`RunSettings::for_captures`]): a cycle of most movements, so that the same movement by two
+/// performers, whose timing within a cycle differs, is compared as a whole. One capture keeps
+/// 0.5 s, where a wider window reaches into the neighbouring movements.
+pub const LIBRARY_CONTEXT_SECS: f64 = 1.0;
 
 /// Which algorithm runs.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize, Default, clap::ValueEnum)]
@@ -148,7 +155,8 @@ pub struct RunSettings {
     #[arg(long)]
     pub merge_short_tail: Option<bool>,
     /// Half-width in seconds of the window of poses around each frame that the pose distance
-    /// compares (0: single poses) [default: 0.5; --faithful: 0].
+    /// compares (0: single poses) [default: 0.5, or 1 when several captures are classified
+    /// together; --faithful: 0].
     #[arg(long)]
     pub context_secs: Option<f64>,
     /// How far, in seconds, the search's cuts may then move to frame resolution where that
@@ -356,7 +364,21 @@ impl RunSettings {
         })
     }
 
-    /// Half-width of the pose context, in seconds.
+    /// These settings for a run given `captures` captures: with several, in the default mode, a
+    /// pose context left to the mode is [`LIBRARY_CONTEXT_SECS`] (`docs/quality.md`, "Several
+    /// performers"). One capture, a context set by hand and the faithful mode are left as they
+    /// are. [`crate::run::classify`], [`crate::run::classify_chunks`] and [`crate::run::merge`]
+    /// apply it to the settings they are given, and the result echoes what they ran.
+    pub fn for_captures(&self, captures: usize) -> Self {
+        let mut s = self.clone();
+        if captures > 1 && s.mode == Mode::Default && s.context_secs.is_none() {
+            s.context_secs = Some(LIBRARY_CONTEXT_SECS);
+        }
+        s
+    }
+
+    /// Half-width of the pose context, in seconds (for one capture: see
+    /// [`RunSettings::for_captures`]).
     pub fn context_secs(&self) -> f64 {
         self.context_secs.unwrap_or(match self.mode {
             Mode::Default => 0.5,
@@ -723,6 +745,30 @@ mod tests {
             );
             assert_eq!(s.resolved().compare_joints, Some(JointCompare::Rotations));
         }
+    }
+
+    #[test]
+    fn several_captures_widen_only_a_default_context_left_to_the_mode() {
+        let d = RunSettings::for_mode(Mode::Default);
+        assert_eq!(d.for_captures(1), d);
+        assert_eq!(d.for_captures(1).context_secs(), 0.5);
+        assert_eq!(d.for_captures(2).context_secs(), LIBRARY_CONTEXT_SECS);
+        assert_eq!(d.for_captures(2).resolved().context_secs, Some(1.0));
+        // Only the context changes, and applying it twice changes nothing more.
+        let two = d.for_captures(2);
+        assert_eq!(
+            RunSettings {
+                context_secs: None,
+                ..two.clone()
+            },
+            d
+        );
+        assert_eq!(two.for_captures(2), two);
+        // A context set by hand stands, and the faithful mode keeps its single poses.
+        let set = parsed(&["--context-secs", "0.25"]);
+        assert_eq!(set.for_captures(3).context_secs(), 0.25);
+        let f = RunSettings::for_mode(Mode::Faithful);
+        assert_eq!(f.for_captures(3).context_secs(), 0.0);
     }
 
     #[test]

@@ -302,7 +302,7 @@ fn parameters_ui(v: &View<'_>, s: &mut RunSettings, ui: &mut egui::Ui, actions: 
     ui.heading("Parameters");
     ui.add_enabled_ui(!active, |ui| {
         mode_and_k_ui(s, ui);
-        numbers_ui(s, ui);
+        numbers_ui(s, v.captures.len(), ui);
     });
     ui.add_space(6.0);
     run_buttons_ui(v, ui, actions);
@@ -405,8 +405,9 @@ fn mode_and_k_ui(s: &mut RunSettings, ui: &mut egui::Ui) {
     }
 }
 
-/// The numeric settings, one labelled row each.
-fn numbers_ui(s: &mut RunSettings, ui: &mut egui::Ui) {
+/// The numeric settings, one labelled row each; a default that depends on the number of open
+/// captures shows the value a run of them would take.
+fn numbers_ui(s: &mut RunSettings, captures: usize, ui: &mut egui::Ui) {
     egui::Grid::new("numbers").num_columns(2).show(ui, |ui| {
         let row = |ui: &mut egui::Ui,
                    text: &str,
@@ -435,10 +436,11 @@ fn numbers_ui(s: &mut RunSettings, ui: &mut egui::Ui) {
         row(ui, "Pose context (s)", &mut |ui| {
             seconds_ui(
                 ui,
-                s.context_secs(),
+                s.for_captures(captures).context_secs(),
                 &mut s.context_secs,
                 "Each pose is compared with the poses this many seconds either side of it, so \
-                 that one phase of a movement still looks like that movement (0: single poses)",
+                 that one phase of a movement still looks like that movement (0: single poses; \
+                 by default 0.5, or 1 with several captures open)",
             )
         });
         row(ui, "Refine cuts (s)", &mut |ui| {
