@@ -293,6 +293,43 @@ def main():
                   f"| {mean([float(r['wall']) for _, r in good]):.1f} |"
                   + (f" {'; '.join(bad)}" if bad else ""))
         print()
+    synth = [r for r in runs if r["table"] == "synth"]
+    if synth:
+        print("## Pairs of synthetic performances classified together, automatic K")
+        print()
+        print("Each pair is `repertoire synth --seed A` and `--seed B` (90 s each, the sample's "
+              "six movements in blocks of 4 to 7 s), strict scores over both; per-capture "
+              "columns as above.")
+        print()
+        print("| pair | seed | K chosen | path | chunks | strict Hungarian | strict purity "
+              "| min consistency (label, capture) | a Hungarian | b Hungarian | wall s |")
+        print("|---" * 11 + "|")
+        for group in dict.fromkeys(r["group"] for r in synth):
+            figs = []
+            for r in (r for r in synth if r["group"] == group):
+                fig = figures(r)
+                if isinstance(fig, str):
+                    print(f"| {group} | {r['seed']} | {fig} |")
+                    continue
+                figs.append(fig)
+                src = fig["source"]
+                where = (f" ({fig['min_where'][0]}, {'ab'[fig['min_where'][1]]})"
+                         if fig["min_where"] else "")
+                print(f"| {group} | {r['seed']} | {fig['k']} | {fig['path']} | {fig['chunks']} "
+                      f"| {fmt(fig['hungarian'], src['hungarian'])} "
+                      f"| {fmt(fig['purity'], src['purity'])} "
+                      f"| {fmt(fig['min_consistency'], src['min_consistency'])}{where} | "
+                      + " | ".join(fmt(h, src[f"cap{i}"]) for i, h in enumerate(fig["per_capture"]))
+                      + f" | {r['wall']} |")
+            if len(figs) > 1:
+                print(f"| {group} | mean | {'/'.join(str(f['k']) for f in figs)} | | "
+                      f"| {fmt(mean([f['hungarian'] for f in figs]))} "
+                      f"| {fmt(mean([f['purity'] for f in figs]))} "
+                      f"| {fmt(mean([f['min_consistency'] for f in figs]))} | "
+                      + " | ".join(fmt(mean([f["per_capture"][i] for f in figs]))
+                                   for i in range(2))
+                      + " | |")
+        print()
     if eval_missing:
         print(f"- `eval --json` printed no scores for {len(eval_missing)} run(s) "
               f"(e.g. {sorted(eval_missing)[0]}): their figures are this script's own.")

@@ -5,13 +5,16 @@
 # Hungarian accuracy and purity over all frames, the smallest cross-capture consistency, and each
 # capture's strict Hungarian accuracy under the joint classes. Then, on 86_01, 13_29 and 14_14
 # alone at K = that capture's number of labels, the hierarchical search (`--hierarchical on
-# --chunk-secs 30`, and 15) against the direct one (`--hierarchical off`), seeds 1-3.
+# --chunk-secs 30`, and 15) against the direct one (`--hierarchical off`), seeds 1-3. Then pairs
+# of synthetic performances (`repertoire synth --seed A` and `--seed B`, 90 s each, written as
+# a.bvh and b.bvh) classified together at automatic K, seeds 1-3, scored the same way.
 #
-# Usage: benches/library.sh BINARY [joint|hier]   (default both tables)
+# Usage: benches/library.sh BINARY [joint|hier|synth]   (default all three tables)
 #   LIBRARY_SEEDS     the seeds (default "1 2 3")
 #   LIBRARY_CHUNK_SECS  the chunk lengths of the hierarchical rows (default "30 15"). A capture
 #                     is cut into ceil(length / chunk) chunks: 86_01, 13_29 and 14_14 (38-39 s)
 #                     into 2 at 30 s and 3 at 15 s
+#   LIBRARY_SYNTH_PAIRS  the synthetic pairs, as A,B seeds of `synth` (default "3,4 5,6 7,8")
 #   LIBRARY_ARGS      more classify options for every run (default none), such as
 #                     "--compare-joints directions"; results go to target/library/ARGS/
 #   LIBRARY_REUSE=1   keep a result already in target/library/ rather than classify again
@@ -20,18 +23,19 @@
 # definitions). Results stay in target/library/.
 set -euo pipefail
 if (($# < 1 || $# > 2)); then
-    echo "usage: $0 BINARY [joint|hier]" >&2
+    echo "usage: $0 BINARY [joint|hier|synth]" >&2
     exit 2
 fi
 bin_given=$1
 part=${2:-all}
-case $part in all | joint | hier) ;; *) echo "usage: $0 BINARY [joint|hier]" >&2; exit 2 ;; esac
+case $part in all | joint | hier | synth) ;; *) echo "usage: $0 BINARY [joint|hier|synth]" >&2; exit 2 ;; esac
 [[ -x $bin_given && -f $bin_given ]] || { echo "$0: $bin_given: not an executable file" >&2; exit 2; }
 command -v python3 >/dev/null || { echo "$0: needs python3" >&2; exit 2; }
 cd "$(dirname "$0")/.."
 data=${REPERTOIRE_DATA:-tests/data}
 seeds=${LIBRARY_SEEDS:-1 2 3}
 chunk_secs=${LIBRARY_CHUNK_SECS:-30 15}
+synth_pairs=${LIBRARY_SYNTH_PAIRS:-3,4 5,6 7,8}
 read -r -a extra <<<"${LIBRARY_ARGS:-}"
 out=target/library
 if ((${#extra[@]})); then out=$out/$(echo "${extra[*]}" | tr -c 'a-zA-Z0-9\n' '_'); fi
@@ -107,7 +111,7 @@ classify() {
 echo "binary: $bin_given; options: ${LIBRARY_ARGS:-none}; $(nproc) cores; $(date -u '+%Y-%m-%d %H:%M UTC'); load $(cut -d' ' -f1-3 /proc/loadavg)"
 echo
 
-if [[ $part != hier ]]; then
+if [[ $part == all || $part == joint ]]; then
     bvhs=() labels=()
     for c in "${captures[@]}"; do
         bvhs+=("$data/$c.bvh")
@@ -123,7 +127,7 @@ if [[ $part != hier ]]; then
     done
 fi
 
-if [[ $part != joint ]]; then
+if [[ $part == all || $part == hier ]]; then
     for c in cmu86/86_01 cmu_exercise/13_29 cmu_exercise/14_14; do
         name=$(basename "$c")
         k=$(label_names "$data/$c.labels.csv" | wc -l)
@@ -135,6 +139,23 @@ if [[ $part != joint ]]; then
             done
             classify hier "$name|$k|direct" "$seed" "${name}_direct_$seed" \
                 "$data/$c.labels.csv" "$data/$c.bvh" --k "$k" --hierarchical off
+        done
+    done
+fi
+
+if [[ $part == all || $part == synth ]]; then
+    for pair in $synth_pairs; do
+        IFS=, read -r sa sb <<<"$pair"
+        [[ $sa =~ ^[0-9]+$ && $sb =~ ^[0-9]+$ ]] ||
+            { echo "$0: LIBRARY_SYNTH_PAIRS: $pair is not two seeds A,B" >&2; exit 2; }
+        dir=$out/synth_${sa}_$sb
+        mkdir -p "$dir"
+        # Each performance in its own name, as a.bvh and b.bvh, with a.labels.csv and b.labels.csv.
+        "$bin" synth "$dir/a.bvh" --seed "$sa" >/dev/null
+        "$bin" synth "$dir/b.bvh" --seed "$sb" >/dev/null
+        for seed in $seeds; do
+            classify synth "seeds $sa and $sb" "$seed" "synth_${sa}_${sb}_auto_$seed" \
+                "$dir/a.labels.csv,$dir/b.labels.csv" "$dir/a.bvh" "$dir/b.bvh"
         done
     done
 fi
