@@ -215,25 +215,16 @@ def main():
             eval_missing.add(run["tag"])
         return fig
 
-    joint = [r for r in runs if r["table"] == "joint"]
-    if joint:
-        names = [os.path.basename(l).split(".")[0] for l in joint[0]["labels"]]
-        print("## The four labelled CMU captures classified together")
-        print()
-        print("Strict scores over all frames of the four; the per-capture columns are the strict "
-              "Hungarian accuracy of the same joint result against each capture's labels alone; "
-              "min consistency is the smallest share, over labels found in two or more captures "
-              "and the captures they are in, of a label's frames falling in the class that holds "
-              "most of that label's frames overall.")
-        print()
-        print("| K | seed | K chosen | path | chunks | strict Hungarian | strict purity "
+    def joint_table(runs, names, first):
+        """The table of runs over several captures named `names`, a row per run and a mean row
+        per group (`first` heads the group column)."""
+        print(f"| {first} | seed | K chosen | path | chunks | strict Hungarian | strict purity "
               "| min consistency (label, capture) | "
               + " | ".join(f"{n} Hungarian" for n in names) + " | wall s |")
         print("|---" * (9 + len(names)) + "|")
-        for group in dict.fromkeys(r["group"] for r in joint):
-            rows = [r for r in joint if r["group"] == group]
+        for group in dict.fromkeys(r["group"] for r in runs):
             figs = []
-            for r in rows:
+            for r in (r for r in runs if r["group"] == group):
                 fig = figures(r)
                 if isinstance(fig, str):
                     print(f"| {group} | {r['seed']} | {fig} |")
@@ -257,6 +248,19 @@ def main():
                       + " | ".join(fmt(mean([f["per_capture"][i] for f, _ in figs]))
                                    for i in range(len(names)))
                       + f" | {mean([float(r['wall']) for _, r in figs]):.1f} |")
+
+    joint = [r for r in runs if r["table"] == "joint"]
+    if joint:
+        names = [os.path.basename(l).split(".")[0] for l in joint[0]["labels"]]
+        print("## The four labelled CMU captures classified together")
+        print()
+        print("Strict scores over all frames of the four; the per-capture columns are the strict "
+              "Hungarian accuracy of the same joint result against each capture's labels alone; "
+              "min consistency is the smallest share, over labels found in two or more captures "
+              "and the captures they are in, of a label's frames falling in the class that holds "
+              "most of that label's frames overall.")
+        print()
+        joint_table(joint, names, "K")
         print()
         # The consistency of every label of the first run of each group, for the record.
         for group in dict.fromkeys(r["group"] for r in joint):
@@ -301,34 +305,7 @@ def main():
               "six movements in blocks of 4 to 7 s), strict scores over both; per-capture "
               "columns as above.")
         print()
-        print("| pair | seed | K chosen | path | chunks | strict Hungarian | strict purity "
-              "| min consistency (label, capture) | a Hungarian | b Hungarian | wall s |")
-        print("|---" * 11 + "|")
-        for group in dict.fromkeys(r["group"] for r in synth):
-            figs = []
-            for r in (r for r in synth if r["group"] == group):
-                fig = figures(r)
-                if isinstance(fig, str):
-                    print(f"| {group} | {r['seed']} | {fig} |")
-                    continue
-                figs.append(fig)
-                src = fig["source"]
-                where = (f" ({fig['min_where'][0]}, {'ab'[fig['min_where'][1]]})"
-                         if fig["min_where"] else "")
-                print(f"| {group} | {r['seed']} | {fig['k']} | {fig['path']} | {fig['chunks']} "
-                      f"| {fmt(fig['hungarian'], src['hungarian'])} "
-                      f"| {fmt(fig['purity'], src['purity'])} "
-                      f"| {fmt(fig['min_consistency'], src['min_consistency'])}{where} | "
-                      + " | ".join(fmt(h, src[f"cap{i}"]) for i, h in enumerate(fig["per_capture"]))
-                      + f" | {r['wall']} |")
-            if len(figs) > 1:
-                print(f"| {group} | mean | {'/'.join(str(f['k']) for f in figs)} | | "
-                      f"| {fmt(mean([f['hungarian'] for f in figs]))} "
-                      f"| {fmt(mean([f['purity'] for f in figs]))} "
-                      f"| {fmt(mean([f['min_consistency'] for f in figs]))} | "
-                      + " | ".join(fmt(mean([f["per_capture"][i] for f in figs]))
-                                   for i in range(2))
-                      + " | |")
+        joint_table(synth, ["a", "b"], "pair")
         print()
     if eval_missing:
         print(f"- `eval --json` printed no scores for {len(eval_missing)} run(s) "
