@@ -205,6 +205,23 @@ pub fn excerpt(text: &str, max: usize) -> String {
 /// Writes `bytes` to a temporary file beside `path`, syncs it to disk, then renames it over
 /// `path`. On any error the temporary file is removed and `path` is untouched.
 pub fn write_atomic(path: &Path, bytes: &[u8]) -> std::io::Result<()> {
+    let mut tmp = temporary_beside(path)?;
+    tmp.write_all(bytes)?;
+    // On disk before the rename: a crash just after it must not leave the name on an empty file.
+    tmp.as_file().sync_all()?;
+    // A failed persist hands the temporary back inside the error; dropping it removes the file.
+    tmp.persist(path).map(drop).map_err(|e| e.error)
+}
+
+/// Checks now that [`write_atomic`] could write `path`: that nothing but a regular file is there
+/// and that its folder takes a new file (one is made and removed). A command whose search takes
+/// minutes checks its outputs first, so that a mistyped folder does not throw the search away.
+pub fn check_writable(path: &Path) -> std::io::Result<()> {
+    temporary_beside(path).map(drop)
+}
+
+/// A new temporary file in `path`'s folder, named after it, which is removed when dropped.
+fn temporary_beside(path: &Path) -> std::io::Result<tempfile::NamedTempFile> {
     let dir = path
         .parent()
         .filter(|p| !p.as_os_str().is_empty())
@@ -243,12 +260,20 @@ pub fn write_atomic(path: &Path, bytes: &[u8]) -> std::io::Result<()> {
         use std::os::unix::fs::PermissionsExt as _;
         builder.permissions(std::fs::Permissions::from_mode(0o666));
     }
-    let mut tmp = builder.tempfile_in(dir)?;
-    tmp.write_all(bytes)?;
-    // On disk before the rename: a crash just after it must not leave the name on an empty file.
-    tmp.as_file().sync_all()?;
-    // A failed persist hands the temporary back inside the error; dropping it removes the file.
-    tmp.persist(path).map(drop).map_err(|e| e.error)
+    // tempfile's own message names the temporary file, which the user never asked for: say
+    // what is wrong with the folder instead.
+    builder.tempfile_in(dir).map_err(|e| {
+        let why = if dir.is_dir() {
+            format!(
+                "the folder {} takes no new file ({})",
+                dir.display(),
+                e.kind()
+            )
+        } else {
+            format!("the folder {} does not exist", dir.display())
+        };
+        std::io::Error::new(e.kind(), why)
+    })
 }
 
 /// The path a file in `dir` (a result, a project) records for the capture at `capture`:
@@ -308,6 +333,26 @@ pub fn capture_files(paths: &[PathBuf]) -> Result<Vec<PathBuf>, String> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn a_place_that_cannot_be_written_is_found_before_anything_is_written() {
+        let tmp = tempfile::tempdir().unwrap();
+        let missing = tmp.path().join("no/such/folder/out.json");
+        let e = check_writable(&missing).unwrap_err();
+        assert!(e.to_string().contains("does not exist"), "{e}");
+        assert!(e.to_string().contains("no/such/folder"), "{e}");
+        // A folder is not a file to replace.
+        let e = check_writable(tmp.path()).unwrap_err();
+        assert!(e.to_string().contains("is a directory"), "{e}");
+        // A place that can be written is left as it was: no file, no temporary.
+        let fine = tmp.path().join("out.json");
+        check_writable(&fine).unwrap();
+        assert_eq!(std::fs::read_dir(tmp.path()).unwrap().count(), 0);
+        // The same message from the write itself, which also leaves nothing.
+        let e = write_atomic(&missing, b"x").unwrap_err();
+        assert!(e.to_string().contains("does not exist"), "{e}");
+        assert!(!e.to_string().contains(".out.json."), "{e}");
+    }
 
     #[test]
     fn printable_escapes_controls_and_bidi_and_keeps_plain_text() {

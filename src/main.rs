@@ -13,6 +13,7 @@ use repertoire::eval::{self, Labels, Scores};
 use repertoire::motion::{bvh, synth};
 use repertoire::report::Classification;
 use repertoire::run::{self, Capture, Control, Report, RunSettings};
+use repertoire::worker::MAX_SEARCH_THREADS;
 
 /// Prints a line to stdout, quietly giving up when stdout is closed (as by `| head`).
 macro_rules! say {
@@ -154,7 +155,7 @@ struct AuthorArgs {
     #[arg(long, value_delimiter = ',', required = true)]
     sequence: Vec<usize>,
     /// Seconds of blending at each junction.
-    #[arg(long, default_value_t = repertoire::authoring::timeline::DEFAULT_BLEND_SECS)]
+    #[arg(long, allow_negative_numbers = true, default_value_t = repertoire::authoring::timeline::DEFAULT_BLEND_SECS)]
     blend_secs: f64,
     /// Where to write the BVH (through a temporary file, never half-written).
     #[arg(long)]
@@ -176,6 +177,7 @@ struct SynthArgs {
 fn main() -> std::process::ExitCode {
     refuse_unknown_command();
     let cli = Cli::parse();
+    bound_threads();
     let outcome = match cli.command {
         Some(Command::Classify(args)) => classify(&args),
         Some(Command::Merge(args)) => merge_cmd(&args),
@@ -211,6 +213,34 @@ fn main() -> std::process::ExitCode {
             std::process::ExitCode::FAILURE
         }
     }
+}
+
+/// Sizes rayon's global pool, which the searches run on: `RAYON_NUM_THREADS` when it is a whole
+/// number from 1 to [`MAX_SEARCH_THREADS`], else one thread per core, with a warning when the
+/// variable was set to something else (rayon itself would start however many it names).
+fn bound_threads() {
+    let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
+    let asked = std::env::var("RAYON_NUM_THREADS").ok();
+    let threads = match asked.as_deref().map(str::trim) {
+        None | Some("") => cores,
+        Some(v) => match v.parse::<usize>() {
+            Ok(n) if (1..=MAX_SEARCH_THREADS).contains(&n) => n,
+            _ => {
+                eprintln!(
+                    "warning: {}",
+                    shown(&format!(
+                        "RAYON_NUM_THREADS={v} is ignored: it must be a whole number from 1 to \
+                         {MAX_SEARCH_THREADS}; using {cores} threads, one per core"
+                    ))
+                );
+                cores
+            }
+        },
+    };
+    // Fails only if the pool was already built, which nothing does before this.
+    let _ = rayon::ThreadPoolBuilder::new()
+        .num_threads(threads)
+        .build_global();
 }
 
 /// `text` with every control character but the line breaks escaped: the last line of defence
@@ -336,11 +366,14 @@ fn load_captures(paths: &[PathBuf]) -> Result<Vec<Capture>> {
     let first = order[0];
     let mut keep = vec![true; loaded.len()];
     for &i in &order[1..] {
-        if let Some(d) = loaded[first]
-            .motion
-            .skeleton()
-            .hierarchy_difference(loaded[i].motion.skeleton())
-        {
+        let names = [
+            loaded[first].path.display().to_string(),
+            loaded[i].path.display().to_string(),
+        ];
+        if let Some(d) = loaded[first].motion.skeleton().hierarchy_difference_named(
+            loaded[i].motion.skeleton(),
+            [names[0].as_str(), names[1].as_str()],
+        ) {
             eprintln!(
                 "warning: {}",
                 shown(&format!(
@@ -406,6 +439,20 @@ fn classify(args: &ClassifyArgs) -> Result<()> {
             .map(|c| ("capture", c.as_path()))
             .collect();
         refuse_overwrite("--json", json, &inputs)?;
+    }
+    // Everything that can be checked before the search is, so that a long run is not thrown
+    // away at its end for a bad option or a mistyped folder.
+    args.settings.check()?;
+    if let Some(json) = &args.json {
+        check_output("--json", json)?;
+    }
+    if args.chunks_only {
+        let out = args.out.as_deref().context("--chunks-only needs --out")?;
+        if out.exists() && !out.is_dir() {
+            bail!("--out {}: is a file, not a folder", out.display());
+        }
+        std::fs::create_dir_all(out).with_context(|| format!("creating {}", out.display()))?;
+        check_output("--out", &out.join("chunk.json"))?;
     }
     let started = Instant::now();
     let captures = load_captures(&args.captures)?;
@@ -523,14 +570,30 @@ fn merge_cmd(args: &MergeArgs) -> Result<()> {
     if let Some(select) = args.k_select {
         settings.k_select = Some(select);
     }
-    settings
-        .check()
-        .map_err(|e| anyhow::anyhow!("{first_name}: {e}"))?;
-    // The captures the chunk results name, each once.
+    // K given here is this command's option; anything else came from the chunk files.
+    settings.check().map_err(|e| {
+        if args.k.is_some() || args.k_range.is_some() {
+            anyhow::anyhow!("{e}")
+        } else {
+            anyhow::anyhow!("{first_name}: {e}")
+        }
+    })?;
+    if let Some(json) = &args.json {
+        check_output("--json", json)?;
+    }
+    // The captures the chunk results name, each once; one that is gone is named with the
+    // chunk file that points at it.
     let mut paths: Vec<PathBuf> = Vec::new();
-    for (_, c) in &chunks {
+    for (name, c) in &chunks {
         for info in &c.captures {
             let p = PathBuf::from(&info.path);
+            if !p.exists() {
+                bail!(
+                    "{name}: its capture {} is not there: it was moved or deleted after the \
+                     chunk was searched",
+                    p.display()
+                );
+            }
             if !paths
                 .iter()
                 .any(|q| repertoire::files::same_file(q, &p) || *q == p)
@@ -663,6 +726,15 @@ fn print_summary(c: &Classification, distinct: usize) {
 
 fn eval(args: &EvalArgs) -> Result<()> {
     let result = Classification::load(&args.result)?;
+    if let Some(chunk) = result.search.chunk {
+        bail!(
+            "{}: a chunk result (chunk {} of {} of its capture), which classes only its own \
+             frames: `repertoire merge` the chunk files, then score the merged result",
+            args.result.display(),
+            chunk.index + 1,
+            chunk.of
+        );
+    }
     if !result.is_complete() {
         bail!(
             "{}: the search was stopped before every chunk was searched, so some frames have no \
@@ -786,6 +858,7 @@ fn sheet_cmd(args: &SheetArgs) -> Result<()> {
     use repertoire::render::{gpu, sheet};
     let (captures, result) = captures_and_result(args.capture.as_deref(), &args.result)?;
     refuse_overwrite_inputs(&args.out, &captures, &args.result)?;
+    check_output("--out", &args.out)?;
     let (device, queue) = gpu::headless_device()?;
     let renderer = gpu::Renderer::new(&device)?;
     let motions: Vec<&repertoire::motion::Motion> =
@@ -841,14 +914,8 @@ fn captures_and_result(
                 path.display()
             )
         })?;
-        if info.frames != loaded.motion.len_frames() {
-            bail!(
-                "{} classifies {} frames but {} has {}",
-                result.display(),
-                info.frames,
-                path.display(),
-                loaded.motion.len_frames()
-            );
+        if let Some(why) = info.mismatch(&loaded.motion, &path.display().to_string()) {
+            bail!("{}: {why}", result.display());
         }
         captures.push(Capture {
             path: path.clone(),
@@ -897,6 +964,7 @@ fn author_cmd(args: &AuthorArgs) -> Result<()> {
     }
     let (captures, result) = captures_and_result(args.capture.as_deref(), &args.result)?;
     refuse_overwrite_inputs(&args.out, &captures, &args.result)?;
+    check_output("--out", &args.out)?;
     let timeline = medoid_sequence(&result, &args.sequence, args.blend_secs)
         .with_context(|| args.result.display().to_string())?;
     let motion = if let [one] = captures.as_slice() {
@@ -919,15 +987,18 @@ fn author_cmd(args: &AuthorArgs) -> Result<()> {
 }
 
 fn synth_cmd(args: &SynthArgs) -> Result<()> {
+    let labels = args
+        .labels
+        .clone()
+        .unwrap_or_else(|| args.out.with_extension("labels.csv"));
+    // Both places are checked before either file is written, so a bad one leaves neither.
+    check_output("the capture", &args.out)?;
+    check_output("--labels", &labels)?;
     let capture = synth::generate(&synth::SynthParams {
         seed: args.seed,
         ..Default::default()
     })?;
     bvh::save(&capture.motion, &args.out)?;
-    let labels = args
-        .labels
-        .clone()
-        .unwrap_or_else(|| args.out.with_extension("labels.csv"));
     write_atomic(&labels, capture.labels_csv().as_bytes())?;
     say!(
         "wrote {} ({} frames, {:.1} s, {} joints) and {}",
@@ -938,6 +1009,12 @@ fn synth_cmd(args: &SynthArgs) -> Result<()> {
         labels.display()
     );
     Ok(())
+}
+
+/// Fails unless `path`, given by `option`, could be written now (`files::check_writable`).
+fn check_output(option: &str, path: &Path) -> Result<()> {
+    repertoire::files::check_writable(path)
+        .with_context(|| format!("{option} {}: cannot be written", path.display()))
 }
 
 /// Writes a file through a temporary file in the same folder and a rename, so a failure never

@@ -48,6 +48,10 @@ pub struct CaptureInfo {
     pub frames: usize,
     /// Source seconds per frame.
     pub frame_time_secs: f64,
+    /// [`Motion::fingerprint`] of the capture as it was classified, as 16 hex digits. Results
+    /// written before it was recorded have none, and are checked by their frame count only.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub fingerprint: Option<String>,
 }
 
 impl CaptureInfo {
@@ -57,8 +61,34 @@ impl CaptureInfo {
             path: path.display().to_string(),
             frames: motion.len_frames(),
             frame_time_secs: motion.frame_time_secs(),
+            fingerprint: Some(fingerprint_text(motion)),
         }
     }
+
+    /// Why `motion` is not the capture this records, if it is not: another frame count, or
+    /// (where the result recorded one) another fingerprint. `shown` names the capture's file.
+    pub fn mismatch(&self, motion: &Motion, shown: &str) -> Option<String> {
+        if self.frames != motion.len_frames() {
+            return Some(format!(
+                "its capture had {} frames, but {shown} has {}",
+                self.frames,
+                motion.len_frames()
+            ));
+        }
+        match &self.fingerprint {
+            Some(f) if *f != fingerprint_text(motion) => Some(format!(
+                "{shown} has changed since it was classified (the same {} frames, but other \
+                 contents): classify it again",
+                self.frames
+            )),
+            _ => None,
+        }
+    }
+}
+
+/// [`Motion::fingerprint`] as the results write it.
+fn fingerprint_text(motion: &Motion) -> String {
+    format!("{:016x}", motion.fingerprint())
 }
 
 /// The settings a run used, and the facts derived from them.
@@ -924,6 +954,83 @@ mod tests {
     use crate::analysis::fitness::{Engine, Objective, SegmentMetric};
     use crate::analysis::kmedoids::KMedoidsMethod;
     use crate::run::{Baseline, Mode};
+
+    fn take(seed: u64) -> Motion {
+        crate::motion::synth::generate(&crate::motion::synth::SynthParams {
+            seed,
+            fps: 10.0,
+            duration_secs: 24.0,
+        })
+        .unwrap()
+        .motion
+    }
+
+    #[test]
+    fn a_capture_changed_since_it_was_classified_is_told_apart() {
+        let (a, b) = (take(1), take(2));
+        assert_eq!(a.len_frames(), b.len_frames());
+        let info = CaptureInfo::of(Path::new("a.bvh"), &a);
+        assert_eq!(info.mismatch(&a, "a.bvh"), None);
+        assert_eq!(a.fingerprint(), take(1).fingerprint());
+        // Another take of as many frames.
+        let why = info.mismatch(&b, "a.bvh").unwrap();
+        assert!(
+            why.contains("a.bvh has changed since it was classified"),
+            "{why}"
+        );
+        // One value of one frame moved by the least step an f64 has.
+        let mut poses = a.poses().to_vec();
+        poses[100].translations[0].y = f64::from_bits(poses[100].translations[0].y.to_bits() + 1);
+        let nudged = Motion::new(a.skeleton().clone(), a.frame_time_secs(), poses).unwrap();
+        assert!(info.mismatch(&nudged, "a.bvh").is_some());
+        // Another frame count says so first.
+        let shorter = Motion::new(
+            a.skeleton().clone(),
+            a.frame_time_secs(),
+            a.poses()[1..].to_vec(),
+        )
+        .unwrap();
+        let why = info.mismatch(&shorter, "a.bvh").unwrap();
+        assert!(why.contains("had 240 frames, but a.bvh has 239"), "{why}");
+        // A result from before fingerprints is checked by its frames only.
+        let old = CaptureInfo {
+            fingerprint: None,
+            ..info.clone()
+        };
+        assert_eq!(old.mismatch(&b, "a.bvh"), None);
+        // The fingerprint goes into the file and comes back.
+        let text = serde_json::to_string(&info).unwrap();
+        assert!(text.contains(&format!("\"fingerprint\":\"{:016x}\"", a.fingerprint())));
+        assert_eq!(serde_json::from_str::<CaptureInfo>(&text).unwrap(), info);
+        let text = serde_json::to_string(&old).unwrap();
+        assert!(!text.contains("fingerprint"), "{text}");
+    }
+
+    #[test]
+    fn a_hierarchy_difference_names_each_side() {
+        let a = take(1);
+        let mut joints = a.skeleton().joints().to_vec();
+        joints[3].name = "Other".into();
+        let renamed = crate::motion::Skeleton::new(joints.clone()).unwrap();
+        let d = a
+            .skeleton()
+            .hierarchy_difference_named(&renamed, ["a.bvh", "b.bvh"])
+            .unwrap();
+        let name = &a.skeleton().joints()[3].name;
+        assert_eq!(
+            d,
+            format!("joint 3 is '{name}' in a.bvh and 'Other' in b.bvh")
+        );
+        joints[3].name = name.clone();
+        let last = joints.len() - 1;
+        joints[last].channels.clear();
+        let bare = crate::motion::Skeleton::new(joints).unwrap();
+        let d = a
+            .skeleton()
+            .hierarchy_difference_named(&bare, ["a.bvh", "b.bvh"])
+            .unwrap();
+        assert!(d.ends_with("in a.bvh and none in b.bvh"), "{d}");
+    }
 
     /// A small schema 1 classification whose `params` and `stop_reason` are `params` and `stop`.
     fn v1(params: &str, stop: &str) -> String {

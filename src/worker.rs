@@ -628,6 +628,7 @@ mod gallery_tests {
                 path: "t".into(),
                 frames: of.len() * 10,
                 frame_time_secs: 0.1,
+                fingerprint: None,
             }],
             search: Default::default(),
             params: RunParams::default(),

@@ -636,6 +636,7 @@ fn two_capture_classification(captures: &[PathBuf]) -> repertoire::report::Class
                 path: p.display().to_string(),
                 frames: 900,
                 frame_time_secs: 1.0 / 30.0,
+                fingerprint: None,
             })
             .collect(),
         search: Default::default(),

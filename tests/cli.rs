@@ -393,3 +393,121 @@ fn a_capture_from_a_pipe_loads() {
     let text = String::from_utf8_lossy(&out.stdout);
     assert!(text.contains("2700 frames"), "{text}");
 }
+
+#[test]
+fn what_can_be_checked_before_the_search_is_checked_first() {
+    let tmp = common::scratch("cli-first");
+    let dir = tmp.path();
+    let capture = common::synthetic_capture(dir.join("take.bvh"), 1);
+    // An output folder that does not exist fails before the search: no summary is printed.
+    let target = dir.join("no/such/dir/out.json");
+    let out = run(bin()
+        .arg("classify")
+        .arg(&capture)
+        .arg("--json")
+        .arg(&target));
+    assert!(!out.status.success());
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        err.contains("--json") && err.contains("does not exist"),
+        "{err}"
+    );
+    assert!(!err.contains(".out.json."), "{err}");
+    assert!(out.stdout.is_empty(), "the search ran first");
+    // So does a bad option, named as the option (and a negative value is read as one).
+    let out = run(bin()
+        .arg("classify")
+        .arg(&capture)
+        .args(["--chunk-secs", "-1"]));
+    assert!(!out.status.success());
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        err.contains("--chunk-secs -1 must be a number from"),
+        "{err}"
+    );
+    assert!(out.stdout.is_empty());
+    // A synthetic capture's labels go to a missing folder: neither file is written.
+    let made = dir.join("made.bvh");
+    let out = run(bin()
+        .arg("synth")
+        .arg(&made)
+        .arg("--labels")
+        .arg(dir.join("missing/made.csv")));
+    assert!(!out.status.success());
+    assert!(!made.exists());
+    // A thread count past the bound is ignored with a warning, and the run goes on.
+    let out = run(bin()
+        .env("RAYON_NUM_THREADS", "100000")
+        .arg("classify")
+        .arg(&capture)
+        .args(["--k", "3", "--generations", "5", "--quiet"]));
+    assert!(out.status.success());
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.contains("RAYON_NUM_THREADS=100000 is ignored"), "{err}");
+}
+
+#[test]
+fn a_capture_changed_since_its_classification_is_refused() {
+    let tmp = common::scratch("cli-changed");
+    let dir = tmp.path();
+    let capture = common::synthetic_capture(dir.join("take.bvh"), 1);
+    let json = dir.join("take.json");
+    classify(&capture, &["--k", "3", "--generations", "5"], &json);
+    let author = |out: &str| {
+        run(bin()
+            .arg("author")
+            .arg("--result")
+            .arg(&json)
+            .args(["--sequence", "0,1", "--out"])
+            .arg(dir.join(out)))
+    };
+    assert!(author("first.bvh").status.success());
+    // Another take of as many frames, saved under the same name.
+    common::synthetic_capture(capture.clone(), 2);
+    let out = author("second.bvh");
+    assert!(!out.status.success());
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        err.contains("take.bvh has changed since it was classified"),
+        "{err}"
+    );
+    assert!(!dir.join("second.bvh").exists());
+
+    // The same for `merge`, whose chunk files point at their captures.
+    let chunks = dir.join("chunks");
+    let out = run(bin()
+        .arg("classify")
+        .arg(&capture)
+        .args([
+            "--chunks-only",
+            "--k",
+            "2",
+            "--generations",
+            "5",
+            "--quiet",
+            "--out",
+        ])
+        .arg(&chunks));
+    assert!(out.status.success());
+    let chunk = chunks.join("take.chunk-001-of-001.json");
+    assert!(chunk.exists());
+    let merge = || run(bin().arg("merge").arg(&chunk).arg("--quiet"));
+    assert!(merge().status.success());
+    common::synthetic_capture(capture.clone(), 3);
+    let out = merge();
+    assert!(!out.status.success());
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        err.contains("take.chunk-001-of-001.json") && err.contains("has changed since"),
+        "{err}"
+    );
+    // A capture that is gone is named with the chunk file that points at it.
+    std::fs::remove_file(&capture).unwrap();
+    let out = merge();
+    assert!(!out.status.success());
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        err.contains("take.chunk-001-of-001.json: its capture") && err.contains("moved or deleted"),
+        "{err}"
+    );
+}

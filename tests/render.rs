@@ -177,6 +177,7 @@ fn three_classes(capture: &synth::SynthCapture) -> repertoire::report::Classific
             path: "synth".into(),
             frames,
             frame_time_secs: 1.0 / 30.0,
+            fingerprint: None,
         }],
         search: Default::default(),
         params: repertoire::report::RunParams::default(),

@@ -231,11 +231,21 @@ impl Skeleton {
     /// channel layouts; bone lengths may differ), said in words; `None` when they agree, so that
     /// poses of one compare directly with poses of the other.
     pub fn hierarchy_difference(&self, other: &Skeleton) -> Option<String> {
+        self.hierarchy_difference_named(other, ["one", "the other"])
+    }
+
+    /// [`hierarchy_difference`](Self::hierarchy_difference), naming this skeleton's file
+    /// `names[0]` and `other`'s `names[1]` (printed as they are given).
+    pub fn hierarchy_difference_named(
+        &self,
+        other: &Skeleton,
+        [this, that]: [&str; 2],
+    ) -> Option<String> {
         let printable = crate::files::printable;
         for (i, (a, b)) in self.joints.iter().zip(&other.joints).enumerate() {
             if a.name != b.name {
                 return Some(format!(
-                    "joint {i} is '{}' in one and '{}' in the other",
+                    "joint {i} is '{}' in {this} and '{}' in {that}",
                     printable(&a.name),
                     printable(&b.name)
                 ));
@@ -247,7 +257,7 @@ impl Skeleton {
                     })
                 };
                 return Some(format!(
-                    "joint '{}' hangs from {} in one and from {} in the other",
+                    "joint '{}' hangs from {} in {this} and from {} in {that}",
                     printable(&a.name),
                     parent(a.parent),
                     parent(b.parent)
@@ -255,6 +265,9 @@ impl Skeleton {
             }
             if a.channels != b.channels {
                 let names = |j: &Joint| {
+                    if j.channels.is_empty() {
+                        return "none".to_string();
+                    }
                     j.channels
                         .iter()
                         .map(|c| c.bvh_name())
@@ -262,7 +275,7 @@ impl Skeleton {
                         .join(" ")
                 };
                 return Some(format!(
-                    "joint '{}' has channels {} in one and {} in the other",
+                    "joint '{}' has channels {} in {this} and {} in {that}",
                     printable(&a.name),
                     names(a),
                     names(b)
@@ -271,7 +284,7 @@ impl Skeleton {
         }
         if self.len() != other.len() {
             return Some(format!(
-                "one has {} joints and the other {}",
+                "{this} has {} joints and {that} {}",
                 self.len(),
                 other.len()
             ));
@@ -345,6 +358,8 @@ pub struct Motion {
     skeleton: Arc<Skeleton>,
     frame_time_secs: f64,
     poses: Vec<Pose>,
+    /// [`Motion::fingerprint`], computed once: a motion never changes after it is built.
+    fingerprint: std::sync::OnceLock<u64>,
 }
 
 impl Motion {
@@ -379,6 +394,7 @@ impl Motion {
             skeleton,
             frame_time_secs,
             poses,
+            fingerprint: std::sync::OnceLock::new(),
         })
     }
 
@@ -410,5 +426,82 @@ impl Motion {
     /// The duration in seconds (frames times frame time).
     pub fn duration_secs(&self) -> f64 {
         self.poses.len() as f64 * self.frame_time_secs
+    }
+
+    /// A 64-bit digest of everything the motion holds: the joints (names, parents, offsets,
+    /// channels, end sites), the frame time and every pose, bit for bit. A result records it for
+    /// each capture, so that a capture changed since (another take saved under the same name, with
+    /// as many frames) is refused rather than read as the one classified. It tells changes apart,
+    /// not adversaries: it is no cryptographic hash. Computed on the first call (about a tenth
+    /// of a second for 30 minutes at 120 fps) and kept.
+    pub fn fingerprint(&self) -> u64 {
+        *self.fingerprint.get_or_init(|| self.digest())
+    }
+
+    fn digest(&self) -> u64 {
+        let mut h = Digest::default();
+        h.word(self.skeleton.len() as u64);
+        for j in self.skeleton.joints() {
+            h.bytes(j.name.as_bytes());
+            h.word(j.parent.map_or(u64::MAX, |p| p as u64));
+            h.vec(j.offset);
+            h.word(j.channels.len() as u64);
+            for c in &j.channels {
+                h.bytes(c.bvh_name().as_bytes());
+            }
+            match j.end_site {
+                Some(e) => {
+                    h.word(1);
+                    h.vec(e);
+                }
+                None => h.word(0),
+            }
+        }
+        h.word(self.frame_time_secs.to_bits());
+        h.word(self.poses.len() as u64);
+        for pose in &self.poses {
+            for t in &pose.translations {
+                h.vec(*t);
+            }
+            for q in &pose.rotations {
+                for v in q.to_array() {
+                    h.word(v.to_bits());
+                }
+            }
+        }
+        h.finish()
+    }
+}
+
+/// The mixing of [`Motion::fingerprint`]: a multiply-rotate step per word, as FxHash does, and a
+/// final avalanche (SplitMix64's) so that a change in any bit moves every bit of the result.
+#[derive(Default)]
+struct Digest(u64);
+
+impl Digest {
+    fn word(&mut self, v: u64) {
+        self.0 = (self.0.rotate_left(5) ^ v).wrapping_mul(0x517C_C1B7_2722_0A95);
+    }
+
+    fn vec(&mut self, v: DVec3) {
+        for x in v.to_array() {
+            self.word(x.to_bits());
+        }
+    }
+
+    fn bytes(&mut self, b: &[u8]) {
+        self.word(b.len() as u64);
+        for chunk in b.chunks(8) {
+            let mut w = [0u8; 8];
+            w[..chunk.len()].copy_from_slice(chunk);
+            self.word(u64::from_le_bytes(w));
+        }
+    }
+
+    fn finish(&self) -> u64 {
+        let mut z = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
+        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+        z ^ (z >> 31)
     }
 }

@@ -218,6 +218,18 @@ pub enum RunError {
         /// Classes found.
         found: usize,
     },
+    /// The chunks found fewer classes than the K range starts at.
+    #[error(
+        "the chunks' searches found {found} classes in all, fewer than the K range's start of \
+         {from}: give a --k-range that starts at {found} or below, or shorter chunks \
+         (--chunk-secs), so that more chunks bring classes of their own"
+    )]
+    TooFewForRange {
+        /// The least K of the range.
+        from: usize,
+        /// Classes found.
+        found: usize,
+    },
     /// Chunk results given to `merge` do not fit together or with the captures.
     #[error("{0}")]
     Chunks(String),

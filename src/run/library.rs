@@ -52,24 +52,33 @@ pub(crate) fn choose_path(
         Hierarchical::Auto => {
             let stride = analysis_stride(first.motion.fps(), settings.analysis_fps);
             let frames = first.motion.len_frames().div_ceil(stride);
+            let frame_time = first.motion.frame_time_secs() * stride as f64;
+            let cuts = candidate_cuts(frames, frame_time, settings.cut_every_secs());
             let limit = settings.direct_limit_frames();
+            let limit_cuts = settings.direct_limit_cuts();
             let rule = format!(
-                "the direct limit of {limit} (3 chunks of {} s at {} fps)",
+                "the direct limit of {limit} analysis frames and {limit_cuts} candidate cuts \
+                 (3 chunks of {} s at {} fps)",
                 settings.chunk_secs, settings.analysis_fps
             );
-            if frames > limit {
+            let size = format!("{frames} analysis frames and {cuts} candidate cuts");
+            if frames > limit || cuts > limit_cuts {
                 Ok((
                     SearchPath::Hierarchical,
-                    format!("auto: {frames} analysis frames, more than {rule}"),
+                    format!("auto: {size}, more than {rule}"),
                 ))
             } else {
-                Ok((
-                    SearchPath::Direct,
-                    format!("auto: {frames} analysis frames, within {rule}"),
-                ))
+                Ok((SearchPath::Direct, format!("auto: {size}, within {rule}")))
             }
         }
     }
+}
+
+/// How many candidate cuts `frames` analysis frames `frame_time_secs` apart get at a spacing of
+/// `every_secs` (0 where the spacing is unusable: the search itself then says why).
+pub(crate) fn candidate_cuts(frames: usize, frame_time_secs: f64, every_secs: f64) -> usize {
+    analysis::segments::CandidateCuts::regular(frames, frame_time_secs, every_secs)
+        .map_or(0, |c| c.bits())
 }
 
 /// The order the captures are classified in: by file name, then by the whole path, so that the
@@ -106,10 +115,14 @@ fn ordered(captures: &[Capture]) -> Result<Vec<&Capture>, RunError> {
         .collect();
     let first = caps.first().ok_or(RunError::NoCapture)?;
     for c in &caps[1..] {
+        let names = [
+            first.path.display().to_string(),
+            c.path.display().to_string(),
+        ];
         if let Some(difference) = first
             .motion
             .skeleton()
-            .hierarchy_difference(c.motion.skeleton())
+            .hierarchy_difference_named(c.motion.skeleton(), [&names[0], &names[1]])
         {
             return Err(RunError::Hierarchy {
                 path: c.path.display().to_string(),
@@ -598,7 +611,7 @@ fn merge_ks(settings: &RunSettings, found: usize) -> Result<Vec<usize>, RunError
     let (a, b) = settings.k_range();
     let ks: Vec<usize> = (a..=b.min(found)).collect();
     if ks.is_empty() {
-        return Err(RunError::TooFewClasses { k: a, found });
+        return Err(RunError::TooFewForRange { from: a, found });
     }
     Ok(ks)
 }
@@ -1107,13 +1120,8 @@ pub fn merge(
                 crate::files::printable(&info.path)
             )));
         };
-        if info.frames != caps[ci].motion.len_frames() {
-            return Err(RunError::Chunks(format!(
-                "{name}: its capture had {} frames, but {} has {}",
-                info.frames,
-                caps[ci].path.display(),
-                caps[ci].motion.len_frames()
-            )));
+        if let Some(why) = info.mismatch(&caps[ci].motion, &caps[ci].path.display().to_string()) {
+            return Err(RunError::Chunks(format!("{name}: {why}")));
         }
         done.push((ci, c.clone()));
     }
@@ -1193,5 +1201,50 @@ mod tests {
         // Never none, even for a table past the budget.
         assert_eq!(in_flight(40_000, true, 2, 2), 1);
         assert_eq!(in_flight(0, false, 2, 0), 1);
+    }
+
+    fn synthetic(fps: f64, duration_secs: f64) -> Capture {
+        let made = crate::motion::synth::generate(&crate::motion::synth::SynthParams {
+            seed: 1,
+            fps,
+            duration_secs,
+        })
+        .unwrap();
+        Capture {
+            path: "take.bvh".into(),
+            motion: Arc::new(made.motion),
+        }
+    }
+
+    #[test]
+    fn auto_counts_candidate_cuts_as_well_as_frames() {
+        let settings = RunSettings::default();
+        assert_eq!(settings.direct_limit_frames(), 2700);
+        assert_eq!(settings.direct_limit_cuts(), 179);
+        let path = |c: &Capture| choose_path(std::slice::from_ref(c), &settings).unwrap();
+        // A minute at 30 fps: 1800 frames and 119 cuts, within both limits.
+        let (taken, why) = path(&synthetic(30.0, 60.0));
+        assert_eq!(taken, SearchPath::Direct, "{why}");
+        assert!(
+            why.contains("1800 analysis frames and 119 candidate cuts"),
+            "{why}"
+        );
+        // 200 s at 10 fps: fewer frames (2000) than the limit, but 399 cuts, as a long capture
+        // has; its genome would be as long, so it takes the hierarchical path.
+        let (taken, why) = path(&synthetic(10.0, 200.0));
+        assert_eq!(taken, SearchPath::Hierarchical, "{why}");
+        assert!(
+            why.contains("2000 analysis frames and 399 candidate cuts"),
+            "{why}"
+        );
+        // The limit follows the run's cut spacing: at one cut a second it is 89 cuts, and the
+        // minute at 30 fps (59 cuts) stays direct.
+        let sparse = RunSettings {
+            cut_every_secs: Some(1.0),
+            ..RunSettings::default()
+        };
+        assert_eq!(sparse.direct_limit_cuts(), 89);
+        let (taken, why) = choose_path(&[synthetic(30.0, 60.0)], &sparse).unwrap();
+        assert_eq!(taken, SearchPath::Direct, "{why}");
     }
 }

@@ -103,10 +103,10 @@ pub struct RunSettings {
     #[arg(long, default_value_t = 1)]
     pub runs_per_k: usize,
     /// Weight w of compression against reconstruction error (Eq. 5), in (0, 1].
-    #[arg(long, default_value_t = 0.25)]
+    #[arg(long, allow_negative_numbers = true, default_value_t = 0.25)]
     pub omega: f64,
     /// Seconds between candidate cuts [default: 0.5; --faithful: 1].
-    #[arg(long)]
+    #[arg(long, allow_negative_numbers = true)]
     pub cut_every_secs: Option<f64>,
     /// GA population `P`.
     #[arg(long, default_value_t = 100)]
@@ -124,7 +124,7 @@ pub struct RunSettings {
     #[arg(long, default_value_t = 1)]
     pub seed: u64,
     /// Analysis rate in frames per second (at most the capture's own).
-    #[arg(long, default_value_t = 30.0)]
+    #[arg(long, allow_negative_numbers = true, default_value_t = 30.0)]
     pub analysis_fps: f64,
     /// Evaluation engine; both give the same classification.
     #[arg(long, value_enum, default_value_t = Engine::Fast)]
@@ -145,7 +145,7 @@ pub struct RunSettings {
     #[arg(long, value_enum)]
     pub objective: Option<Objective>,
     /// The least length a medoid is charged in R under the floored objective, in seconds.
-    #[arg(long, default_value_t = 1.0)]
+    #[arg(long, allow_negative_numbers = true, default_value_t = 1.0)]
     pub min_medoid_secs: f64,
     /// How a sweep chooses K [default: log-knee; --faithful: fitness].
     #[arg(long, value_enum)]
@@ -157,20 +157,20 @@ pub struct RunSettings {
     /// Half-width in seconds of the window of poses around each frame that the pose distance
     /// compares (0: single poses) [default: 0.5, or 1 when several captures are classified
     /// together; --faithful: 0].
-    #[arg(long)]
+    #[arg(long, allow_negative_numbers = true)]
     pub context_secs: Option<f64>,
     /// How far, in seconds, the search's cuts may then move to frame resolution where that
     /// lowers the objective (0: they stay on the candidate cuts) [default: 0.5; --faithful: 0].
-    #[arg(long)]
+    #[arg(long, allow_negative_numbers = true)]
     pub refine_secs: Option<f64>,
     /// Weight of pelvis height differences, per squared leg length.
-    #[arg(long, default_value_t = 1.0)]
+    #[arg(long, allow_negative_numbers = true, default_value_t = 1.0)]
     pub height_weight: f64,
     /// Weight of the velocity term, in s² [default: 0; --faithful: 0.01].
-    #[arg(long)]
+    #[arg(long, allow_negative_numbers = true)]
     pub velocity_weight: Option<f64>,
     /// Weight of pelvis linear velocity inside the velocity term, per squared leg length.
-    #[arg(long, default_value_t = 1.0)]
+    #[arg(long, allow_negative_numbers = true, default_value_t = 1.0)]
     pub root_velocity_weight: f64,
     /// What the pose distance compares of each weighted joint but the pelvis: its local rotation
     /// or its bone's direction in the body's heading frame [default: rotations].
@@ -185,7 +185,7 @@ pub struct RunSettings {
     pub hierarchical: Hierarchical,
     /// The longest chunk on the hierarchical path, in seconds; a cut is moved to the quietest
     /// moment within a tenth of a chunk of where it falls.
-    #[arg(long, default_value_t = 30.0)]
+    #[arg(long, allow_negative_numbers = true, default_value_t = 30.0)]
     pub chunk_secs: f64,
 }
 
@@ -453,7 +453,7 @@ impl RunSettings {
         }
         if !(self.omega > 0.0 && self.omega <= 1.0) {
             return Err(SettingsError::OutOfRange {
-                name: "w",
+                name: "--omega",
                 value: self.omega,
                 rule: "in (0, 1]",
             });
@@ -563,6 +563,18 @@ impl RunSettings {
     /// hierarchical path is several times faster (`benches/scale.sh`).
     pub fn direct_limit_frames(&self) -> usize {
         (3.0 * self.chunk_secs * self.analysis_fps).ceil() as usize
+    }
+
+    /// The most candidate cuts a capture may have for `--hierarchical auto` to search it
+    /// directly: those of three chunks at the analysis frame rate and this run's cut spacing (179
+    /// by default). The search's genome has one bit per cut, so this bounds the GA's cost where
+    /// the frames do not: a capture recorded at a low frame rate has few frames for its length.
+    pub fn direct_limit_cuts(&self) -> usize {
+        super::library::candidate_cuts(
+            self.direct_limit_frames(),
+            1.0 / self.analysis_fps,
+            self.cut_every_secs(),
+        )
     }
 
     /// How a sweep chooses K.
@@ -842,7 +854,7 @@ mod tests {
             omega: 0.0,
             ..Default::default()
         };
-        assert!(s.check().unwrap_err().to_string().contains("w = 0"));
+        assert!(s.check().unwrap_err().to_string().contains("--omega = 0"));
         s.omega = 0.25;
         s.k_range = Some((6, 3));
         assert_eq!(s.check(), Err(SettingsError::KRange(6, 3)));

@@ -645,7 +645,12 @@ impl ReApp {
             c.captures
                 .iter()
                 .enumerate()
-                .find(|(i, info)| info.frames != frames(*i))
+                .find(|(i, info)| {
+                    captures.get(*i).is_none_or(|c| {
+                        info.mismatch(&c.motion, &c.path.display().to_string())
+                            .is_some()
+                    })
+                })
                 .map(|(i, _)| i)
         });
         let clip = p
@@ -658,8 +663,8 @@ impl ReApp {
             return Some(p);
         };
         self.message = Some(Message::error(format!(
-            "{}: the capture has changed since the project was saved (its frame count differs), \
-             so its classes and timeline were not restored",
+            "{}: the capture has changed since the project was saved (its frame count or \
+             contents differ), so its classes and timeline were not restored",
             p.captures
                 .get(i)
                 .map_or_else(String::new, |c| c.display().to_string())

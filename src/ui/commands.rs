@@ -218,16 +218,20 @@ pub fn same_hierarchy(loaded: Vec<Capture>, skipped: &mut Vec<String>) -> Vec<Ca
     let mut kept: Vec<Capture> = Vec::with_capacity(loaded.len());
     for c in loaded {
         let difference = kept.first().and_then(|first| {
+            let names = [first.name(), c.name()];
             first
                 .motion
                 .skeleton()
-                .hierarchy_difference(c.motion.skeleton())
+                .hierarchy_difference_named(
+                    c.motion.skeleton(),
+                    [names[0].as_str(), names[1].as_str()],
+                )
                 .map(|d| (first.name(), d))
         });
         match difference {
             None => kept.push(c),
             Some((first, d)) => skipped.push(format!(
-                "{} was left out: its joint hierarchy differs from {first}'s ({first} first: {d})",
+                "{} was left out: its joint hierarchy differs from {first}'s: {d}",
                 c.name()
             )),
         }
@@ -500,7 +504,7 @@ mod tests {
         let [unread, other] = [&opened.skipped[0], &opened.skipped[1]];
         assert!(unread.starts_with("c.bvh was left out: "), "{unread}");
         assert!(
-            unread.contains("c.bvh:2:"),
+            unread.contains(&format!("{}:2:", d.join("c.bvh").display())),
             "the reader's place in the file: {unread}"
         );
         assert!(other.starts_with("b.bvh was left out"), "{other}");
@@ -513,7 +517,10 @@ mod tests {
         let Err(one) = load_all(vec![d.join("c.bvh")], &fraction, &current, &ctx) else {
             panic!("a bad file opened");
         };
-        assert!(one.starts_with("c.bvh:2: "), "{one}");
+        assert!(
+            one.starts_with(&format!("{}:2: ", d.join("c.bvh").display())),
+            "{one}"
+        );
         let none = d.join("none.bvh");
         let Err(e) = load_all(vec![d.join("c.bvh"), none], &fraction, &current, &ctx) else {
             panic!("bad files opened");

@@ -510,6 +510,7 @@ mod tests {
                 path: "a.bvh".into(),
                 frames: 10,
                 frame_time_secs: 0.1,
+                fingerprint: None,
             }],
             search: Default::default(),
             params: Default::default(),

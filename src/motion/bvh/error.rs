@@ -133,8 +133,11 @@ pub enum BvhError {
         /// The value as written.
         value: String,
     },
-    /// A motion value is not a finite number.
-    #[error("{file}:{line}: value {index} `{token}` is not a finite number")]
+    /// A motion value is not a finite number within [`super::MAX_VALUE`].
+    #[error(
+        "{file}:{line}: value {index} `{token}` is not a number from -{max:e} to {max:e}",
+        max = super::MAX_VALUE
+    )]
     BadValue {
         /// The file name.
         file: String,

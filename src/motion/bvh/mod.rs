@@ -99,6 +99,12 @@ pub const MAX_DEPTH: usize = 256;
 /// The most joints (`ROOT` and `JOINT`, not `End Site`) the loader accepts.
 pub const MAX_JOINTS: usize = 10_000;
 
+/// The largest magnitude of an `OFFSET` or channel value: a thousand kilometres in millimetres,
+/// or nearly three million turns in degrees, far past any capture. Within it the squared
+/// distances of the analysis cannot overflow, so a wild value is refused on its line rather
+/// than turning the search's scores to NaN.
+pub const MAX_VALUE: f64 = 1e9;
+
 /// A loaded motion and the problems that were tolerated while loading it.
 #[derive(Clone, Debug)]
 pub struct Loaded {
@@ -108,14 +114,11 @@ pub struct Loaded {
     pub warnings: Vec<String>,
 }
 
-/// The name used for `path` in messages: its file name, or the whole path when it has none, with
-/// control characters escaped ([`crate::files::printable`]).
+/// The name used for `path` in messages: the path as it was given, so that two files of one
+/// name in two folders are told apart, with control characters escaped
+/// ([`crate::files::printable`]).
 fn file_label(path: &Path) -> String {
-    let name = path
-        .file_name()
-        .map(|n| n.to_string_lossy().into_owned())
-        .unwrap_or_else(|| path.display().to_string());
-    crate::files::printable(&name).into_owned()
+    crate::files::printable(&path.display().to_string()).into_owned()
 }
 
 /// Tokens as `bvh_anim` splits hierarchy and `Frames:` lines: on ASCII whitespace and `:`.

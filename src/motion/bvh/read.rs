@@ -457,6 +457,10 @@ impl Walker<'_> {
             "}" => self.close(n, line, &ws),
             "OFFSET" => self.offset(n, line, &ws).map(|()| false),
             "CHANNELS" => self.channels(n, line, &ws).map(|()| false),
+            "MOTION" if self.joints.is_empty() => Err(self.syntax(
+                n,
+                "MOTION before any ROOT: the hierarchy has no joints".into(),
+            )),
             "MOTION" => Err(self.syntax(
                 n,
                 format!(
@@ -1076,12 +1080,22 @@ fn sanitise<'a>(text: &'a str, scan: &Scan) -> Cow<'a, str> {
     Cow::Owned(out)
 }
 
-/// The error for an `OFFSET` value that is not a finite number.
+/// Whether a value read from the file is one the loader keeps: finite and within
+/// [`MAX_VALUE`](super::MAX_VALUE).
+fn in_bounds(v: f64) -> bool {
+    v.is_finite() && v.abs() <= super::MAX_VALUE
+}
+
+/// The error for an `OFFSET` value that is not a number within bounds.
 fn bad_offset(file: &str, line: usize, token: &str) -> BvhError {
     BvhError::Syntax {
         file: file.to_owned(),
         line,
-        message: format!("OFFSET value `{}` is not a finite number", shorten(token)),
+        message: format!(
+            "OFFSET value `{}` is not a number from -{max:e} to {max:e}",
+            shorten(token),
+            max = super::MAX_VALUE
+        ),
     }
 }
 
@@ -1235,7 +1249,7 @@ fn offset(
     buf: &mut String,
 ) -> Result<DVec3, BvhError> {
     let widened = v.map(|x| widen(x, buf));
-    match (widened.iter().position(|x| !x.is_finite()), line) {
+    match (widened.iter().position(|x| !in_bounds(*x)), line) {
         (None, _) => Ok(DVec3::from_array(widened)),
         (Some(axis), Some(line)) => {
             let token = words(line_text(text, line)).nth(axis + 1).unwrap_or("");
@@ -1257,7 +1271,7 @@ fn own_offset(line: usize, text: &str, file: &str) -> Result<DVec3, BvhError> {
     let mut v = [0f64; 3];
     for (slot, tok) in v.iter_mut().zip(words(line_text(text, line)).skip(1)) {
         match tok.parse::<f32>() {
-            Ok(x) if x.is_finite() => *slot = widen(x, &mut buf),
+            Ok(x) if in_bounds(f64::from(x)) => *slot = widen(x, &mut buf),
             _ => return Err(bad_offset(file, line, tok)),
         }
     }
@@ -1459,8 +1473,9 @@ fn convert_poses(
                 format!("frame {f} has {} values in bvh_anim", values.len()),
             ));
         }
-        // The numerals were checked, so only an f32 overflow (1e39 reads as infinity) is left.
-        if let Some(k) = values.iter().position(|v| !v.is_finite()) {
+        // The numerals were checked, so only an f32 overflow (1e39 reads as infinity) or a
+        // value past the bound is left.
+        if let Some(k) = values.iter().position(|v| !in_bounds(f64::from(*v))) {
             let line = row_line(text, scan, f);
             let token = words(line_text(text, line)).nth(k).unwrap_or("");
             return Err(bad_value(file, line, k, token));
@@ -1621,12 +1636,12 @@ mod tests {
         let e = err(with_line(20, "4 5 6 0 0 0 0 3.5e38 90"));
         assert_eq!(
             e.to_string(),
-            "t.bvh:20: value 8 `3.5e38` is not a finite number"
+            "t.bvh:20: value 8 `3.5e38` is not a number from -1e9 to 1e9"
         );
         let e = err(with_line(12, "\t\t\tOFFSET 0 -1e39 0"));
         assert_eq!(
             e.to_string(),
-            "t.bvh:12: OFFSET value `-1e39` is not a finite number"
+            "t.bvh:12: OFFSET value `-1e39` is not a number from -1e9 to 1e9"
         );
     }
 
@@ -1921,7 +1936,7 @@ mod tests {
         let e = err(with_line(19, "1 2 3 nan 20 30 40 50 60"));
         assert_eq!(
             e.to_string(),
-            "t.bvh:19: value 4 `nan` is not a finite number"
+            "t.bvh:19: value 4 `nan` is not a number from -1e9 to 1e9"
         );
         assert_eq!(e.file(), "t.bvh");
         let e = err(with_line(18, "Frame Time: -1"));

@@ -144,12 +144,12 @@ fn push_offset(text: &mut String, o: glam::DVec3, joint: &str) -> io::Result<()>
     Ok(())
 }
 
-/// The largest magnitude written: `f32::MAX` as the reader widens it (its shortest decimal,
-/// `3.4028235e38`, a little above `f64::from(f32::MAX)`), which reads back as `f32::MAX`.
-const LARGEST: f64 = 3.402_823_5e38;
+/// The largest magnitude written: the reader's bound, [`MAX_VALUE`](super::MAX_VALUE), which an
+/// `f32` holds exactly, so it reads back as itself.
+const LARGEST: f64 = super::MAX_VALUE;
 
 /// Appends `v` with six decimals (`-0.000000` as `0.000000`), or fails when the reader would
-/// refuse it: not finite, or beyond `f32` (which also keeps it under the reader's 64 characters).
+/// refuse it: not finite, or beyond its bound (which also keeps it under its 64 characters).
 fn push_value(text: &mut String, v: f64) -> Result<(), ()> {
     if !(v.is_finite() && v.abs() <= LARGEST) {
         return Err(());
@@ -339,7 +339,7 @@ mod tests {
             // And the reader refuses the same times written out by hand.
             assert!(parse(with_line(18, &format!("Frame Time: {ft}")).as_bytes(), "t").is_err());
         }
-        // The largest values the reader holds (f32) are written within its limits and read back;
+        // The largest values the reader holds (its bound) are written and read back;
         // one beyond is refused by the writer, not written unreadable.
         let big = LARGEST;
         let mut joints = m.skeleton().joints().to_vec();
