@@ -299,35 +299,84 @@ pub fn path_for(capture: &Path, dir: &Path) -> PathBuf {
     }
 }
 
+/// The capture files a list of paths names, and what was left out of it.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct CaptureFiles {
+    /// The files, in order.
+    pub files: Vec<PathBuf>,
+    /// One sentence for each path left out: a file given twice, or an entry of a folder that
+    /// ends in `.bvh` but is no file to read (a sub-folder, a device, a link to nothing).
+    pub notes: Vec<String>,
+}
+
 /// The captures `paths` name: a file is itself, a folder its `.bvh` files (not its
-/// sub-folders'), sorted by name; a file given twice is opened once. Errors name the folder.
-pub fn capture_files(paths: &[PathBuf]) -> Result<Vec<PathBuf>, String> {
+/// sub-folders'), sorted by name; a file given twice is opened once. What is left out is said in
+/// [`CaptureFiles::notes`]. Errors name the folder.
+pub fn capture_files(paths: &[PathBuf]) -> Result<CaptureFiles, String> {
     let mut out: Vec<PathBuf> = Vec::new();
+    let mut notes = Vec::new();
     for p in paths {
         if p.is_dir() {
             let read = std::fs::read_dir(p)
                 .map_err(|e| format!("{}: cannot list the folder: {e}", p.display()))?;
-            let mut files: Vec<PathBuf> = read
-                .filter_map(Result::ok)
-                .map(|e| e.path())
-                .filter(|f| {
-                    f.is_file()
-                        && f.extension()
-                            .is_some_and(|x| x.to_string_lossy().eq_ignore_ascii_case("bvh"))
-                })
-                .collect();
+            let mut files: Vec<PathBuf> = Vec::new();
+            let mut odd: Vec<PathBuf> = Vec::new();
+            for f in read.filter_map(Result::ok).map(|e| e.path()) {
+                let bvh = f
+                    .extension()
+                    .is_some_and(|x| x.to_string_lossy().eq_ignore_ascii_case("bvh"));
+                if !bvh {
+                    continue;
+                }
+                if f.is_file() {
+                    files.push(f);
+                } else {
+                    odd.push(f);
+                }
+            }
             if files.is_empty() {
                 return Err(format!("{}: the folder holds no .bvh file", p.display()));
             }
             files.sort();
+            odd.sort();
+            for f in odd {
+                let what = if f.is_dir() {
+                    "a folder (folders inside a folder are not read)"
+                } else if std::fs::symlink_metadata(&f).is_ok() && std::fs::metadata(&f).is_err() {
+                    "a link to nothing"
+                } else {
+                    "not a regular file"
+                };
+                notes.push(format!("{} is left out: it is {what}", f.display()));
+            }
             out.extend(files);
         } else {
             out.push(p.clone());
         }
     }
-    let mut seen = std::collections::HashSet::new();
-    out.retain(|p| seen.insert(std::fs::canonicalize(p).unwrap_or_else(|_| p.clone())));
-    Ok(out)
+    let mut seen: std::collections::HashMap<PathBuf, PathBuf> = std::collections::HashMap::new();
+    out.retain(|p| {
+        let key = std::fs::canonicalize(p).unwrap_or_else(|_| p.clone());
+        match seen.get(&key) {
+            Some(first) => {
+                notes.push(if first == p {
+                    format!("{} is given twice; it is read once", p.display())
+                } else {
+                    format!(
+                        "{} is the same file as {}; it is read once",
+                        p.display(),
+                        first.display()
+                    )
+                });
+                false
+            }
+            None => {
+                seen.insert(key, p.clone());
+                true
+            }
+        }
+    });
+    Ok(CaptureFiles { files: out, notes })
 }
 
 #[cfg(test)]

@@ -335,7 +335,11 @@ const MAX_CAPTURES: usize = 100_000;
 /// The capture files `paths` name (`files::capture_files`: a folder's `.bvh` files by name, each
 /// file once), at most [`MAX_CAPTURES`].
 fn expand_paths(paths: &[PathBuf]) -> Result<Vec<PathBuf>> {
-    let files = repertoire::files::capture_files(paths).map_err(|e| anyhow::anyhow!(e))?;
+    let listed = repertoire::files::capture_files(paths).map_err(|e| anyhow::anyhow!(e))?;
+    for note in &listed.notes {
+        eprintln!("warning: {}", shown(note));
+    }
+    let files = listed.files;
     if files.len() > MAX_CAPTURES {
         bail!(
             "{} captures given, more than {MAX_CAPTURES}: split the run",

@@ -742,11 +742,22 @@ impl Classification {
                     chunk.index, chunk.capture, chunk.start_frame, chunk.end_frame
                 ));
             }
-            if chunk.index >= chunk.of || !(chunk.d_max.is_finite() && chunk.d_max >= 0.0) {
+            // Chunk indices are 0-based in the file; messages count from 1, as the chunk files'
+            // names do.
+            if chunk.index >= chunk.of {
                 return Err(format!(
-                    "chunk {} of {} of capture {} has a largest distance of {}, or an index past \
-                     its count",
-                    chunk.index, chunk.of, chunk.capture, chunk.d_max
+                    "chunk index {} (0-based) of capture {} is past its count of {} chunks",
+                    chunk.index, chunk.capture, chunk.of
+                ));
+            }
+            if !(chunk.d_max.is_finite() && chunk.d_max >= 0.0) {
+                return Err(format!(
+                    "chunk {} of {} of capture {} has a largest distance of {}, not a \
+                     non-negative number",
+                    chunk.index + 1,
+                    chunk.of,
+                    chunk.capture,
+                    chunk.d_max
                 ));
             }
         }

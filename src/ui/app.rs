@@ -546,6 +546,7 @@ impl ReApp {
             asked,
             captures,
             skipped,
+            notes,
         } = opened;
         let Some(first) = captures.first() else {
             return;
@@ -574,8 +575,15 @@ impl ReApp {
             Some(Message::warning(format!(
                 "opened {opened} of {} captures: {}",
                 opened + skipped.len(),
-                skipped.join("; ")
+                skipped
+                    .iter()
+                    .chain(&notes)
+                    .cloned()
+                    .collect::<Vec<_>>()
+                    .join("; ")
             )))
+        } else if !notes.is_empty() {
+            Some(Message::warning(notes.join("; ")))
         } else if !warnings.is_empty() {
             Some(Message::info(warnings.join("; ")))
         } else {

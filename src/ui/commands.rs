@@ -202,6 +202,9 @@ pub struct Opened {
     pub captures: Vec<Capture>,
     /// What was left out and why, one line each.
     pub skipped: Vec<String>,
+    /// Paths of the list that were not captures to open: a file given twice, a sub-folder or a
+    /// broken link in a folder (`files::CaptureFiles::notes`).
+    pub notes: Vec<String>,
 }
 
 pub use crate::files::capture_files;
@@ -322,9 +325,11 @@ fn load_all(
     current: &Mutex<String>,
     ctx: &egui::Context,
 ) -> Result<Opened, String> {
-    let files = capture_files(&paths)?;
+    let listed = capture_files(&paths)?;
+    let files = listed.files;
     let n = files.len();
     let mut loaded = Vec::with_capacity(n);
+    let notes = listed.notes;
     let mut skipped = Vec::new();
     let mut errors = Vec::new();
     for (i, file) in files.iter().enumerate() {
@@ -359,6 +364,7 @@ fn load_all(
         asked: paths,
         captures,
         skipped,
+        notes,
     })
 }
 
@@ -473,10 +479,27 @@ mod tests {
         }
         std::fs::create_dir(d.join("sub")).unwrap();
         std::fs::write(d.join("sub").join("c.bvh"), "").unwrap();
-        let files = capture_files(&[d.to_path_buf(), d.join("b.bvh")]).unwrap();
-        assert_eq!(files, [d.join("a.BVH"), d.join("b.bvh")]);
+        std::fs::create_dir(d.join("folder.bvh")).unwrap();
+        let listed = capture_files(&[d.to_path_buf(), d.join("b.bvh")]).unwrap();
+        assert_eq!(listed.files, [d.join("a.BVH"), d.join("b.bvh")]);
+        // What was left out is said, each by name.
+        assert_eq!(listed.notes.len(), 2, "{:?}", listed.notes);
+        assert!(
+            listed.notes[0].starts_with(&format!(
+                "{} is left out: it is a folder",
+                d.join("folder.bvh").display()
+            )),
+            "{:?}",
+            listed.notes
+        );
+        assert!(
+            listed.notes[1].contains("given twice"),
+            "{:?}",
+            listed.notes
+        );
         let e = capture_files(&[d.join("sub"), d.join("empty")]).unwrap();
-        assert_eq!(e, [d.join("sub").join("c.bvh"), d.join("empty")]);
+        assert_eq!(e.files, [d.join("sub").join("c.bvh"), d.join("empty")]);
+        assert!(e.notes.is_empty());
         std::fs::create_dir(d.join("none")).unwrap();
         let e = capture_files(&[d.join("none")]).unwrap_err();
         assert!(e.contains("none") && e.contains("no .bvh file"), "{e}");
