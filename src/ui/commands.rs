@@ -346,7 +346,12 @@ fn load_all(
             ctx.request_repaint();
         });
         match outcome {
-            Ok(l) => loaded.push(Capture::new(file.clone(), l.motion, l.warnings)),
+            Ok(l) => {
+                // Here on the loader thread, not on the UI's when a project is checked against
+                // it (a tenth of a second for half an hour at 120 fps); the motion keeps it.
+                l.motion.fingerprint();
+                loaded.push(Capture::new(file.clone(), l.motion, l.warnings));
+            }
             Err(e) => {
                 skipped.push(format!("{} was left out: {e}", file_name(file)));
                 errors.push(e.to_string());
