@@ -456,3 +456,55 @@ fn the_sheet_of_several_captures_finds_them_through_the_result() {
     assert!(!refused.status.success());
     assert!(String::from_utf8_lossy(&refused.stderr).contains("leave out the capture"));
 }
+
+/// A skeleton of `joints` joints, each hanging from the root, `frames` frames of small turns.
+fn wide_capture(joints: usize, frames: usize) -> String {
+    let mut text = String::from(
+        "HIERARCHY\nROOT Hips\n{\nOFFSET 0 0 0\nCHANNELS 6 Xposition Yposition Zposition \
+         Zrotation Yrotation Xrotation\n",
+    );
+    for i in 0..joints {
+        text.push_str(&format!(
+            "JOINT J{i}\n{{\nOFFSET 0 1 0\nCHANNELS 3 Zrotation Yrotation Xrotation\nEnd Site\n\
+             {{\nOFFSET 0 1 0\n}}\n}}\n"
+        ));
+    }
+    text.push_str(&format!(
+        "}}\nMOTION\nFrames: {frames}\nFrame Time: 0.0333333\n"
+    ));
+    for f in 0..frames {
+        let row: Vec<String> = (0..6 + 3 * joints)
+            .map(|j| ((f * 7 + j) % 30).to_string())
+            .collect();
+        text.push_str(&row.join(" "));
+        text.push('\n');
+    }
+    text
+}
+
+#[test]
+fn a_strip_too_big_for_the_device_is_an_error_not_a_panic() {
+    // 6,000 joints make a strip whose vertices outgrow a 256 MiB buffer, the largest lavapipe
+    // allows; wgpu panics on such a buffer if it is made, so the renderer must refuse first.
+    let tmp = common::scratch("render-wide");
+    let path = tmp.path().join("wide.bvh");
+    std::fs::write(&path, wide_capture(6000, 60)).unwrap();
+    let motion = repertoire::motion::bvh::load(&path).unwrap().motion;
+    let (device, queue) = device();
+    let renderer = Renderer::new(&device).unwrap();
+    let largest = device.limits().max_buffer_size;
+    let style = sheet::strip_style(480, 160);
+    let scene = strip_scene(&motion, 0, 60, [1.0, 0.0, 0.0, 1.0], &style);
+    let bytes = std::mem::size_of_val(scene.vertices.as_slice()) as u64;
+    if bytes <= largest {
+        common::skipped(
+            "a_strip_too_big_for_the_device_is_an_error_not_a_panic",
+            &format!("this device's buffers hold {largest} bytes, more than the strip's {bytes}"),
+        );
+        return;
+    }
+    let e = sheet::render_strip(&renderer, &device, &queue, &motion, (0, 60), 0, 480, 160)
+        .err()
+        .expect("an oversized strip was drawn");
+    assert!(e.to_string().contains("largest buffer"), "{e}");
+}

@@ -396,6 +396,34 @@ impl Renderer {
         camera: &Camera,
         look: &Look,
     ) -> Result<(), RenderError> {
+        // wgpu panics, rather than reporting, when a buffer made mapped is larger than the
+        // device allows, so a scene of many joints is measured first.
+        let largest = device.limits().max_buffer_size;
+        let buffers = [
+            (
+                "mesh vertices",
+                std::mem::size_of_val(scene.vertices.as_slice()),
+            ),
+            (
+                "mesh indices",
+                std::mem::size_of_val(scene.indices.as_slice()),
+            ),
+            (
+                "grid vertices",
+                std::mem::size_of_val(scene.lines.as_slice()),
+            ),
+        ];
+        for (what, bytes) in buffers {
+            if bytes as u64 > largest {
+                return Err(RenderError::Gpu(
+                    "a draw",
+                    format!(
+                        "its {what} take {bytes} bytes, more than the {largest} bytes the \
+                         device's largest buffer holds (a skeleton of very many joints)"
+                    ),
+                ));
+            }
+        }
         guarded(device, "a draw", || {
             self.draw(device, queue, target, scene, camera, look);
         })

@@ -568,7 +568,8 @@ impl ReApp {
         let warnings: Vec<String> = captures
             .iter()
             .filter(|c| !c.warnings.is_empty())
-            .map(|c| format!("{}: {}", c.path.display(), c.warnings.join("; ")))
+            // Each warning names its file and line already.
+            .map(|c| c.warnings.join("; "))
             .collect();
         self.message = if !skipped.is_empty() {
             let opened = captures.len();

@@ -226,9 +226,9 @@ fn capture_line_ui(v: &View<'_>, ui: &mut egui::Ui) {
             let m = &c.motion;
             ui.label(RichText::new(file_name(&c.path)).strong());
             ui.label(format!(
-                "{} frames · {:.0} fps · {:.1} s · {} joints",
+                "{} frames · {} fps · {:.1} s · {} joints",
                 m.len_frames(),
-                m.fps(),
+                fps_text(m.fps()),
                 m.duration_secs(),
                 m.skeleton().len()
             ));
@@ -252,9 +252,9 @@ fn capture_line_ui(v: &View<'_>, ui: &mut egui::Ui) {
             ui.label(RichText::new(format!("{} + {} more", first.name(), rest.len())).strong())
                 .on_hover_text(each);
             ui.label(format!(
-                "{} captures · {frames} frames · {:.0} fps · {secs:.1} s · {} joints",
+                "{} captures · {frames} frames · {} fps · {secs:.1} s · {} joints",
                 v.captures.len(),
-                first.motion.fps(),
+                fps_text(first.motion.fps()),
                 first.motion.skeleton().len()
             ));
         }
@@ -282,13 +282,32 @@ fn banner_ui(m: &Message, ui: &mut egui::Ui, actions: &mut Vec<Action>) {
         .fill(fill)
         .inner_margin(6.0)
         .show(ui, |ui| {
-            ui.horizontal(|ui| {
-                ui.label(RichText::new(format!("{text}{}", m.text)).color(Color32::WHITE));
+            // The button first, so a long message wraps beside it instead of pushing it (and its
+            // own end) past the window's edge.
+            ui.horizontal_top(|ui| {
                 if ui.small_button("Dismiss").clicked() {
                     actions.push(Action::DismissMessage);
                 }
+                ui.add(
+                    egui::Label::new(
+                        RichText::new(format!("{text}{}", m.text)).color(Color32::WHITE),
+                    )
+                    .wrap(),
+                );
             });
         });
+}
+
+/// A frame rate for the header: whole frames a second, with decimals only below 10 (a capture
+/// of one frame a minute reads 0.017 fps, not 0).
+fn fps_text(fps: f64) -> String {
+    if fps >= 10.0 {
+        format!("{fps:.0}")
+    } else if fps >= 0.1 {
+        format!("{fps:.2}")
+    } else {
+        format!("{fps:.4}")
+    }
 }
 
 fn file_name(p: &std::path::Path) -> String {
