@@ -1119,3 +1119,28 @@ fn the_class_sheet_of_two_captures_exports() {
     drop(harness);
     tmp.close().unwrap();
 }
+
+#[test]
+fn a_corrupt_settings_file_is_said_after_the_captures_open() {
+    let tmp = common::scratch("app-bad-settings");
+    let dir = tmp.path();
+    let config = dir.join("config");
+    std::fs::create_dir_all(&config).unwrap();
+    std::fs::write(config.join("settings.json"), "not json {{{").unwrap();
+    let mut harness = headless(startup(dir, capture(dir)));
+    step_until(&mut harness, "the capture", |a| {
+        !a.is_loading() && a.capture().is_some()
+    });
+    // Opening the capture, which has nothing to report, must not clear what the settings said.
+    let message = harness.state().message().cloned().unwrap();
+    assert!(message.error);
+    assert!(
+        message.text.contains("settings.json") && message.text.contains("defaults are used"),
+        "{}",
+        message.text
+    );
+    // Nothing is lost: the unreadable file is kept beside the new one.
+    assert!(config.join("settings.json.bad").exists());
+    drop(harness);
+    tmp.close().unwrap();
+}

@@ -232,6 +232,9 @@ pub struct ReApp {
     /// The persisted state (the parameters panel edits `persisted.run`).
     persisted: Persisted,
     message: Option<Message>,
+    /// What went wrong reading the settings at start-up, kept until the first captures open, so
+    /// that their own banner (or its absence) does not hide it.
+    startup_note: Option<String>,
     playback: Option<Playback>,
     orbit: Orbit,
     /// The K shown in the gallery (`None`: the run's current best or result).
@@ -308,7 +311,8 @@ impl ReApp {
             worker: None,
             stop_asked: None,
             persisted,
-            message: warning.map(Message::error),
+            message: warning.clone().map(Message::error),
+            startup_note: warning,
             playback: None,
             orbit: Orbit {
                 target: glam::Vec3::ZERO,
@@ -590,6 +594,12 @@ impl ReApp {
         } else {
             None
         };
+        if let Some(note) = self.startup_note.take() {
+            self.message = Some(match self.message.take() {
+                Some(m) => Message::error(format!("{note}; {}", m.text)),
+                None => Message::error(note),
+            });
+        }
         for path in asked.iter().rev() {
             self.persisted.touch(path);
         }
