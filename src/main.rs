@@ -223,19 +223,16 @@ fn bound_threads() {
     let asked = std::env::var("RAYON_NUM_THREADS").ok();
     let threads = match asked.as_deref().map(str::trim) {
         None | Some("") => cores,
-        Some(v) => match v.parse::<usize>() {
-            Ok(n) if (1..=MAX_SEARCH_THREADS).contains(&n) => n,
-            _ => {
-                eprintln!(
-                    "warning: {}",
-                    shown(&format!(
-                        "RAYON_NUM_THREADS={v} is ignored: it must be a whole number from 1 to \
-                         {MAX_SEARCH_THREADS}; using {cores} threads, one per core"
-                    ))
-                );
-                cores
-            }
-        },
+        Some(v) => repertoire::worker::threads_asked(v).unwrap_or_else(|| {
+            eprintln!(
+                "warning: {}",
+                shown(&format!(
+                    "RAYON_NUM_THREADS={v} is ignored: it must be a whole number from 1 to \
+                     {MAX_SEARCH_THREADS}; using {cores} threads, one per core"
+                ))
+            );
+            cores
+        }),
     };
     // Fails only if the pool was already built, which nothing does before this.
     let _ = rayon::ThreadPoolBuilder::new()

@@ -501,9 +501,19 @@ pub const MAX_SEARCH_THREADS: usize = 256;
 /// from 1 to [`MAX_SEARCH_THREADS`]. Anything else there, as for rayon, means the default.
 pub fn search_threads(rayon_num_threads: Option<&str>, cores: usize) -> usize {
     rayon_num_threads
-        .and_then(|v| v.trim().parse::<usize>().ok())
-        .filter(|n| (1..=MAX_SEARCH_THREADS).contains(n))
+        .and_then(threads_asked)
         .unwrap_or_else(|| cores.saturating_sub(1).max(1))
+}
+
+/// The thread count a value of `RAYON_NUM_THREADS` asks for, if it is a whole number (spaces
+/// around it allowed) from 1 to [`MAX_SEARCH_THREADS`]; the app and the command line both read
+/// the variable through this.
+pub fn threads_asked(rayon_num_threads: &str) -> Option<usize> {
+    rayon_num_threads
+        .trim()
+        .parse::<usize>()
+        .ok()
+        .filter(|n| (1..=MAX_SEARCH_THREADS).contains(n))
 }
 
 #[cfg(test)]
