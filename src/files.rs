@@ -309,23 +309,60 @@ pub struct CaptureFiles {
     pub notes: Vec<String>,
 }
 
+/// Whether `path`'s name ends in `.bvh`, in any case.
+fn is_bvh_name(path: &Path) -> bool {
+    path.extension()
+        .is_some_and(|x| x.to_string_lossy().eq_ignore_ascii_case("bvh"))
+}
+
+/// Whether the folder `dir` holds a `.bvh` file (itself, not below).
+fn holds_bvh(dir: &Path) -> bool {
+    std::fs::read_dir(dir).is_ok_and(|entries| {
+        entries
+            .filter_map(Result::ok)
+            .any(|e| is_bvh_name(&e.path()) && e.path().is_file())
+    })
+}
+
+/// The names of the first three of `paths`, and how many more: "a, b, c and 2 more".
+fn some_names(paths: &[PathBuf]) -> String {
+    let names: Vec<String> = paths
+        .iter()
+        .take(3)
+        .map(|p| {
+            p.file_name().map_or_else(
+                || p.display().to_string(),
+                |n| n.to_string_lossy().into_owned(),
+            )
+        })
+        .collect();
+    match paths.len() {
+        0..=3 => names.join(", "),
+        n => format!("{} and {} more", names.join(", "), n - 3),
+    }
+}
+
 /// The captures `paths` name: a file is itself, a folder its `.bvh` files (not its
 /// sub-folders'), sorted by name; a file given twice is opened once. What is left out is said in
-/// [`CaptureFiles::notes`]. Errors name the folder.
+/// [`CaptureFiles::notes`], among it a folder with no `.bvh` file (naming its sub-folders that
+/// hold some), which is an error only when no capture is left. Errors name the folder.
 pub fn capture_files(paths: &[PathBuf]) -> Result<CaptureFiles, String> {
     let mut out: Vec<PathBuf> = Vec::new();
     let mut notes = Vec::new();
+    let mut empty: Vec<String> = Vec::new();
     for p in paths {
         if p.is_dir() {
             let read = std::fs::read_dir(p)
                 .map_err(|e| format!("{}: cannot list the folder: {e}", p.display()))?;
             let mut files: Vec<PathBuf> = Vec::new();
             let mut odd: Vec<PathBuf> = Vec::new();
+            let mut inside: Vec<PathBuf> = Vec::new();
             for f in read.filter_map(Result::ok).map(|e| e.path()) {
-                let bvh = f
-                    .extension()
-                    .is_some_and(|x| x.to_string_lossy().eq_ignore_ascii_case("bvh"));
-                if !bvh {
+                if !is_bvh_name(&f) {
+                    // A sub-folder is not read, but one holding captures is worth a word.
+                    if f.is_dir() && holds_bvh(&f) {
+                        inside.push(f);
+                    }
                     continue;
                 }
                 if f.is_file() {
@@ -334,8 +371,42 @@ pub fn capture_files(paths: &[PathBuf]) -> Result<CaptureFiles, String> {
                     odd.push(f);
                 }
             }
+            inside.sort();
             if files.is_empty() {
-                return Err(format!("{}: the folder holds no .bvh file", p.display()));
+                let hint = if inside.is_empty() {
+                    String::new()
+                } else {
+                    format!(
+                        "; {} holding .bvh files ({}) {} not read, since folders are not \
+                         searched inside: give {} instead",
+                        crate::text::count(inside.len(), "sub-folder"),
+                        some_names(&inside),
+                        if inside.len() == 1 { "is" } else { "are" },
+                        if inside.len() == 1 { "it" } else { "them" },
+                    )
+                };
+                // Left out like any other path that gives no capture; an error only when no
+                // capture is left at all.
+                let reason = format!("{}: the folder holds no .bvh file{hint}", p.display());
+                notes.push(reason.clone());
+                empty.push(reason);
+                continue;
+            }
+            if !inside.is_empty() {
+                notes.push(format!(
+                    "{}: {} holding .bvh files ({}) {} not read, since folders are not searched \
+                     inside: give {} as well to include {}",
+                    p.display(),
+                    crate::text::count(inside.len(), "sub-folder"),
+                    some_names(&inside),
+                    if inside.len() == 1 { "is" } else { "are" },
+                    if inside.len() == 1 { "it" } else { "them" },
+                    if inside.len() == 1 {
+                        "its captures"
+                    } else {
+                        "their captures"
+                    },
+                ));
             }
             files.sort();
             odd.sort();
@@ -376,6 +447,9 @@ pub fn capture_files(paths: &[PathBuf]) -> Result<CaptureFiles, String> {
             }
         }
     });
+    if out.is_empty() && !empty.is_empty() {
+        return Err(empty.join("; "));
+    }
     Ok(CaptureFiles { files: out, notes })
 }
 

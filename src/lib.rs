@@ -27,6 +27,7 @@ pub mod motion;
 pub mod render;
 pub mod report;
 pub mod run;
+pub mod text;
 #[cfg(feature = "gui")]
 pub mod ui;
 pub mod worker;

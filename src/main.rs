@@ -13,6 +13,7 @@ use repertoire::eval::{self, Labels, Scores};
 use repertoire::motion::{bvh, synth};
 use repertoire::report::Classification;
 use repertoire::run::{self, Capture, Control, Report, RunSettings};
+use repertoire::text::count;
 use repertoire::worker::MAX_SEARCH_THREADS;
 
 /// Prints a line to stdout, quietly giving up when stdout is closed (as by `| head`).
@@ -668,7 +669,7 @@ fn print_summary(c: &Classification, distinct: usize) {
     let chunks = if c.search.chunks.is_empty() {
         String::new()
     } else {
-        format!(", {} chunks", c.search.chunks.len())
+        format!(", {}", count(c.search.chunks.len(), "chunk"))
     };
     say!("path: {}{chunks} ({})", c.search.path.name(), c.search.why);
     say!(
@@ -715,9 +716,14 @@ fn print_summary(c: &Classification, distinct: usize) {
             String::new()
         };
         say!(
-            "class {:2}: {:3} segments, {:6.1} s; medoid frames {}..{}{of}",
+            "class {:2}: {:3} {:<9} {:6.1} s; medoid frames {}..{}{of}",
             class.id,
             class.members.len(),
+            if class.members.len() == 1 {
+                "segment,"
+            } else {
+                "segments,"
+            },
             secs,
             m.start_frame,
             m.end_frame
@@ -837,11 +843,11 @@ fn print_joint(path: &Path, result: &Classification, j: &eval::scores::JointScor
 
 fn print_scores(result: &Path, s: &Scores) {
     say!(
-        "{}: {} frames, {} classes, {} labels",
+        "{}: {}, {}, {}",
         result.display(),
-        s.frames,
-        s.classes,
-        s.labels
+        count(s.frames, "frame"),
+        count(s.classes, "class"),
+        count(s.labels, "label")
     );
     say!("{:10} {:>8} {:>10} {:>8}", "", "purity", "hungarian", "nmi");
     for (name, m) in [("strict", &s.strict), ("tolerant", &s.tolerant)] {
@@ -875,11 +881,11 @@ fn sheet_cmd(args: &SheetArgs) -> Result<()> {
     gpu::save_png(&picture, &args.out)
         .with_context(|| format!("writing {}", args.out.display()))?;
     say!(
-        "wrote {} ({} x {}, {} classes)",
+        "wrote {} ({} x {}, {})",
         args.out.display(),
         picture.width,
         picture.height,
-        result.classes.len()
+        count(result.classes.len(), "class")
     );
     Ok(())
 }
@@ -977,11 +983,11 @@ fn author_cmd(args: &AuthorArgs) -> Result<()> {
     };
     bvh::save(&motion, &args.out)?;
     say!(
-        "wrote {} ({} frames, {:.2} s: {} clips, {:.2} s blends)",
+        "wrote {} ({}, {:.2} s: {}, {:.2} s blends)",
         args.out.display(),
-        motion.len_frames(),
+        count(motion.len_frames(), "frame"),
         motion.duration_secs(),
-        timeline.clips.len(),
+        count(timeline.clips.len(), "clip"),
         args.blend_secs
     );
     Ok(())

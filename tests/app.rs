@@ -1144,3 +1144,34 @@ fn a_corrupt_settings_file_is_said_after_the_captures_open() {
     drop(harness);
     tmp.close().unwrap();
 }
+
+#[test]
+fn the_parameters_panel_shows_settings_as_they_are_without_clamping_them() {
+    let tmp = common::scratch("app-wide-settings");
+    let dir = tmp.path();
+    // Settings a command-line run allows but that lie outside what the panel's fields once
+    // allowed: drawing the panel must not change them.
+    let mut saved = repertoire::ui::settings::Persisted::default();
+    saved.run.k = Some(300);
+    saved.run.population = 10_000;
+    saved.run.elites = 20;
+    saved.run.generations = 200_000;
+    saved.run.analysis_fps = 300.0;
+    saved.run.cut_every_secs = Some(0.05);
+    saved.run.context_secs = Some(8.0);
+    saved.run.refine_secs = Some(7.0);
+    saved.run.omega = 0.005;
+    saved.run.check().unwrap();
+    repertoire::ui::settings::save(&dir.join("config"), &saved).unwrap();
+    let mut harness = headless(startup(dir, capture(dir)));
+    step_until(&mut harness, "the capture", |a| {
+        !a.is_loading() && a.capture().is_some()
+    });
+    harness.run_steps(5);
+    assert!(harness.state().message().is_none_or(|m| !m.error));
+    // The panel is drawn: its fields are there.
+    harness.get_by_label("Population");
+    assert_eq!(harness.state().persisted().run, saved.run);
+    drop(harness);
+    tmp.close().unwrap();
+}

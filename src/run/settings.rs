@@ -497,16 +497,18 @@ impl RunSettings {
         ("--patience", 0, 1_000_000),
     ];
 
-    /// The bounds of the number `name` in [`BOUNDS`](RunSettings::BOUNDS).
-    fn number_bounds(name: &str) -> (f64, f64) {
+    /// The bounds of the number `name` in [`BOUNDS`](RunSettings::BOUNDS) (unbounded for a name
+    /// it does not list).
+    pub fn number_bounds(name: &str) -> (f64, f64) {
         Self::BOUNDS
             .iter()
             .find(|(n, _, _)| *n == name)
             .map_or((f64::NEG_INFINITY, f64::INFINITY), |&(_, lo, hi)| (lo, hi))
     }
 
-    /// The bounds of the count `name` in [`COUNT_BOUNDS`](RunSettings::COUNT_BOUNDS).
-    fn count_bounds(name: &str) -> (usize, usize) {
+    /// The bounds of the count `name` in [`COUNT_BOUNDS`](RunSettings::COUNT_BOUNDS) (0 to
+    /// `usize::MAX` for a name it does not list).
+    pub fn count_bounds(name: &str) -> (usize, usize) {
         Self::COUNT_BOUNDS
             .iter()
             .find(|(n, _, _)| *n == name)

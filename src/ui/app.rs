@@ -611,9 +611,9 @@ impl ReApp {
             && self.pending_project.is_none()
         {
             self.message = Some(Message::info(format!(
-                "the timeline of {} ({dropped_clips} clips) was cleared: save a project to keep \
-                 a timeline",
-                file_name_of(&old.path)
+                "the timeline of {} ({}) was cleared: save a project to keep a timeline",
+                file_name_of(&old.path),
+                crate::text::count(dropped_clips, "clip")
             )));
         }
         self.authoring = Authoring::for_fps(first.motion.fps());

@@ -487,10 +487,16 @@ mod tests {
         std::fs::create_dir(d.join("folder.bvh")).unwrap();
         let listed = capture_files(&[d.to_path_buf(), d.join("b.bvh")]).unwrap();
         assert_eq!(listed.files, [d.join("a.BVH"), d.join("b.bvh")]);
-        // What was left out is said, each by name.
-        assert_eq!(listed.notes.len(), 2, "{:?}", listed.notes);
+        // What was left out is said, each by name: the sub-folder holding a capture, the
+        // folder named like a capture, and the file given twice.
+        assert_eq!(listed.notes.len(), 3, "{:?}", listed.notes);
         assert!(
-            listed.notes[0].starts_with(&format!(
+            listed.notes[0].contains("1 sub-folder holding .bvh files (sub) is not read"),
+            "{:?}",
+            listed.notes
+        );
+        assert!(
+            listed.notes[1].starts_with(&format!(
                 "{} is left out: it is a folder",
                 d.join("folder.bvh").display()
             )),
@@ -498,7 +504,7 @@ mod tests {
             listed.notes
         );
         assert!(
-            listed.notes[1].contains("given twice"),
+            listed.notes[2].contains("given twice"),
             "{:?}",
             listed.notes
         );
@@ -508,6 +514,27 @@ mod tests {
         std::fs::create_dir(d.join("none")).unwrap();
         let e = capture_files(&[d.join("none")]).unwrap_err();
         assert!(e.contains("none") && e.contains("no .bvh file"), "{e}");
+        assert!(!e.contains("sub-folder"), "{e}");
+        // A folder of folders of captures (a library by subject) says where they are.
+        for s in ["01", "02", "03", "04", "05"] {
+            std::fs::create_dir_all(d.join("none").join(s)).unwrap();
+            std::fs::write(d.join("none").join(s).join("x.bvh"), "").unwrap();
+        }
+        std::fs::create_dir(d.join("none").join("empty")).unwrap();
+        // Beside a capture, such a folder is left out with the same words, and the capture opens.
+        let listed = capture_files(&[d.join("none"), d.join("b.bvh")]).unwrap();
+        assert_eq!(listed.files, [d.join("b.bvh")]);
+        assert_eq!(listed.notes.len(), 1, "{:?}", listed.notes);
+        assert!(
+            listed.notes[0].contains("no .bvh file; 5 sub-folders"),
+            "{:?}",
+            listed.notes
+        );
+        let e = capture_files(&[d.join("none")]).unwrap_err();
+        assert!(
+            e.contains("no .bvh file; 5 sub-folders holding .bvh files (01, 02, 03 and 2 more) are not read"),
+            "{e}"
+        );
     }
 
     #[test]

@@ -44,11 +44,69 @@ pub fn run(startup: Startup) -> anyhow::Result<()> {
             Ok(Box::new(app))
         }),
     )
-    .map_err(|e| anyhow::anyhow!("the window could not run: {e}"))?;
+    .map_err(|e| anyhow::anyhow!("{}", window_failure(&e, |v| std::env::var_os(v).is_some())))?;
     // `--screenshot` fails when the picture could not be written.
     let failed = failure.lock().ok().and_then(|f| f.clone());
     match failed {
         Some(e) => Err(anyhow::anyhow!(e)),
         None => Ok(()),
+    }
+}
+
+/// What to tell a user whose window could not open: eframe's error, with what it means and what
+/// to do for the two failures a fresh machine meets, no display and no graphics driver. `set`
+/// says whether an environment variable is set.
+fn window_failure(e: &eframe::Error, set: impl Fn(&str) -> bool) -> String {
+    let headless = !["DISPLAY", "WAYLAND_DISPLAY", "WAYLAND_SOCKET"]
+        .iter()
+        .any(|v| set(v));
+    match e {
+        eframe::Error::WinitEventLoop(_) | eframe::Error::Winit(_) if cfg!(unix) && headless => {
+            format!(
+                "the window could not open: there is no display (DISPLAY and WAYLAND_DISPLAY are \
+                 not set). Run it on a desktop, or on a virtual one (`Xvfb :99 &`, then \
+                 `DISPLAY=:99 repertoire …`); `repertoire classify` needs no display. ({e})"
+            )
+        }
+        eframe::Error::Wgpu(_) => {
+            let tried = if set("WGPU_BACKEND") {
+                ": WGPU_BACKEND is set and limits the drivers tried, so unset it"
+            } else {
+                " (Vulkan and OpenGL were tried)"
+            };
+            format!(
+                "the window could not open: no graphics driver could draw it{tried}. On Debian or \
+                 Ubuntu, `apt-get install libvulkan1 mesa-vulkan-drivers \
+                 libegl1 libegl-mesa0 libgl1-mesa-dri` gives software drivers that need no GPU \
+                 (`bash .ci/app` in the repository installs them); `repertoire classify` needs \
+                 no driver. ({e})"
+            )
+        }
+        _ => format!("the window could not run: {e}"),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_window_that_cannot_open_says_why_and_what_to_do() {
+        let wgpu = eframe::Error::Wgpu(
+            eframe::egui_wgpu::WgpuError::CustomNativeAdapterSelectionError("none".into()),
+        );
+        let none = |_: &str| false;
+        let text = window_failure(&wgpu, none);
+        assert!(text.contains("no graphics driver") && text.contains("mesa-vulkan-drivers"));
+        assert!(!text.contains("WGPU_BACKEND"));
+        let text = window_failure(&wgpu, |v| v == "WGPU_BACKEND" || v == "DISPLAY");
+        assert!(text.contains("WGPU_BACKEND is set"), "{text}");
+        assert!(!text.contains("were tried"), "{text}");
+
+        let other = eframe::Error::AppCreation("broken".into());
+        assert_eq!(
+            window_failure(&other, none),
+            "the window could not run: app creation error: broken"
+        );
     }
 }

@@ -19,6 +19,7 @@ use crate::render::geometry::{self, Orbit, Scene, class_color_srgb};
 use crate::render::gpu::Look;
 use crate::report::{ClassOut, Classification, SegmentOut};
 use crate::run::{Hierarchical, Mode, RunSettings, Stage};
+use crate::text::count;
 
 /// What the panels read: the app's state for this pass.
 pub struct View<'a> {
@@ -331,12 +332,12 @@ fn parameters_ui(v: &View<'_>, s: &mut RunSettings, ui: &mut egui::Ui, actions: 
     if let Some(c) = v.shown {
         ui.separator();
         ui.label(format!(
-            "K = {}   F = {:.4}\nR = {:.4}   E' = {:.4}\n{} segments",
+            "K = {}   F = {:.4}\nR = {:.4}   E' = {:.4}\n{}",
             c.k,
             c.fitness,
             c.compression,
             c.reconstruction_error,
-            c.segments.len()
+            count(c.segments.len(), "segment")
         ));
     }
     if let Some((median, p95, _)) = v.frame_times.summary() {
@@ -403,10 +404,10 @@ fn mode_and_k_ui(s: &mut RunSettings, ui: &mut egui::Ui) {
         let mut range = before;
         ui.horizontal(|ui| {
             let from = ui.label("K from");
-            ui.add(egui::DragValue::new(&mut range.0).range(1..=60))
+            ui.add(count_value(&mut range.0, "--k-range end"))
                 .labelled_by(from.id);
             let to = ui.label("to");
-            ui.add(egui::DragValue::new(&mut range.1).range(1..=60))
+            ui.add(count_value(&mut range.1, "--k-range end"))
                 .labelled_by(to.id);
         });
         range.1 = range.1.max(range.0);
@@ -417,8 +418,7 @@ fn mode_and_k_ui(s: &mut RunSettings, ui: &mut egui::Ui) {
         let mut k = s.k.unwrap_or(6);
         ui.horizontal(|ui| {
             let label = ui.label("K");
-            ui.add(egui::DragValue::new(&mut k).range(1..=200))
-                .labelled_by(label.id);
+            ui.add(count_value(&mut k, "--k")).labelled_by(label.id);
         });
         s.k = Some(k);
     }
@@ -436,14 +436,19 @@ fn numbers_ui(s: &mut RunSettings, captures: usize, ui: &mut egui::Ui) {
             ui.end_row();
         };
         row(ui, "w", &mut |ui| {
-            ui.add(egui::Slider::new(&mut s.omega, 0.01..=1.0).fixed_decimals(2))
+            // A value set elsewhere (a project of a command-line run) is shown as it is.
+            ui.add(
+                egui::Slider::new(&mut s.omega, 0.01..=1.0)
+                    .min_decimals(2)
+                    .max_decimals(4)
+                    .clamping(egui::SliderClamping::Edits),
+            )
         });
         row(ui, "Cut every (s)", &mut |ui| {
             // The mode's spacing until the user changes it.
             let mut secs = s.cut_every_secs();
             let response = ui.add(
-                egui::DragValue::new(&mut secs)
-                    .range(0.1..=10.0)
+                number_value(&mut secs, "--cut-every-secs")
                     .speed(0.05)
                     .fixed_decimals(2),
             );
@@ -457,6 +462,7 @@ fn numbers_ui(s: &mut RunSettings, captures: usize, ui: &mut egui::Ui) {
                 ui,
                 s.for_captures(captures).context_secs(),
                 &mut s.context_secs,
+                "--context-secs",
                 "Each pose is compared with the poses this many seconds either side of it, so \
                  that one phase of a movement still looks like that movement (0: single poses; \
                  by default 0.5, or 1 with several captures open)",
@@ -467,6 +473,7 @@ fn numbers_ui(s: &mut RunSettings, captures: usize, ui: &mut egui::Ui) {
                 ui,
                 s.refine_secs(),
                 &mut s.refine_secs,
+                "--refine-secs",
                 "Once the search is done, each cut may move this far, frame by frame, to where \
                  the movement changes (0: cuts stay on the candidate cuts)",
             )
@@ -497,16 +504,16 @@ fn numbers_ui(s: &mut RunSettings, captures: usize, ui: &mut egui::Ui) {
             response
         });
         row(ui, "Population", &mut |ui| {
-            ui.add(egui::DragValue::new(&mut s.population).range(2..=5000))
+            ui.add(count_value(&mut s.population, "--population"))
         });
         row(ui, "Generations", &mut |ui| {
-            ui.add(egui::DragValue::new(&mut s.generations).range(1..=100_000))
+            ui.add(count_value(&mut s.generations, "--generations"))
         });
         row(ui, "Elites", &mut |ui| {
-            ui.add(egui::DragValue::new(&mut s.elites).range(0..=4999))
+            ui.add(count_value(&mut s.elites, "--elites"))
         });
         row(ui, "Patience", &mut |ui| {
-            ui.add(egui::DragValue::new(&mut s.patience).range(0..=100_000))
+            ui.add(count_value(&mut s.patience, "--patience"))
                 .on_hover_text(
                     "Stop a run after this many generations without improvement (0: never)",
                 )
@@ -515,11 +522,7 @@ fn numbers_ui(s: &mut RunSettings, captures: usize, ui: &mut egui::Ui) {
             ui.add(egui::DragValue::new(&mut s.seed))
         });
         row(ui, "Analysis fps", &mut |ui| {
-            ui.add(
-                egui::DragValue::new(&mut s.analysis_fps)
-                    .range(1.0..=240.0)
-                    .speed(0.5),
-            )
+            ui.add(number_value(&mut s.analysis_fps, "--analysis-fps").speed(0.5))
         });
         row(ui, "Hierarchical", &mut |ui| {
             let name = |h: Hierarchical| match h {
@@ -542,12 +545,8 @@ fn numbers_ui(s: &mut RunSettings, captures: usize, ui: &mut egui::Ui) {
                 )
         });
         row(ui, "Chunk (s)", &mut |ui| {
-            ui.add(
-                egui::DragValue::new(&mut s.chunk_secs)
-                    .range(5.0..=3600.0)
-                    .speed(1.0),
-            )
-            .on_hover_text("The length of a chunk on the hierarchical path")
+            ui.add(number_value(&mut s.chunk_secs, "--chunk-secs").speed(1.0))
+                .on_hover_text("The length of a chunk on the hierarchical path")
         });
     });
     if s.elites >= s.population {
@@ -555,22 +554,38 @@ fn numbers_ui(s: &mut RunSettings, captures: usize, ui: &mut egui::Ui) {
     }
 }
 
-/// A number of seconds from 0 to 5 that shows the mode's value (`shown`) until the user changes
-/// it, which then sets `field`.
+/// A count's field, bounded as the command line bounds it
+/// ([`RunSettings::COUNT_BOUNDS`]). A value it is given is shown as it is, never clamped by
+/// being drawn: a project of a command-line run keeps its settings, and one out of bounds is
+/// refused by the run's check with the option named, not changed unseen.
+fn count_value<'a>(value: &'a mut usize, name: &str) -> egui::DragValue<'a> {
+    let (lo, hi) = RunSettings::count_bounds(name);
+    egui::DragValue::new(value)
+        .range(lo..=hi)
+        .clamp_existing_to_range(false)
+}
+
+/// A number's field, bounded as the command line bounds it ([`RunSettings::BOUNDS`]), and
+/// like [`count_value`] never clamping the value it is given.
+fn number_value<'a>(value: &'a mut f64, name: &str) -> egui::DragValue<'a> {
+    let (lo, hi) = RunSettings::number_bounds(name);
+    egui::DragValue::new(value)
+        .range(lo..=hi)
+        .clamp_existing_to_range(false)
+}
+
+/// A number of seconds, bounded as the option `name` is, that shows the mode's value (`shown`)
+/// until the user changes it, which then sets `field`.
 fn seconds_ui(
     ui: &mut egui::Ui,
     shown: f64,
     field: &mut Option<f64>,
+    name: &str,
     hover: &str,
 ) -> egui::Response {
     let mut secs = shown;
     let response = ui
-        .add(
-            egui::DragValue::new(&mut secs)
-                .range(0.0..=5.0)
-                .speed(0.05)
-                .fixed_decimals(2),
-        )
+        .add(number_value(&mut secs, name).speed(0.05).fixed_decimals(2))
         .on_hover_text(hover);
     if response.changed() {
         *field = Some(secs);
@@ -892,9 +907,9 @@ fn band_ui(v: &View<'_>, ui: &mut egui::Ui, actions: &mut Vec<Action>) {
         ui.label(RichText::new("Capture").strong());
         match shown {
             Some(c) => ui.label(format!(
-                "{} segments in {} classes{}",
-                c.segments.len(),
-                c.classes.len(),
+                "{} in {}{}",
+                count(c.segments.len(), "segment"),
+                count(c.classes.len(), "class"),
                 if c.is_running() { " (best so far)" } else { "" }
             )),
             None => ui.label("no classes yet"),
@@ -1063,8 +1078,8 @@ fn class_heading_ui(
             (true, n) => format!("\nin {n} captures"),
         };
         ui.label(format!(
-            "{} segments\n{secs:.1} s{across}",
-            class.members.len()
+            "{}\n{secs:.1} s{across}",
+            count(class.members.len(), "segment")
         ));
         if ui
             .small_button("Play all")
@@ -1081,7 +1096,10 @@ fn class_heading_ui(
                 .collect();
             actions.push(Action::Play(Playback::list_in(
                 ranges,
-                format!("class {} (all {} members)", class.id, class.members.len()),
+                match class.members.len() {
+                    1 => format!("class {} (its one member)", class.id),
+                    n => format!("class {} (all {n} members)", class.id),
+                },
             )));
         }
     });

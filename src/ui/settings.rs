@@ -51,6 +51,8 @@ pub fn settings_path(dir: &Path) -> PathBuf {
 
 /// Reads the settings; a missing file gives the defaults, an unreadable one is renamed to
 /// `settings.json.bad` (so nothing is lost) and gives the defaults with a message saying so.
+/// Run settings that fail [`RunSettings::check`] are set back to their defaults, the recent
+/// files kept, with the file copied to `settings.json.bad` and a message naming the setting.
 pub fn load(dir: &Path) -> (Persisted, Option<String>) {
     let path = settings_path(dir);
     let text = match std::fs::read_to_string(&path) {
@@ -63,8 +65,29 @@ pub fn load(dir: &Path) -> (Persisted, Option<String>) {
             );
         }
     };
-    match serde_json::from_str(&text) {
-        Ok(p) => (p, None),
+    match serde_json::from_str::<Persisted>(&text) {
+        // Settings out of bounds (an edited file) are not clamped unseen: the run settings go
+        // back to the defaults, the recent files stay, and the file is kept aside as it was.
+        Ok(p) => match p.run.check() {
+            Ok(()) => (p, None),
+            Err(e) => {
+                let bad = path.with_extension("json.bad");
+                let kept = match std::fs::copy(&path, &bad) {
+                    Ok(_) => format!("the file was copied to {}", bad.display()),
+                    Err(c) => format!("it could not be copied aside ({c})"),
+                };
+                (
+                    Persisted {
+                        run: RunSettings::default(),
+                        ..p
+                    },
+                    Some(format!(
+                        "{}: {e}; the run settings are back to their defaults ({kept})",
+                        path.display()
+                    )),
+                )
+            }
+        },
         Err(e) => {
             let bad = path.with_extension("json.bad");
             let _ = std::fs::rename(&path, &bad);
@@ -134,6 +157,41 @@ mod tests {
         assert_eq!(fallback, Persisted::default());
         assert!(message.unwrap().contains("settings.json"));
         assert!(dir.join("settings.json.bad").exists());
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
+
+    #[test]
+    fn run_settings_out_of_bounds_are_said_and_reset_and_the_file_is_kept() {
+        let dir = std::env::temp_dir().join(format!("repertoire-bounds-{}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&dir);
+        let mut p = Persisted::default();
+        p.touch(Path::new("a.bvh"));
+        p.run.population = 0;
+        p.run.seed = 7;
+        save(&dir, &p).unwrap();
+        let written = std::fs::read_to_string(settings_path(&dir)).unwrap();
+
+        let (loaded, message) = load(&dir);
+        let message = message.unwrap();
+        assert!(
+            message.contains("settings.json") && message.contains("--population"),
+            "{message}"
+        );
+        // The run settings are the defaults (the seed too), not the file's with one clamped.
+        assert_eq!(loaded.run, RunSettings::default());
+        assert_eq!(loaded.recent, p.recent);
+        // Nothing is lost: the file as it was is kept aside, and the original is not removed.
+        assert_eq!(
+            std::fs::read_to_string(dir.join("settings.json.bad")).unwrap(),
+            written
+        );
+        assert!(settings_path(&dir).exists());
+
+        // Settings inside the bounds load as they are.
+        p.run.population = 100_000;
+        save(&dir, &p).unwrap();
+        let (loaded, message) = load(&dir);
+        assert_eq!((loaded.run.population, message), (100_000, None));
         std::fs::remove_dir_all(&dir).unwrap();
     }
 }

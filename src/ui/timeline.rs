@@ -11,6 +11,7 @@ use super::commands::Action;
 use super::panels::{View, class_color32, push_first};
 use super::playback::{PlaySource, Playback};
 use crate::authoring::timeline::{Clip, Edit, Timeline};
+use crate::text::count;
 
 /// A clip dragged from the gallery.
 #[derive(Clone, Debug, PartialEq)]
@@ -190,9 +191,9 @@ fn header_ui(
             actions.push(Action::Edit(Edit::Clear));
         }
         ui.label(format!(
-            "{} clips · {} frames · {:.2} s",
-            timeline.clips.len(),
-            total,
+            "{} · {} · {:.2} s",
+            count(timeline.clips.len(), "clip"),
+            count(total, "frame"),
             total as f64 / fps
         ));
         if let Some(Err(e)) = a.built() {
@@ -340,7 +341,7 @@ fn clip_ui(
             clip.class,
             start_frame,
             end_frame,
-            end_frame - start_frame,
+            count(end_frame - start_frame, "frame"),
             clip.blend_secs,
             before
         ));
