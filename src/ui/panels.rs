@@ -436,7 +436,9 @@ fn numbers_ui(s: &mut RunSettings, captures: usize, ui: &mut egui::Ui) {
             ui.end_row();
         };
         row(ui, "w", &mut |ui| {
-            // A value set elsewhere (a project of a command-line run) is shown as it is.
+            // A value set elsewhere (a project of a command-line run) is shown as it is; the
+            // slider is short enough for four decimals to fit beside it in the panel.
+            ui.spacing_mut().slider_width = 70.0;
             ui.add(
                 egui::Slider::new(&mut s.omega, 0.01..=1.0)
                     .min_decimals(2)
@@ -450,7 +452,8 @@ fn numbers_ui(s: &mut RunSettings, captures: usize, ui: &mut egui::Ui) {
             let response = ui.add(
                 number_value(&mut secs, "--cut-every-secs")
                     .speed(0.05)
-                    .fixed_decimals(2),
+                    .min_decimals(2)
+                    .max_decimals(3),
             );
             if response.changed() {
                 s.cut_every_secs = Some(secs);
@@ -585,7 +588,12 @@ fn seconds_ui(
 ) -> egui::Response {
     let mut secs = shown;
     let response = ui
-        .add(number_value(&mut secs, name).speed(0.05).fixed_decimals(2))
+        .add(
+            number_value(&mut secs, name)
+                .speed(0.05)
+                .min_decimals(2)
+                .max_decimals(3),
+        )
         .on_hover_text(hover);
     if response.changed() {
         *field = Some(secs);
