@@ -304,8 +304,10 @@ pub fn path_for(capture: &Path, dir: &Path) -> PathBuf {
 pub struct CaptureFiles {
     /// The files, in order.
     pub files: Vec<PathBuf>,
-    /// One sentence for each path left out: a file given twice, or an entry of a folder that
-    /// ends in `.bvh` but is no file to read (a sub-folder, a device, a link to nothing).
+    /// One sentence for each path left out: a file given twice, an entry of a folder that ends
+    /// in `.bvh` but is no file to read (a sub-folder, a device, a link to nothing), or a folder
+    /// with no `.bvh` file; and one for a folder whose sub-folders hold `.bvh` files, which are
+    /// not read.
     pub notes: Vec<String>,
 }
 
@@ -316,7 +318,7 @@ fn is_bvh_name(path: &Path) -> bool {
 }
 
 /// Whether the folder `dir` holds a `.bvh` file (itself, not below).
-fn holds_bvh(dir: &Path) -> bool {
+pub fn holds_bvh(dir: &Path) -> bool {
     std::fs::read_dir(dir).is_ok_and(|entries| {
         entries
             .filter_map(Result::ok)
@@ -377,8 +379,8 @@ pub fn capture_files(paths: &[PathBuf]) -> Result<CaptureFiles, String> {
                     String::new()
                 } else {
                     format!(
-                        "; {} holding .bvh files ({}) {} not read, since folders are not \
-                         searched inside: give {} instead",
+                        ", and its {} holding .bvh files ({}) {} not read, since folders are \
+                         not searched inside: give {} instead",
                         crate::text::count(inside.len(), "sub-folder"),
                         some_names(&inside),
                         if inside.len() == 1 { "is" } else { "are" },

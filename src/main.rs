@@ -659,9 +659,9 @@ fn print_summary(c: &Classification, distinct: usize) {
     for capture in &c.captures {
         let fps = 1.0 / capture.frame_time_secs;
         say!(
-            "{}: {} frames at {:.1} fps ({:.1} s)",
+            "{}: {} at {:.1} fps ({:.1} s)",
             capture.path,
-            capture.frames,
+            count(capture.frames, "frame"),
             fps,
             capture.frames as f64 / fps
         );

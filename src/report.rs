@@ -746,8 +746,10 @@ impl Classification {
             // names do.
             if chunk.index >= chunk.of {
                 return Err(format!(
-                    "chunk index {} (0-based) of capture {} is past its count of {} chunks",
-                    chunk.index, chunk.capture, chunk.of
+                    "chunk index {} (0-based) of capture {} is past its count of {}",
+                    chunk.index,
+                    chunk.capture,
+                    crate::text::count(chunk.of, "chunk")
                 ));
             }
             if !(chunk.d_max.is_finite() && chunk.d_max >= 0.0) {

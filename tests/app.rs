@@ -1172,6 +1172,18 @@ fn the_parameters_panel_shows_settings_as_they_are_without_clamping_them() {
     // The panel is drawn: its fields are there.
     harness.get_by_label("Population");
     assert_eq!(harness.state().persisted().run, saved.run);
+
+    // What the user enters stays within the bounds, by any means: an accessibility tool's value
+    // (the way a screen reader sets one) past either end of the population's bounds of 2 to
+    // 100,000 is brought to that end.
+    harness.get_by_label("Population").set_value_accesskit(0.0);
+    harness.run_steps(2);
+    assert_eq!(harness.state().persisted().run.population, 2);
+    // The elites (20) stay fewer than the population.
+    assert_eq!(harness.state().persisted().run.elites, 1);
+    harness.get_by_label("Population").set_value_accesskit(1e9);
+    harness.run_steps(2);
+    assert_eq!(harness.state().persisted().run.population, 100_000);
     drop(harness);
     tmp.close().unwrap();
 }

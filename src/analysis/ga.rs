@@ -65,8 +65,9 @@ pub enum GaError {
     },
     /// K is zero or more than the segments the cuts can make.
     #[error(
-        "K = {k} classes needs at least {k} segments, but the capture allows at most {max} \
-         (one per {every_secs} s of candidate cuts): choose a smaller K or closer cuts"
+        "K = {k} needs at least {}, but the capture allows at most {max} (one per \
+         {every_secs} s of candidate cuts): choose a smaller K or closer cuts",
+        crate::text::count(*.k, "segment")
     )]
     TooManyClasses {
         /// K asked for.

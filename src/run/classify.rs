@@ -209,8 +209,9 @@ pub enum RunError {
     },
     /// The chunks found fewer classes than K asks for.
     #[error(
-        "the chunks' searches found {found} classes in all, fewer than K = {k}: give a smaller \
-         --k, or shorter chunks (--chunk-secs), so that more chunks bring classes of their own"
+        "the chunks' searches found {} in all, fewer than K = {k}: give a smaller --k, or \
+         shorter chunks (--chunk-secs), so that more chunks bring classes of their own",
+        crate::text::count(*.found, "class")
     )]
     TooFewClasses {
         /// K asked for.
@@ -220,9 +221,10 @@ pub enum RunError {
     },
     /// The chunks found fewer classes than the K range starts at.
     #[error(
-        "the chunks' searches found {found} classes in all, fewer than the K range's start of \
-         {from}: give a --k-range that starts at {found} or below, or shorter chunks \
-         (--chunk-secs), so that more chunks bring classes of their own"
+        "the chunks' searches found {} in all, fewer than the K range's start of {from}: give \
+         a --k-range that starts at {found} or below, or shorter chunks (--chunk-secs), so that \
+         more chunks bring classes of their own",
+        crate::text::count(*.found, "class")
     )]
     TooFewForRange {
         /// The least K of the range.

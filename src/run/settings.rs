@@ -255,8 +255,9 @@ pub enum SettingsError {
     },
     /// Even the smallest K of the range does not fit the capture.
     #[error(
-        "the capture allows at most {max_k} segments (one per {every_secs} s of candidate cuts), \
-         fewer than the smallest K of the range {from}..{to}"
+        "the capture allows at most {} (one per {every_secs} s of candidate cuts), fewer than \
+         the smallest K of the range {from}..{to}",
+        crate::text::count(*.max_k, "segment")
     )]
     RangeTooLarge {
         /// Most segments the cuts allow.
@@ -651,7 +652,8 @@ pub fn clip_ks(
     }
     if to > max_k {
         let warning = format!(
-            "the capture allows at most {max_k} segments, so K is swept over {from}..{max_k}"
+            "the capture allows at most {}, so K is swept over {from}..{max_k}",
+            crate::text::count(max_k, "segment")
         );
         return Ok(((from..=max_k).collect(), Some(warning)));
     }

@@ -600,8 +600,11 @@ impl ReApp {
                 None => Message::error(note),
             });
         }
+        // A folder left out for holding no capture is not one to open again.
         for path in asked.iter().rev() {
-            self.persisted.touch(path);
+            if !path.is_dir() || crate::files::holds_bvh(path) {
+                self.persisted.touch(path);
+            }
         }
         self.save_settings();
         // The timeline's clips are frames of the old captures.
@@ -632,10 +635,10 @@ impl ReApp {
                 // captures that are not all open.
                 let opened = captures.len();
                 self.message = Some(Message::error(format!(
-                    "{} of the project's {} captures opened, so its classes and timeline were \
-                     not restored{}",
+                    "{} of the project's {} opened, so its classes and timeline were not \
+                     restored{}",
                     opened,
-                    p.captures.len(),
+                    crate::text::count(p.captures.len(), "capture"),
                     self.message
                         .as_ref()
                         .map_or_else(String::new, |m| format!(": {}", m.text))

@@ -380,9 +380,9 @@ pub fn export_bvh(built: Option<&Result<Arc<Motion>, String>>, path: &Path) -> M
         Some(Err(e)) => Err(e.clone()),
         Some(Ok(m)) => bvh::save(m, path).map_err(|e| e.to_string()).map(|()| {
             format!(
-                "wrote {} ({} frames, {:.1} s)",
+                "wrote {} ({}, {:.1} s)",
                 path.display(),
-                m.len_frames(),
+                crate::text::count(m.len_frames(), "frame"),
                 m.duration_secs()
             )
         }),
@@ -526,13 +526,13 @@ mod tests {
         assert_eq!(listed.files, [d.join("b.bvh")]);
         assert_eq!(listed.notes.len(), 1, "{:?}", listed.notes);
         assert!(
-            listed.notes[0].contains("no .bvh file; 5 sub-folders"),
+            listed.notes[0].contains("no .bvh file, and its 5 sub-folders"),
             "{:?}",
             listed.notes
         );
         let e = capture_files(&[d.join("none")]).unwrap_err();
         assert!(
-            e.contains("no .bvh file; 5 sub-folders holding .bvh files (01, 02, 03 and 2 more) are not read"),
+            e.contains("no .bvh file, and its 5 sub-folders holding .bvh files (01, 02, 03 and 2 more) are not read"),
             "{e}"
         );
     }

@@ -304,11 +304,8 @@ impl PathDialog {
 
     fn check(&self, path: &Path) -> Result<(), String> {
         if self.purpose == DialogPurpose::Open && path.is_dir() {
-            return if list(path, &["bvh"]).iter().any(|e| !e.dir) {
-                Ok(())
-            } else {
-                Err(format!("{} holds no .bvh file", path.display()))
-            };
+            // The listing's own words, which name the sub-folders that hold captures.
+            return crate::files::capture_files(&[path.to_path_buf()]).map(|_| ());
         }
         if path.as_os_str().is_empty() || path.is_dir() {
             return Err(format!("{} is a folder: add a file name", path.display()));

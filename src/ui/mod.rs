@@ -21,6 +21,8 @@ pub mod timeline;
 
 use std::sync::{Arc, Mutex};
 
+use eframe::egui_wgpu::WgpuError;
+
 pub use app::{ReApp, Startup};
 
 /// Opens the window and runs until it is closed.
@@ -61,14 +63,23 @@ fn window_failure(e: &eframe::Error, set: impl Fn(&str) -> bool) -> String {
         .iter()
         .any(|v| set(v));
     match e {
-        eframe::Error::WinitEventLoop(_) | eframe::Error::Winit(_) if cfg!(unix) && headless => {
+        // X11 and Wayland are found through these variables; macOS has a display without them.
+        eframe::Error::WinitEventLoop(_) | eframe::Error::Winit(_)
+            if cfg!(all(unix, not(target_os = "macos"))) && headless =>
+        {
             format!(
                 "the window could not open: there is no display (DISPLAY and WAYLAND_DISPLAY are \
                  not set). Run it on a desktop, or on a virtual one (`Xvfb :99 &`, then \
                  `DISPLAY=:99 repertoire …`); `repertoire classify` needs no display. ({e})"
             )
         }
-        eframe::Error::Wgpu(_) => {
+        // No adapter, or none that can draw to the window: what a machine without a graphics
+        // driver (or without a software one) gives.
+        eframe::Error::Wgpu(
+            WgpuError::RequestAdapterError(_)
+            | WgpuError::CreateSurfaceError(_)
+            | WgpuError::NoSurfaceFormatsAvailable,
+        ) => {
             let tried = if set("WGPU_BACKEND") {
                 ": WGPU_BACKEND is set and limits the drivers tried, so unset it"
             } else {
@@ -92,9 +103,7 @@ mod tests {
 
     #[test]
     fn a_window_that_cannot_open_says_why_and_what_to_do() {
-        let wgpu = eframe::Error::Wgpu(
-            eframe::egui_wgpu::WgpuError::CustomNativeAdapterSelectionError("none".into()),
-        );
+        let wgpu = eframe::Error::Wgpu(WgpuError::NoSurfaceFormatsAvailable);
         let none = |_: &str| false;
         let text = window_failure(&wgpu, none);
         assert!(text.contains("no graphics driver") && text.contains("mesa-vulkan-drivers"));
@@ -103,6 +112,14 @@ mod tests {
         assert!(text.contains("WGPU_BACKEND is set"), "{text}");
         assert!(!text.contains("were tried"), "{text}");
 
+        // Another wgpu failure is not blamed on a missing driver.
+        let picked =
+            eframe::Error::Wgpu(WgpuError::CustomNativeAdapterSelectionError("none".into()));
+        assert!(
+            window_failure(&picked, none).starts_with("the window could not run: "),
+            "{}",
+            window_failure(&picked, none)
+        );
         let other = eframe::Error::AppCreation("broken".into());
         assert_eq!(
             window_failure(&other, none),

@@ -227,11 +227,11 @@ fn capture_line_ui(v: &View<'_>, ui: &mut egui::Ui) {
             let m = &c.motion;
             ui.label(RichText::new(file_name(&c.path)).strong());
             ui.label(format!(
-                "{} frames · {} fps · {:.1} s · {} joints",
-                m.len_frames(),
+                "{} · {} fps · {:.1} s · {}",
+                count(m.len_frames(), "frame"),
                 fps_text(m.fps()),
                 m.duration_secs(),
-                m.skeleton().len()
+                count(m.skeleton().len(), "joint")
             ));
         }
         [first, rest @ ..] => {
@@ -242,9 +242,9 @@ fn capture_line_ui(v: &View<'_>, ui: &mut egui::Ui) {
                 .iter()
                 .map(|c| {
                     format!(
-                        "{}: {} frames, {:.1} s",
+                        "{}: {}, {:.1} s",
                         c.path.display(),
-                        c.motion.len_frames(),
+                        count(c.motion.len_frames(), "frame"),
                         c.motion.duration_secs()
                     )
                 })
@@ -253,10 +253,11 @@ fn capture_line_ui(v: &View<'_>, ui: &mut egui::Ui) {
             ui.label(RichText::new(format!("{} + {} more", first.name(), rest.len())).strong())
                 .on_hover_text(each);
             ui.label(format!(
-                "{} captures · {frames} frames · {} fps · {secs:.1} s · {} joints",
+                "{} captures · {} · {} fps · {secs:.1} s · {}",
                 v.captures.len(),
+                count(frames, "frame"),
                 fps_text(first.motion.fps()),
-                first.motion.skeleton().len()
+                count(first.motion.skeleton().len(), "joint")
             ));
         }
     }
@@ -404,11 +405,9 @@ fn mode_and_k_ui(s: &mut RunSettings, ui: &mut egui::Ui) {
         let mut range = before;
         ui.horizontal(|ui| {
             let from = ui.label("K from");
-            ui.add(count_value(&mut range.0, "--k-range end"))
-                .labelled_by(from.id);
+            count_value(ui, &mut range.0, "--k-range end").labelled_by(from.id);
             let to = ui.label("to");
-            ui.add(count_value(&mut range.1, "--k-range end"))
-                .labelled_by(to.id);
+            count_value(ui, &mut range.1, "--k-range end").labelled_by(to.id);
         });
         range.1 = range.1.max(range.0);
         if range != before {
@@ -418,7 +417,7 @@ fn mode_and_k_ui(s: &mut RunSettings, ui: &mut egui::Ui) {
         let mut k = s.k.unwrap_or(6);
         ui.horizontal(|ui| {
             let label = ui.label("K");
-            ui.add(count_value(&mut k, "--k")).labelled_by(label.id);
+            count_value(ui, &mut k, "--k").labelled_by(label.id);
         });
         s.k = Some(k);
     }
@@ -449,12 +448,7 @@ fn numbers_ui(s: &mut RunSettings, captures: usize, ui: &mut egui::Ui) {
         row(ui, "Cut every (s)", &mut |ui| {
             // The mode's spacing until the user changes it.
             let mut secs = s.cut_every_secs();
-            let response = ui.add(
-                number_value(&mut secs, "--cut-every-secs")
-                    .speed(0.05)
-                    .min_decimals(2)
-                    .max_decimals(3),
-            );
+            let response = number_value(ui, &mut secs, "--cut-every-secs", 0.05, (2, 3));
             if response.changed() {
                 s.cut_every_secs = Some(secs);
             }
@@ -507,25 +501,24 @@ fn numbers_ui(s: &mut RunSettings, captures: usize, ui: &mut egui::Ui) {
             response
         });
         row(ui, "Population", &mut |ui| {
-            ui.add(count_value(&mut s.population, "--population"))
+            count_value(ui, &mut s.population, "--population")
         });
         row(ui, "Generations", &mut |ui| {
-            ui.add(count_value(&mut s.generations, "--generations"))
+            count_value(ui, &mut s.generations, "--generations")
         });
         row(ui, "Elites", &mut |ui| {
-            ui.add(count_value(&mut s.elites, "--elites"))
+            count_value(ui, &mut s.elites, "--elites")
         });
         row(ui, "Patience", &mut |ui| {
-            ui.add(count_value(&mut s.patience, "--patience"))
-                .on_hover_text(
-                    "Stop a run after this many generations without improvement (0: never)",
-                )
+            count_value(ui, &mut s.patience, "--patience").on_hover_text(
+                "Stop a run after this many generations without improvement (0: never)",
+            )
         });
         row(ui, "Seed", &mut |ui| {
             ui.add(egui::DragValue::new(&mut s.seed))
         });
         row(ui, "Analysis fps", &mut |ui| {
-            ui.add(number_value(&mut s.analysis_fps, "--analysis-fps").speed(0.5))
+            number_value(ui, &mut s.analysis_fps, "--analysis-fps", 0.5, (1, 3))
         });
         row(ui, "Hierarchical", &mut |ui| {
             let name = |h: Hierarchical| match h {
@@ -548,33 +541,68 @@ fn numbers_ui(s: &mut RunSettings, captures: usize, ui: &mut egui::Ui) {
                 )
         });
         row(ui, "Chunk (s)", &mut |ui| {
-            ui.add(number_value(&mut s.chunk_secs, "--chunk-secs").speed(1.0))
+            number_value(ui, &mut s.chunk_secs, "--chunk-secs", 1.0, (0, 3))
                 .on_hover_text("The length of a chunk on the hierarchical path")
         });
     });
     if s.elites >= s.population {
-        s.elites = s.population - 1;
+        s.elites = s.population.saturating_sub(1);
     }
 }
 
 /// A count's field, bounded as the command line bounds it
 /// ([`RunSettings::COUNT_BOUNDS`]). A value it is given is shown as it is, never clamped by
 /// being drawn: a project of a command-line run keeps its settings, and one out of bounds is
-/// refused by the run's check with the option named, not changed unseen.
-fn count_value<'a>(value: &'a mut usize, name: &str) -> egui::DragValue<'a> {
+/// refused by the run's check with the option named, not changed unseen. What the user enters
+/// (dragging, typing, the arrow keys, an accessibility tool) is kept within the bounds.
+fn count_value(ui: &mut egui::Ui, value: &mut usize, name: &str) -> egui::Response {
+    debug_assert!(
+        RunSettings::COUNT_BOUNDS.iter().any(|(n, _, _)| *n == name),
+        "{name} has no bounds"
+    );
     let (lo, hi) = RunSettings::count_bounds(name);
-    egui::DragValue::new(value)
-        .range(lo..=hi)
-        .clamp_existing_to_range(false)
+    let response = ui.add(
+        egui::DragValue::new(value)
+            .range(lo..=hi)
+            .clamp_existing_to_range(false),
+    );
+    if response.changed() {
+        *value = (*value).clamp(lo, hi);
+    }
+    response
 }
 
 /// A number's field, bounded as the command line bounds it ([`RunSettings::BOUNDS`]), and
-/// like [`count_value`] never clamping the value it is given.
-fn number_value<'a>(value: &'a mut f64, name: &str) -> egui::DragValue<'a> {
+/// like [`count_value`] never clamping the value it is given, only what the user enters; at
+/// least and most decimals shown are `decimals`, and `speed` is the change per point dragged.
+fn number_value(
+    ui: &mut egui::Ui,
+    value: &mut f64,
+    name: &str,
+    speed: f64,
+    decimals: (usize, usize),
+) -> egui::Response {
+    debug_assert!(
+        RunSettings::BOUNDS.iter().any(|(n, _, _)| *n == name),
+        "{name} has no bounds"
+    );
     let (lo, hi) = RunSettings::number_bounds(name);
-    egui::DragValue::new(value)
-        .range(lo..=hi)
-        .clamp_existing_to_range(false)
+    let response = ui.add(
+        egui::DragValue::new(value)
+            .range(lo..=hi)
+            .clamp_existing_to_range(false)
+            .speed(speed)
+            .min_decimals(decimals.0)
+            .max_decimals(decimals.1),
+    );
+    if response.changed() {
+        *value = if value.is_nan() {
+            lo
+        } else {
+            value.clamp(lo, hi)
+        };
+    }
+    response
 }
 
 /// A number of seconds, bounded as the option `name` is, that shows the mode's value (`shown`)
@@ -587,14 +615,7 @@ fn seconds_ui(
     hover: &str,
 ) -> egui::Response {
     let mut secs = shown;
-    let response = ui
-        .add(
-            number_value(&mut secs, name)
-                .speed(0.05)
-                .min_decimals(2)
-                .max_decimals(3),
-        )
-        .on_hover_text(hover);
+    let response = number_value(ui, &mut secs, name, 0.05, (2, 3)).on_hover_text(hover);
     if response.changed() {
         *field = Some(secs);
     }
@@ -796,6 +817,23 @@ fn plots_ui(v: &View<'_>, ui: &mut egui::Ui, actions: &mut Vec<Action>) {
     }
 }
 
+/// The most points a fitness line is drawn with: a longer run is drawn at an even stride of its
+/// generations (its last one always), so that a run of a million generations stays cheap to draw.
+pub const PLOT_POINTS: usize = 2000;
+
+/// `points` at an even stride, at most about [`PLOT_POINTS`] of them and always the last.
+pub fn thinned(points: &[[f64; 3]]) -> Vec<[f64; 3]> {
+    if points.len() <= PLOT_POINTS {
+        return points.to_vec();
+    }
+    let step = points.len().div_ceil(PLOT_POINTS);
+    let mut out: Vec<[f64; 3]> = points.iter().step_by(step).copied().collect();
+    if !(points.len() - 1).is_multiple_of(step) {
+        out.extend(points.last().copied());
+    }
+    out
+}
+
 /// Best and mean fitness per generation: while the search runs, of the run in progress; after
 /// it, of the run of the K shown.
 fn fitness_plot(v: &View<'_>, run: &Run, height: f32, ui: &mut egui::Ui) {
@@ -810,15 +848,17 @@ fn fitness_plot(v: &View<'_>, run: &Run, height: f32, ui: &mut egui::Ui) {
         Some(c) => (
             Some(c.k),
             None,
-            c.history
-                .iter()
-                .map(|h| [h.generation as f64, h.best_fitness, h.mean_fitness])
-                .collect(),
+            thinned(
+                &c.history
+                    .iter()
+                    .map(|h| [h.generation as f64, h.best_fitness, h.mean_fitness])
+                    .collect::<Vec<_>>(),
+            ),
         ),
         None => (
             run.latest().map(|p| p.k),
             run.latest().map(|p| p.stage),
-            run.history().to_vec(),
+            thinned(run.history()),
         ),
     };
     ui.label(
@@ -1460,4 +1500,23 @@ fn transport_ui(
             actions.push(Action::Play(Playback::of_capture(i, 0, frames, label)));
         }
     });
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_long_run_is_plotted_at_a_stride_with_its_first_and_last_generation() {
+        let points = |n: usize| -> Vec<[f64; 3]> { (0..n).map(|g| [g as f64, 0.0, 0.0]).collect() };
+        assert_eq!(thinned(&points(PLOT_POINTS)), points(PLOT_POINTS));
+        for n in [PLOT_POINTS + 1, 1_000_000, 999_999] {
+            let t = thinned(&points(n));
+            assert!(t.len() <= PLOT_POINTS + 1, "{n}: {}", t.len());
+            assert!(t.len() >= PLOT_POINTS / 2, "{n}: {}", t.len());
+            assert_eq!(t.first().unwrap()[0], 0.0);
+            assert_eq!(t.last().unwrap()[0], (n - 1) as f64);
+            assert!(t.windows(2).all(|w| w[0][0] < w[1][0]));
+        }
+    }
 }

@@ -49,21 +49,40 @@ pub fn settings_path(dir: &Path) -> PathBuf {
     dir.join("settings.json")
 }
 
-/// Reads the settings; a missing file gives the defaults, an unreadable one is renamed to
-/// `settings.json.bad` (so nothing is lost) and gives the defaults with a message saying so.
-/// Run settings that fail [`RunSettings::check`] are set back to their defaults, the recent
-/// files kept, with the file copied to `settings.json.bad` and a message naming the setting.
+/// Where a settings file that cannot be used is kept: `settings.json.bad`, or when an earlier
+/// one is there, the first free of `settings.json.bad.2` to `.bad.99` (then `.bad.99` again).
+fn aside(path: &Path) -> PathBuf {
+    let first = path.with_extension("json.bad");
+    (2..=99)
+        .map(|n| path.with_extension(format!("json.bad.{n}")))
+        .fold(first, |free, next| if free.exists() { next } else { free })
+}
+
+/// Reads the settings. A missing file gives the defaults. One that cannot be read or parsed is
+/// moved aside ([`aside`]: `settings.json.bad`, so nothing is lost, and the next save does not
+/// overwrite it) and gives the defaults, with a message saying so. Run settings that fail
+/// [`RunSettings::check`] are set back to their defaults, the recent files kept, with the file
+/// copied aside and a message naming the setting.
 pub fn load(dir: &Path) -> (Persisted, Option<String>) {
     let path = settings_path(dir);
+    let moved = |why: String| {
+        let bad = aside(&path);
+        let kept = match std::fs::rename(&path, &bad) {
+            Ok(()) => format!("the file was moved to {}", bad.display()),
+            Err(e) => format!("it could not be moved aside ({e})"),
+        };
+        (
+            Persisted::default(),
+            Some(format!(
+                "{}: {why}; {kept} and defaults are used",
+                path.display()
+            )),
+        )
+    };
     let text = match std::fs::read_to_string(&path) {
         Ok(t) => t,
         Err(e) if e.kind() == std::io::ErrorKind::NotFound => return (Persisted::default(), None),
-        Err(e) => {
-            return (
-                Persisted::default(),
-                Some(format!("{}: {e}", path.display())),
-            );
-        }
+        Err(e) => return moved(e.to_string()),
     };
     match serde_json::from_str::<Persisted>(&text) {
         // Settings out of bounds (an edited file) are not clamped unseen: the run settings go
@@ -71,7 +90,7 @@ pub fn load(dir: &Path) -> (Persisted, Option<String>) {
         Ok(p) => match p.run.check() {
             Ok(()) => (p, None),
             Err(e) => {
-                let bad = path.with_extension("json.bad");
+                let bad = aside(&path);
                 let kept = match std::fs::copy(&path, &bad) {
                     Ok(_) => format!("the file was copied to {}", bad.display()),
                     Err(c) => format!("it could not be copied aside ({c})"),
@@ -88,18 +107,7 @@ pub fn load(dir: &Path) -> (Persisted, Option<String>) {
                 )
             }
         },
-        Err(e) => {
-            let bad = path.with_extension("json.bad");
-            let _ = std::fs::rename(&path, &bad);
-            (
-                Persisted::default(),
-                Some(format!(
-                    "{}: {e}; the file was moved to {} and defaults are used",
-                    path.display(),
-                    bad.display()
-                )),
-            )
-        }
+        Err(e) => moved(e.to_string()),
     }
 }
 
@@ -186,6 +194,22 @@ mod tests {
             written
         );
         assert!(settings_path(&dir).exists());
+
+        // A file that is no text is moved aside too, beside the first, which it does not replace.
+        std::fs::write(settings_path(&dir), [0xff, 0xfe, 0x00]).unwrap();
+        let (loaded, message) = load(&dir);
+        assert_eq!(loaded, Persisted::default());
+        let message = message.unwrap();
+        assert!(message.contains("settings.json.bad.2"), "{message}");
+        assert_eq!(
+            std::fs::read(dir.join("settings.json.bad.2")).unwrap(),
+            [0xff, 0xfe, 0x00]
+        );
+        assert_eq!(
+            std::fs::read_to_string(dir.join("settings.json.bad")).unwrap(),
+            written
+        );
+        assert!(!settings_path(&dir).exists());
 
         // Settings inside the bounds load as they are.
         p.run.population = 100_000;

@@ -336,14 +336,14 @@ fn clip_ui(
     let body = ui
         .interact(r.shrink2(Vec2::new(EDGE, 0.0)), id, Sense::click_and_drag())
         .on_hover_text(format!(
-            "class {}{of} · source frames {}..{} · {} frames · blend before {:.2} s ({} frames); \
-             drag to move, drag an edge to trim, right-click for more",
+            "class {}{of} · source frames {}..{} · {} · blend before {:.2} s ({}); drag to \
+             move, drag an edge to trim, right-click for more",
             clip.class,
             start_frame,
             end_frame,
             count(end_frame - start_frame, "frame"),
             clip.blend_secs,
-            before
+            count(before, "frame")
         ));
     body.widget_info(|| {
         egui::WidgetInfo::labeled(egui::Role::Button, true, format!("timeline clip {i}"))
