@@ -59,10 +59,10 @@ fn aside(path: &Path) -> PathBuf {
 }
 
 /// Reads the settings. A missing file gives the defaults. One that cannot be read or parsed is
-/// moved aside ([`aside`]: `settings.json.bad`, so nothing is lost, and the next save does not
-/// overwrite it) and gives the defaults, with a message saying so. Run settings that fail
-/// [`RunSettings::check`] are set back to their defaults, the recent files kept, with the file
-/// copied aside and a message naming the setting.
+/// moved aside (to `settings.json.bad`, or `.bad.2` and on when that is taken, so that nothing
+/// is lost and the next save overwrites nothing) and gives the defaults, with a message saying
+/// so. Run settings that fail [`RunSettings::check`] are set back to their defaults, the recent
+/// files kept, with the file copied aside and a message naming the setting.
 pub fn load(dir: &Path) -> (Persisted, Option<String>) {
     let path = settings_path(dir);
     let moved = |why: String| {
