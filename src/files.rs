@@ -309,6 +309,8 @@ pub struct CaptureFiles {
     /// with no `.bvh` file; and one for a folder whose sub-folders hold `.bvh` files, which are
     /// not read.
     pub notes: Vec<String>,
+    /// The folders given that hold no `.bvh` file, left out (each also has its note).
+    pub empty: Vec<PathBuf>,
 }
 
 /// Whether `path`'s name ends in `.bvh`, in any case.
@@ -318,12 +320,28 @@ fn is_bvh_name(path: &Path) -> bool {
 }
 
 /// Whether the folder `dir` holds a `.bvh` file (itself, not below).
-pub fn holds_bvh(dir: &Path) -> bool {
+fn holds_bvh(dir: &Path) -> bool {
     std::fs::read_dir(dir).is_ok_and(|entries| {
         entries
             .filter_map(Result::ok)
             .any(|e| is_bvh_name(&e.path()) && e.path().is_file())
     })
+}
+
+/// What is said of sub-folders `inside` that hold `.bvh` files: "2 sub-folders holding .bvh
+/// files (a, b) are not read, since folders are not searched inside: give them".
+fn unread(inside: &[PathBuf]) -> String {
+    let (are, them) = if inside.len() == 1 {
+        ("is", "it")
+    } else {
+        ("are", "them")
+    };
+    format!(
+        "{} holding .bvh files ({}) {are} not read, since folders are not searched inside: give \
+         {them}",
+        crate::text::count(inside.len(), "sub-folder"),
+        some_names(inside)
+    )
 }
 
 /// The names of the first three of `paths`, and how many more: "a, b, c and 2 more".
@@ -351,7 +369,8 @@ fn some_names(paths: &[PathBuf]) -> String {
 pub fn capture_files(paths: &[PathBuf]) -> Result<CaptureFiles, String> {
     let mut out: Vec<PathBuf> = Vec::new();
     let mut notes = Vec::new();
-    let mut empty: Vec<String> = Vec::new();
+    let mut empty: Vec<PathBuf> = Vec::new();
+    let mut reasons: Vec<String> = Vec::new();
     for p in paths {
         if p.is_dir() {
             let read = std::fs::read_dir(p)
@@ -378,36 +397,22 @@ pub fn capture_files(paths: &[PathBuf]) -> Result<CaptureFiles, String> {
                 let hint = if inside.is_empty() {
                     String::new()
                 } else {
-                    format!(
-                        ", and its {} holding .bvh files ({}) {} not read, since folders are \
-                         not searched inside: give {} instead",
-                        crate::text::count(inside.len(), "sub-folder"),
-                        some_names(&inside),
-                        if inside.len() == 1 { "is" } else { "are" },
-                        if inside.len() == 1 { "it" } else { "them" },
-                    )
+                    format!(", and its {} instead", unread(&inside))
                 };
                 // Left out like any other path that gives no capture; an error only when no
                 // capture is left at all.
                 let reason = format!("{}: the folder holds no .bvh file{hint}", p.display());
                 notes.push(reason.clone());
-                empty.push(reason);
+                reasons.push(reason);
+                empty.push(p.clone());
                 continue;
             }
             if !inside.is_empty() {
+                let theirs = if inside.len() == 1 { "its" } else { "their" };
                 notes.push(format!(
-                    "{}: {} holding .bvh files ({}) {} not read, since folders are not searched \
-                     inside: give {} as well to include {}",
+                    "{}: {} as well to include {theirs} captures",
                     p.display(),
-                    crate::text::count(inside.len(), "sub-folder"),
-                    some_names(&inside),
-                    if inside.len() == 1 { "is" } else { "are" },
-                    if inside.len() == 1 { "it" } else { "them" },
-                    if inside.len() == 1 {
-                        "its captures"
-                    } else {
-                        "their captures"
-                    },
+                    unread(&inside)
                 ));
             }
             files.sort();
@@ -449,10 +454,14 @@ pub fn capture_files(paths: &[PathBuf]) -> Result<CaptureFiles, String> {
             }
         }
     });
-    if out.is_empty() && !empty.is_empty() {
-        return Err(empty.join("; "));
+    if out.is_empty() && !reasons.is_empty() {
+        return Err(reasons.join("; "));
     }
-    Ok(CaptureFiles { files: out, notes })
+    Ok(CaptureFiles {
+        files: out,
+        notes,
+        empty,
+    })
 }
 
 #[cfg(test)]

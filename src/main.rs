@@ -13,7 +13,7 @@ use repertoire::eval::{self, Labels, Scores};
 use repertoire::motion::{bvh, synth};
 use repertoire::report::Classification;
 use repertoire::run::{self, Capture, Control, Report, RunSettings};
-use repertoire::text::count;
+use repertoire::text::{count, noun_for};
 use repertoire::worker::MAX_SEARCH_THREADS;
 
 /// Prints a line to stdout, quietly giving up when stdout is closed (as by `| head`).
@@ -719,11 +719,7 @@ fn print_summary(c: &Classification, distinct: usize) {
             "class {:2}: {:3} {:<9} {:6.1} s; medoid frames {}..{}{of}",
             class.id,
             class.members.len(),
-            if class.members.len() == 1 {
-                "segment,"
-            } else {
-                "segments,"
-            },
+            format!("{},", noun_for(class.members.len(), "segment")),
             secs,
             m.start_frame,
             m.end_frame

@@ -600,11 +600,8 @@ impl ReApp {
                 None => Message::error(note),
             });
         }
-        // A folder left out for holding no capture is not one to open again.
         for path in asked.iter().rev() {
-            if !path.is_dir() || crate::files::holds_bvh(path) {
-                self.persisted.touch(path);
-            }
+            self.persisted.touch(path);
         }
         self.save_settings();
         // The timeline's clips are frames of the old captures.

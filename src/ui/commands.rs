@@ -196,7 +196,8 @@ pub fn file_name(p: &Path) -> String {
 
 /// Captures opened together.
 pub struct Opened {
-    /// The paths asked for (files or folders), for the recent files.
+    /// The paths asked for (files or folders), for the recent files: all but a folder left
+    /// out for holding no capture.
     pub asked: Vec<PathBuf>,
     /// The captures, in order: every file that loaded with the first one's joint hierarchy.
     pub captures: Vec<Capture>,
@@ -325,11 +326,13 @@ fn load_all(
     current: &Mutex<String>,
     ctx: &egui::Context,
 ) -> Result<Opened, String> {
-    let listed = capture_files(&paths)?;
-    let files = listed.files;
+    let crate::files::CaptureFiles {
+        files,
+        notes,
+        empty,
+    } = capture_files(&paths)?;
     let n = files.len();
     let mut loaded = Vec::with_capacity(n);
-    let notes = listed.notes;
     let mut skipped = Vec::new();
     let mut errors = Vec::new();
     for (i, file) in files.iter().enumerate() {
@@ -365,8 +368,10 @@ fn load_all(
             _ => format!("no capture could be opened: {}", skipped.join("; ")),
         });
     }
+    // A folder left out for holding no capture is not one to open again.
+    let asked = paths.into_iter().filter(|p| !empty.contains(p)).collect();
     Ok(Opened {
-        asked: paths,
+        asked,
         captures,
         skipped,
         notes,
@@ -568,6 +573,17 @@ mod tests {
         }
         assert_eq!(fraction.load(Ordering::Relaxed), 1000);
         assert_eq!(*current.lock().unwrap(), "d.bvh (4 of 4)");
+        // A folder with no capture beside it is left out, and not asked to be opened again.
+        let empty = tempfile::tempdir().unwrap();
+        let with_empty = load_all(
+            vec![empty.path().to_path_buf(), d.join("a.bvh")],
+            &fraction,
+            &current,
+            &ctx,
+        )
+        .unwrap();
+        assert_eq!(with_empty.asked, [d.join("a.bvh")]);
+        assert_eq!(with_empty.notes.len(), 1, "{:?}", with_empty.notes);
         // One bad file alone is the reader's error; nothing left of several says why each went.
         let Err(one) = load_all(vec![d.join("c.bvh")], &fraction, &current, &ctx) else {
             panic!("a bad file opened");

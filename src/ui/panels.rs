@@ -822,12 +822,12 @@ fn plots_ui(v: &View<'_>, ui: &mut egui::Ui, actions: &mut Vec<Action>) {
 pub const PLOT_POINTS: usize = 2000;
 
 /// `points` at an even stride, at most about [`PLOT_POINTS`] of them and always the last.
-pub fn thinned(points: &[[f64; 3]]) -> Vec<[f64; 3]> {
+pub fn thinned<T: Copy>(points: &[T]) -> Vec<T> {
     if points.len() <= PLOT_POINTS {
         return points.to_vec();
     }
     let step = points.len().div_ceil(PLOT_POINTS);
-    let mut out: Vec<[f64; 3]> = points.iter().step_by(step).copied().collect();
+    let mut out: Vec<T> = points.iter().step_by(step).copied().collect();
     if !(points.len() - 1).is_multiple_of(step) {
         out.extend(points.last().copied());
     }
@@ -848,12 +848,10 @@ fn fitness_plot(v: &View<'_>, run: &Run, height: f32, ui: &mut egui::Ui) {
         Some(c) => (
             Some(c.k),
             None,
-            thinned(
-                &c.history
-                    .iter()
-                    .map(|h| [h.generation as f64, h.best_fitness, h.mean_fitness])
-                    .collect::<Vec<_>>(),
-            ),
+            thinned(&c.history)
+                .iter()
+                .map(|h| [h.generation as f64, h.best_fitness, h.mean_fitness])
+                .collect(),
         ),
         None => (
             run.latest().map(|p| p.k),
