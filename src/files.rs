@@ -106,6 +106,18 @@ pub fn read_capped(path: &Path, limit: u64, progress: &dyn Fn(f64)) -> Result<Ve
     Ok(bytes)
 }
 
+/// Where byte `offset` of `bytes` lies: its line and its column in bytes, both from 1, for a
+/// message that points at a bad byte.
+pub fn line_and_column(bytes: &[u8], offset: usize) -> (usize, usize) {
+    let before = &bytes[..offset.min(bytes.len())];
+    let line = before.iter().filter(|&&b| b == b'\n').count() + 1;
+    let start = before
+        .iter()
+        .rposition(|&b| b == b'\n')
+        .map_or(0, |p| p + 1);
+    (line, before.len() - start + 1)
+}
+
 /// Whether `a` and `b` name the same file: the same inode when both exist (through symlinks, `..`
 /// or hard links), else the same canonical path (the folder canonicalised, the name compared),
 /// so that a file about to be written can be checked against the files it is made from.
@@ -247,6 +259,15 @@ fn temporary_beside(path: &Path) -> std::io::Result<tempfile::NamedTempFile> {
             format!("{}: the path has no file name", path.display()),
         ));
     };
+    // `out.json/` and `out.json/.` name a folder, though `file_name` reads them as `out.json`:
+    // the temporary file would be made, and only the rename at the end would fail.
+    let text = path.as_os_str().to_string_lossy();
+    if text.ends_with(std::path::is_separator) || text.ends_with("/.") {
+        return Err(std::io::Error::new(
+            std::io::ErrorKind::InvalidInput,
+            "ends in `/` or `/.`, so it names a folder, not a file",
+        ));
+    }
     // Beside the target, so the rename stays on one file system. tempfile picks a name no other
     // file has and removes the file when it is dropped, so every early return leaves nothing; the
     // `.name.….tmp` pattern says what a file left by a crash was for.
@@ -262,7 +283,7 @@ fn temporary_beside(path: &Path) -> std::io::Result<tempfile::NamedTempFile> {
     }
     // tempfile's own message names the temporary file, which the user never asked for: say
     // what is wrong with the folder instead.
-    builder.tempfile_in(dir).map_err(|e| {
+    let tmp = builder.tempfile_in(dir).map_err(|e| {
         let why = if dir.is_dir() {
             format!(
                 "the folder {} takes no new file ({})",
@@ -273,7 +294,12 @@ fn temporary_beside(path: &Path) -> std::io::Result<tempfile::NamedTempFile> {
             format!("the folder {} does not exist", dir.display())
         };
         std::io::Error::new(e.kind(), why)
-    })
+    })?;
+    // A file written over keeps its permissions, as it would written in place.
+    if let Ok(meta) = std::fs::metadata(path) {
+        tmp.as_file().set_permissions(meta.permissions())?;
+    }
+    Ok(tmp)
 }
 
 /// The path a file in `dir` (a result, a project) records for the capture at `capture`:
@@ -655,5 +681,34 @@ mod tests {
         write_atomic(&atomic, b"x").unwrap();
         let mode = |p: &Path| std::fs::metadata(p).unwrap().permissions().mode() & 0o777;
         assert_eq!(mode(&atomic), mode(&plain));
+        // A file written over keeps its own, as a write in place would.
+        for kept in [0o600, 0o640, 0o444] {
+            std::fs::set_permissions(&atomic, std::fs::Permissions::from_mode(kept)).unwrap();
+            write_atomic(&atomic, b"y").unwrap();
+            assert_eq!(mode(&atomic), kept);
+            assert_eq!(std::fs::read(&atomic).unwrap(), b"y");
+        }
+    }
+
+    #[test]
+    fn a_path_ending_in_a_separator_names_a_folder_and_is_refused_first() {
+        let tmp = tempfile::tempdir().unwrap();
+        for name in ["out.json/", "out.json/."] {
+            let path = PathBuf::from(format!("{}/{name}", tmp.path().display()));
+            let e = check_writable(&path).unwrap_err();
+            assert!(e.to_string().contains("names a folder"), "{e}");
+            assert!(write_atomic(&path, b"x").is_err());
+        }
+        assert_eq!(std::fs::read_dir(tmp.path()).unwrap().count(), 0);
+    }
+
+    #[test]
+    fn line_and_column_count_from_one() {
+        let text = b"ab\ncd\xffe\n";
+        assert_eq!(line_and_column(text, 0), (1, 1));
+        assert_eq!(line_and_column(text, 1), (1, 2));
+        assert_eq!(line_and_column(text, 3), (2, 1));
+        assert_eq!(line_and_column(text, 5), (2, 3));
+        assert_eq!(line_and_column(text, 99), (3, 1));
     }
 }

@@ -16,11 +16,13 @@ use repertoire::run::{self, Capture, Control, Report, RunSettings};
 use repertoire::text::{count, noun_for};
 use repertoire::worker::MAX_SEARCH_THREADS;
 
-/// Prints a line to stdout, quietly giving up when stdout is closed (as by `| head`).
+/// Prints a line to stdout, quietly giving up when stdout is closed (as by `| head`). Control
+/// characters but the line breaks are escaped ([`shown`]): a path read from a result file must
+/// not reach the terminal as escape codes.
 macro_rules! say {
     ($($t:tt)*) => {{
         use std::io::Write as _;
-        let _ = writeln!(std::io::stdout(), $($t)*);
+        let _ = writeln!(std::io::stdout(), "{}", shown(&format!($($t)*)));
     }};
 }
 
@@ -242,7 +244,8 @@ fn bound_threads() {
 }
 
 /// `text` with every control character but the line breaks escaped: the last line of defence
-/// before an error or warning reaches the terminal (the messages escape what they quote already).
+/// before an error, a warning or a line of output reaches the terminal (the messages escape what
+/// they quote already).
 fn shown(text: &str) -> String {
     text.split('\n')
         .map(repertoire::files::printable)
@@ -351,9 +354,13 @@ fn expand_paths(paths: &[PathBuf]) -> Result<Vec<PathBuf>> {
 /// noticed. A capture whose joints differ from the first one's (in file-name order) is skipped
 /// with a warning naming both and the first difference.
 fn load_captures(paths: &[PathBuf]) -> Result<Vec<Capture>> {
-    let files = expand_paths(paths)?;
+    load_files(&expand_paths(paths)?)
+}
+
+/// [`load_captures`] of files already listed ([`expand_paths`]).
+fn load_files(files: &[PathBuf]) -> Result<Vec<Capture>> {
     let mut loaded = Vec::with_capacity(files.len());
-    for f in &files {
+    for f in files {
         let l = bvh::load(f)?;
         for w in &l.warnings {
             eprintln!("warning: {}", shown(w));
@@ -434,18 +441,15 @@ fn reporter<'a>(
 }
 
 fn classify(args: &ClassifyArgs) -> Result<()> {
-    if let Some(json) = &args.json {
-        let inputs: Vec<(&str, &Path)> = args
-            .captures
-            .iter()
-            .map(|c| ("capture", c.as_path()))
-            .collect();
-        refuse_overwrite("--json", json, &inputs)?;
-    }
     // Everything that can be checked before the search is, so that a long run is not thrown
     // away at its end for a bad option or a mistyped folder.
     args.settings.check()?;
+    let started = Instant::now();
+    // The files a folder holds, not the folder, are what `--json` must not overwrite.
+    let files = expand_paths(&args.captures)?;
     if let Some(json) = &args.json {
+        let inputs: Vec<(&str, &Path)> = files.iter().map(|c| ("capture", c.as_path())).collect();
+        refuse_overwrite("--json", json, &inputs)?;
         check_output("--json", json)?;
     }
     if args.chunks_only {
@@ -456,8 +460,10 @@ fn classify(args: &ClassifyArgs) -> Result<()> {
         std::fs::create_dir_all(out).with_context(|| format!("creating {}", out.display()))?;
         check_output("--out", &out.join("chunk.json"))?;
     }
-    let started = Instant::now();
-    let captures = load_captures(&args.captures)?;
+    let captures = load_files(&files)?;
+    if args.chunks_only {
+        chunk_stems(captures.iter().map(|c| c.path.display().to_string()))?;
+    }
     let parse_time = started.elapsed();
     let settings = &args.settings;
     let bar = progress_bar(args.quiet || settings.baseline != run::Baseline::None, 0);
@@ -500,29 +506,45 @@ fn classify(args: &ClassifyArgs) -> Result<()> {
     Ok(())
 }
 
+/// The stem that names the chunk results of the capture at `path`.
+fn chunk_stem(path: &str) -> String {
+    Path::new(path)
+        .file_stem()
+        .map(|s| s.to_string_lossy().into_owned())
+        .unwrap_or_else(|| "capture".into())
+}
+
+/// Refuses two captures whose chunk results would have the same names (the same file name in
+/// two folders), before any search runs.
+fn chunk_stems(paths: impl IntoIterator<Item = String>) -> Result<()> {
+    let mut names = std::collections::BTreeMap::new();
+    for path in paths {
+        if let Some(other) = names.insert(chunk_stem(&path), path.clone())
+            && other != path
+        {
+            bail!(
+                "{other} and {path} have the same file name, so their chunk results would share \
+                 names: rename one"
+            );
+        }
+    }
+    Ok(())
+}
+
 /// Writes each chunk result into `dir` as `STEM.chunk-III-of-NNN.json`, through a temporary
-/// file each.
+/// file each. Every name is checked before the first file is written.
 fn write_chunks(dir: &Path, results: &[Classification]) -> Result<()> {
     std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
-    let mut names = std::collections::BTreeMap::new();
+    chunk_stems(
+        results
+            .iter()
+            .filter_map(|c| c.captures.first().map(|capture| capture.path.clone())),
+    )?;
     for c in results {
         let (Some(chunk), Some(capture)) = (c.search.chunk, c.captures.first()) else {
             continue;
         };
-        let stem = Path::new(&capture.path)
-            .file_stem()
-            .map(|s| s.to_string_lossy().into_owned())
-            .unwrap_or_else(|| "capture".into());
-        if let Some(other) = names.insert((stem.clone(), chunk.index), capture.path.clone())
-            && other != capture.path
-        {
-            bail!(
-                "{} and {} have the same file name, so their chunk results would share names: \
-                 rename one",
-                other,
-                capture.path
-            );
-        }
+        let stem = chunk_stem(&capture.path);
         let out = dir.join(format!(
             "{stem}.chunk-{:03}-of-{:03}.json",
             chunk.index + 1,
@@ -603,6 +625,10 @@ fn merge_cmd(args: &MergeArgs) -> Result<()> {
                 paths.push(p);
             }
         }
+    }
+    if let Some(json) = &args.json {
+        let inputs: Vec<(&str, &Path)> = paths.iter().map(|c| ("capture", c.as_path())).collect();
+        refuse_overwrite("--json", json, &inputs)?;
     }
     let captures = load_captures(&paths)?;
     // A job given one capture takes the one-capture pose context; a run over several takes a
@@ -995,6 +1021,13 @@ fn synth_cmd(args: &SynthArgs) -> Result<()> {
         .clone()
         .unwrap_or_else(|| args.out.with_extension("labels.csv"));
     // Both places are checked before either file is written, so a bad one leaves neither.
+    if repertoire::files::same_file(&labels, &args.out) {
+        bail!(
+            "--labels {} is the capture {} itself: give the labels another name",
+            labels.display(),
+            args.out.display()
+        );
+    }
     check_output("the capture", &args.out)?;
     check_output("--labels", &labels)?;
     let capture = synth::generate(&synth::SynthParams {

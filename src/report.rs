@@ -30,6 +30,7 @@ use crate::analysis::Prepared;
 use crate::analysis::ga::{self, GenerationReport};
 use crate::analysis::sweep::{KSelection, RunResult, SweepPoint};
 use crate::motion::Motion;
+use crate::motion::bvh::{MAX_FRAME_TIME_SECS, MIN_FRAME_TIME_SECS};
 use crate::run::RunSettings;
 
 /// The schema tag of this version.
@@ -65,14 +66,21 @@ impl CaptureInfo {
         }
     }
 
-    /// Why `motion` is not the capture this records, if it is not: another frame count, or
-    /// (where the result recorded one) another fingerprint. `shown` names the capture's file.
+    /// Why `motion` is not the capture this records, if it is not: another frame count or frame
+    /// time, or (where the result recorded one) another fingerprint. `shown` names the capture's file.
     pub fn mismatch(&self, motion: &Motion, shown: &str) -> Option<String> {
         if self.frames != motion.len_frames() {
             return Some(format!(
                 "its capture had {} frames, but {shown} has {}",
                 self.frames,
                 motion.len_frames()
+            ));
+        }
+        // The file keeps the frame time to ten decimals, so a relative slack of a millionth.
+        let (mine, theirs) = (self.frame_time_secs, motion.frame_time_secs());
+        if (mine - theirs).abs() > 1e-6 * theirs {
+            return Some(format!(
+                "its capture had a frame time of {mine} s, but {shown} has {theirs} s"
             ));
         }
         match &self.fingerprint {
@@ -328,12 +336,16 @@ pub enum ReportError {
     #[error(transparent)]
     Read(#[from] crate::files::ReadError),
     /// The file is not UTF-8 text.
-    #[error("{path}: not UTF-8 text (byte {offset})")]
+    #[error("{path}:{line}: not UTF-8 text (byte {offset}, column {column})")]
     NotUtf8 {
         /// The file.
         path: String,
         /// The 0-based offset of the first bad byte.
         offset: usize,
+        /// Its line, from 1.
+        line: usize,
+        /// Its column in bytes, from 1.
+        column: usize,
     },
     /// The JSON is malformed or not a classification.
     #[error(transparent)]
@@ -628,9 +640,15 @@ impl Classification {
     pub fn load(path: &Path) -> Result<Self, ReportError> {
         let name = path.display().to_string();
         let bytes = crate::files::read_capped(path, MAX_RESULT_BYTES, &|_| {})?;
-        let text = String::from_utf8(bytes).map_err(|e| ReportError::NotUtf8 {
-            path: name.clone(),
-            offset: e.utf8_error().valid_up_to(),
+        let text = String::from_utf8(bytes).map_err(|e| {
+            let offset = e.utf8_error().valid_up_to();
+            let (line, column) = crate::files::line_and_column(e.as_bytes(), offset);
+            ReportError::NotUtf8 {
+                path: name.clone(),
+                offset,
+                line,
+                column,
+            }
         })?;
         let mut c = Self::parse(&text, &name)?;
         c.resolve_paths(path.parent().unwrap_or(Path::new("")));
@@ -711,8 +729,8 @@ impl Classification {
     }
 
     /// Checks the captures' numbers: at least one capture, at most [`MAX_RESULT_FRAMES`] frames
-    /// in all (a result is expanded to one class per frame), a positive finite frame time each,
-    /// and a chunk (if any) inside its capture.
+    /// in all (a result is expanded to one class per frame), a frame time each within the bounds
+    /// a BVH file's is held to, and a chunk (if any) inside its capture.
     pub fn check_capture(&self) -> Result<(), String> {
         if self.captures.is_empty() {
             return Err("the classification lists no capture".into());
@@ -725,9 +743,11 @@ impl Classification {
                     "the captures have more than {MAX_RESULT_FRAMES} frames in all, the limit"
                 ));
             }
-            if !(c.frame_time_secs.is_finite() && c.frame_time_secs > 0.0) {
+            let (lo, hi) = (MIN_FRAME_TIME_SECS, MAX_FRAME_TIME_SECS);
+            if !(c.frame_time_secs.is_finite() && (lo..=hi).contains(&c.frame_time_secs)) {
                 return Err(format!(
-                    "capture {i}'s frame time {} s is not a positive number",
+                    "capture {i}'s frame time {} s is not a number of seconds from {lo} to {hi}, \
+                     as a capture's is",
                     c.frame_time_secs
                 ));
             }
@@ -802,11 +822,35 @@ impl Classification {
         Ok(())
     }
 
-    /// Checks that every class id, medoid and member index points where it should: class `i`
-    /// has id `i`, its medoid is one of its members, members index `segments` and each segment
-    /// belongs to exactly the class it names.
+    /// Checks that every class id, medoid and member index points where it should: at most as
+    /// many classes as `--k` allows, class `i` has id `i`, its medoid is one of its members,
+    /// members index `segments`, and each segment is listed once, in exactly the class it names.
     pub fn check_classes(&self) -> Result<(), String> {
         let n = self.segments.len();
+        let (_, most) = RunSettings::count_bounds("--k");
+        if self.classes.len() > most {
+            return Err(format!(
+                "{} classes, more than the {most} a run may have",
+                self.classes.len()
+            ));
+        }
+        // Each segment is listed once, in the class it names.
+        let mut listed = vec![false; n];
+        for (i, class) in self.classes.iter().enumerate() {
+            for &m in class.members.iter().filter(|&&m| m < n) {
+                if std::mem::replace(&mut listed[m], true) {
+                    return Err(format!("segment {m} is listed twice (again in class {i})"));
+                }
+            }
+        }
+        if let Some(m) = listed.iter().position(|&l| !l)
+            && self.segments[m].class < self.classes.len()
+        {
+            return Err(format!(
+                "segment {m} names class {} but is not among its members",
+                self.segments[m].class
+            ));
+        }
         for (i, class) in self.classes.iter().enumerate() {
             if class.id != i {
                 return Err(format!("class {i} has id {}", class.id));
@@ -1005,6 +1049,20 @@ mod tests {
         .unwrap();
         let why = info.mismatch(&shorter, "a.bvh").unwrap();
         assert!(why.contains("had 240 frames, but a.bvh has 239"), "{why}");
+        // Another frame time, as a file kept to ten decimals would not differ by.
+        let slower = Motion::new(
+            a.skeleton().clone(),
+            a.frame_time_secs() * 2.0,
+            a.poses().to_vec(),
+        )
+        .unwrap();
+        let why = info.mismatch(&slower, "a.bvh").unwrap();
+        assert!(why.contains("frame time"), "{why}");
+        let rounded = CaptureInfo {
+            frame_time_secs: (a.frame_time_secs() * 1e10).round() / 1e10,
+            ..info.clone()
+        };
+        assert_eq!(rounded.mismatch(&a, "a.bvh"), None);
         // A result from before fingerprints is checked by its frames only.
         let old = CaptureInfo {
             fingerprint: None,
@@ -1366,5 +1424,55 @@ mod tests {
             .unwrap_err()
             .to_string();
         assert!(e.contains("frame time"), "{e}");
+    }
+    #[test]
+    fn a_frame_time_out_of_bounds_a_member_listed_twice_or_missing_and_too_many_classes_are_refused()
+     {
+        let c = Classification::parse(&v1("{}", "generations"), "c.json").unwrap();
+        let refused = |c: &Classification| {
+            let text = serde_json::to_string(c).unwrap();
+            Classification::parse(&text, "x.json")
+                .unwrap_err()
+                .to_string()
+        };
+        let mut tiny = c.clone();
+        tiny.captures[0].frame_time_secs = 1e-300;
+        let e = refused(&tiny);
+        assert!(e.contains("is not a number of seconds from"), "{e}");
+        let mut twice = c.clone();
+        let first = twice.classes[0].members[0];
+        twice.classes[0].members.push(first);
+        let e = refused(&twice);
+        assert!(
+            e.contains(&format!("segment {first} is listed twice")),
+            "{e}"
+        );
+        // Both segments in class 0, which lists only the first.
+        let mut missing = c.clone();
+        missing.segments[1].class = 0;
+        missing.classes.truncate(1);
+        assert_eq!(missing.classes[0].members, [0]);
+        let e = refused(&missing);
+        assert!(
+            e.contains("segment 1 names class 0 but is not among"),
+            "{e}"
+        );
+        missing.classes[0].members.push(1);
+        let text = serde_json::to_string(&missing).unwrap();
+        assert!(Classification::parse(&text, "x.json").is_ok());
+        let mut many = c.clone();
+        let (_, most) = RunSettings::count_bounds("--k");
+        let template = many.classes[0].clone();
+        many.classes = (0..=most)
+            .map(|id| ClassOut {
+                id,
+                ..template.clone()
+            })
+            .collect();
+        let e = refused(&many);
+        assert!(
+            e.contains(&format!("more than the {most} a run may have")),
+            "{e}"
+        );
     }
 }

@@ -359,6 +359,26 @@ fn classes_drag_onto_the_timeline_reorder_undo_export_and_save_as_a_project() {
         harness.state().playback().unwrap().source(),
         repertoire::ui::app::PlaySource::Timeline
     );
+    // Nothing is written over the open capture: not the export, nor any other save.
+    let before = std::fs::read(&path).unwrap();
+    let over = dir.join(".").join(path.file_name().unwrap());
+    for action in [
+        Action::ExportBvh(over.clone()),
+        Action::SaveProject(over.clone()),
+        Action::SaveResult(over.clone()),
+        Action::ExportSheet(over.clone()),
+    ] {
+        harness.state_mut().queue(action);
+        harness.step();
+        let message = harness.state().message().cloned().unwrap();
+        assert!(message.error, "{}", message.text);
+        assert!(
+            message.text.contains("it is the open capture"),
+            "{}",
+            message.text
+        );
+        assert_eq!(std::fs::read(&path).unwrap(), before);
+    }
     let out = dir.join("authored.bvh");
     harness.state_mut().queue(Action::ExportBvh(out.clone()));
     harness.step();

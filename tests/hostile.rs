@@ -206,3 +206,163 @@ fn author_refuses_long_sequences_and_overwriting_its_inputs() {
     );
     assert!(err.contains("has 4 classes, 0 to 3"), "{err}");
 }
+
+/// Quick search options for a test that only needs a result.
+const QUICK: [&str; 9] = [
+    "--quiet",
+    "--k",
+    "2",
+    "--generations",
+    "3",
+    "--population",
+    "8",
+    "--elites",
+    "2",
+];
+
+#[test]
+fn no_output_replaces_a_file_the_command_reads_or_writes() {
+    let tmp = common::scratch("hostile-outputs");
+    let dir = tmp.path();
+    let takes = dir.join("takes");
+    std::fs::create_dir(&takes).unwrap();
+    let a = common::synthetic_capture(takes.join("a.bvh"), 3);
+    let before = std::fs::read(&a).unwrap();
+    // A folder given as the captures: its files are inputs, not only the folder.
+    let err = fails(
+        bin()
+            .arg("classify")
+            .arg(&takes)
+            .args(QUICK)
+            .arg("--json")
+            .arg(&a),
+    );
+    assert!(err.contains("refusing to overwrite an input"), "{err}");
+    assert_eq!(std::fs::read(&a).unwrap(), before);
+    // `merge --json` onto a capture its chunk files name.
+    let chunks = dir.join("chunks");
+    let out = run(bin()
+        .arg("classify")
+        .arg(&a)
+        .args(QUICK)
+        .args([
+            "--hierarchical",
+            "on",
+            "--chunk-secs",
+            "15",
+            "--chunks-only",
+            "--out",
+        ])
+        .arg(&chunks));
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let mut files: Vec<PathBuf> = std::fs::read_dir(&chunks)
+        .unwrap()
+        .map(|e| e.unwrap().path())
+        .collect();
+    files.sort();
+    assert_eq!(files.len(), 2, "{files:?}");
+    let err = fails(bin().arg("merge").args(&files).arg("--json").arg(&a));
+    assert!(err.contains("refusing to overwrite an input"), "{err}");
+    assert_eq!(std::fs::read(&a).unwrap(), before);
+    // `synth` told to write its labels over its capture writes neither.
+    let x = dir.join("x.bvh");
+    let err = fails(bin().arg("synth").arg(&x).arg("--labels").arg(&x));
+    assert!(err.contains("is the capture"), "{err}");
+    assert!(!x.exists());
+    // Two captures whose chunk files would share names are refused before any search, so no
+    // chunk file is written.
+    let other = dir.join("other");
+    std::fs::create_dir(&other).unwrap();
+    common::synthetic_capture(other.join("a.bvh"), 4);
+    let clash = dir.join("clash");
+    let err = fails(
+        bin()
+            .arg("classify")
+            .arg(&a)
+            .arg(other.join("a.bvh"))
+            .args(QUICK)
+            .args(["--chunks-only", "--out"])
+            .arg(&clash),
+    );
+    assert!(err.contains("have the same file name"), "{err}");
+    assert_eq!(std::fs::read_dir(&clash).unwrap().count(), 0);
+}
+
+#[test]
+fn an_output_named_as_a_folder_is_refused_before_the_search() {
+    let tmp = common::scratch("hostile-slash");
+    let dir = tmp.path();
+    let a = common::synthetic_capture(dir.join("a.bvh"), 3);
+    for name in ["out.json/", "out.json/."] {
+        let out = run(bin()
+            .arg("classify")
+            .arg(&a)
+            .args(QUICK)
+            .arg("--json")
+            .arg(format!("{}/{name}", dir.display())));
+        assert!(!out.status.success());
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert!(err.contains("names a folder, not a file"), "{err}");
+        // Refused before the search: no summary of a finished one.
+        assert!(
+            out.stdout.is_empty(),
+            "{}",
+            String::from_utf8_lossy(&out.stdout)
+        );
+    }
+    assert_eq!(std::fs::read_dir(dir).unwrap().count(), 1);
+}
+
+#[test]
+fn a_capture_path_reaches_standard_output_escaped() {
+    let tmp = common::scratch("hostile-escape");
+    let dir = tmp.path();
+    let a = common::synthetic_capture(dir.join("a\u{1b}[2Jb.bvh"), 3);
+    let json = dir.join("r.json");
+    let out = run(bin()
+        .arg("classify")
+        .arg(&a)
+        .args(QUICK)
+        .arg("--json")
+        .arg(&json));
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let b = common::synthetic_capture(dir.join("b.bvh"), 4);
+    let labels = |p: &Path| {
+        let l = p.with_extension("labels.csv");
+        std::fs::write(&l, "start_frame,end_frame,label\n0,900,walk\n").unwrap();
+        l
+    };
+    let (la, lb) = (labels(&a), labels(&b));
+    let joint = dir.join("j.json");
+    let out = run(bin()
+        .arg("classify")
+        .arg(&a)
+        .arg(&b)
+        .args(QUICK)
+        .arg("--json")
+        .arg(&joint));
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let eval = run(bin().arg("eval").arg(&joint).arg(&la).arg(&lb));
+    assert!(
+        eval.status.success(),
+        "{}",
+        String::from_utf8_lossy(&eval.stderr)
+    );
+    for text in [&out.stdout, &eval.stdout] {
+        let text = String::from_utf8_lossy(text);
+        assert!(text.contains(r"a\u{1b}[2Jb.bvh"), "{text}");
+        assert!(!text.contains('\u{1b}'), "{text:?}");
+    }
+}

@@ -103,12 +103,16 @@ pub enum LabelsError {
         cause: crate::files::ReadError,
     },
     /// The label file is not UTF-8 text.
-    #[error("{}: not UTF-8 text (byte {offset})", path.display())]
+    #[error("{}:{line}: not UTF-8 text (byte {offset}, column {column})", path.display())]
     NotUtf8 {
         /// The file's path.
         path: PathBuf,
         /// The 0-based offset of the first bad byte.
         offset: usize,
+        /// Its line, from 1.
+        line: usize,
+        /// Its column in bytes, from 1.
+        column: usize,
     },
     /// The first line is not the header `start_frame,end_frame,label`.
     #[error("{file}, line {line}: expected the header `{HEADER}`, found `{found}`")]
@@ -346,9 +350,15 @@ impl Labels {
                     cause,
                 }
             })?;
-        let text = String::from_utf8(bytes).map_err(|e| LabelsError::NotUtf8 {
-            path: path.to_owned(),
-            offset: e.utf8_error().valid_up_to(),
+        let text = String::from_utf8(bytes).map_err(|e| {
+            let offset = e.utf8_error().valid_up_to();
+            let (line, column) = crate::files::line_and_column(e.as_bytes(), offset);
+            LabelsError::NotUtf8 {
+                path: path.to_owned(),
+                offset,
+                line,
+                column,
+            }
         })?;
         Labels::parse(&text, &path.display().to_string())
     }
@@ -402,6 +412,18 @@ impl Labels {
 mod tests {
     use super::*;
     use crate::eval::test_support::{DATA, labels};
+
+    #[test]
+    fn a_file_that_is_not_utf8_is_refused_by_line_and_column() {
+        let tmp = tempfile::tempdir().unwrap();
+        let path = tmp.path().join("l.csv");
+        std::fs::write(&path, b"start_frame,end_frame,label\n0,10,a\xff\n").unwrap();
+        let e = Labels::load(&path).unwrap_err().to_string();
+        assert!(
+            e.ends_with("l.csv:2: not UTF-8 text (byte 34, column 7)"),
+            "{e}"
+        );
+    }
 
     #[test]
     fn parse_and_round_trip() {

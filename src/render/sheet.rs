@@ -171,7 +171,7 @@ pub fn class_sheet(
     let mut sheet = Picture {
         width,
         height,
-        rgba: paper.repeat((width * height) as usize),
+        rgba: paper.repeat(width as usize * height as usize),
     };
     let mut fonts = Fonts::new(TextOptions::default(), FontDefinitions::default());
     for (row, class) in c.classes.iter().enumerate() {
@@ -302,7 +302,7 @@ fn blend(p: &mut Picture, x: i64, y: i64, ink: [u8; 3], coverage: u8) {
     if coverage == 0 || x < 0 || y < 0 || x >= i64::from(p.width) || y >= i64::from(p.height) {
         return;
     }
-    let i = ((y as u32 * p.width + x as u32) * 4) as usize;
+    let i = pixel_index(p, x as u32, y as u32);
     let a = u32::from(coverage);
     for (k, &c) in ink.iter().enumerate() {
         let d = u32::from(p.rgba[i + k]);
@@ -310,10 +310,16 @@ fn blend(p: &mut Picture, x: i64, y: i64, ink: [u8; 3], coverage: u8) {
     }
 }
 
+/// The offset of pixel `(x, y)`'s first byte, in `usize`: a tall sheet has more bytes than a
+/// `u32` counts.
+fn pixel_index(p: &Picture, x: u32, y: u32) -> usize {
+    (y as usize * p.width as usize + x as usize) * 4
+}
+
 fn fill(p: &mut Picture, x0: u32, y0: u32, w: u32, h: u32, color: [u8; 4]) {
     for y in y0..(y0 + h).min(p.height) {
         for x in x0..(x0 + w).min(p.width) {
-            let i = ((y * p.width + x) * 4) as usize;
+            let i = pixel_index(p, x, y);
             p.rgba[i..i + 4].copy_from_slice(&color);
         }
     }
@@ -324,9 +330,9 @@ fn blit(dst: &mut Picture, src: &Picture, x0: u32, y0: u32) {
         if y0 + y >= dst.height {
             break;
         }
-        let w = src.width.min(dst.width.saturating_sub(x0));
-        let s = (y * src.width * 4) as usize;
-        let d = (((y0 + y) * dst.width + x0) * 4) as usize;
-        dst.rgba[d..d + (w * 4) as usize].copy_from_slice(&src.rgba[s..s + (w * 4) as usize]);
+        let w = src.width.min(dst.width.saturating_sub(x0)) as usize * 4;
+        let s = pixel_index(src, 0, y);
+        let d = pixel_index(dst, x0, y0 + y);
+        dst.rgba[d..d + w].copy_from_slice(&src.rgba[s..s + w]);
     }
 }

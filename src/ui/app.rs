@@ -794,6 +794,11 @@ impl ReApp {
             Action::Orbit(orbit) => self.orbit = orbit,
             Action::ShowK(k) => self.show_k = k,
             Action::ExportSheetDialog => self.ask(DialogPurpose::Sheet),
+            Action::ExportSheet(path)
+            | Action::SaveResult(path)
+            | Action::ExportBvh(path)
+            | Action::SaveProject(path)
+                if self.refuses_writing_over_a_capture(&path) => {}
             Action::ExportSheet(path) => self.export_sheet(&path),
             Action::SaveResultDialog => self.ask(DialogPurpose::Result),
             Action::SaveResult(path) => self.save_result(&path),
@@ -859,6 +864,25 @@ impl ReApp {
             }
             _ => {}
         }
+    }
+
+    /// Whether `path`, where the user asked to write, is one of the open captures; if so it is
+    /// not written, and the message says why. A save dialog asks before it replaces a file, but
+    /// a capture written over is lost, as `author --out` refuses on the command line too.
+    fn refuses_writing_over_a_capture(&mut self, path: &Path) -> bool {
+        let Some(capture) = self
+            .captures
+            .iter()
+            .find(|c| crate::files::same_file(path, &c.path))
+        else {
+            return false;
+        };
+        self.message = Some(Message::error(format!(
+            "{}: not written: it is the open capture {}, which would be lost; choose another name",
+            path.display(),
+            capture.path.display()
+        )));
+        true
     }
 
     fn export_bvh(&mut self, path: &Path) {
