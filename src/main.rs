@@ -981,7 +981,7 @@ fn refuse_overwrite(option: &str, out: &Path, inputs: &[(&str, &Path)]) -> Resul
 
 /// The longest blend `author --blend-secs` takes: a minute (a junction is capped at half of either
 /// clip anyway).
-const MAX_BLEND_SECS: f64 = 60.0;
+const MAX_BLEND_SECS: f64 = repertoire::authoring::timeline::MAX_BLEND_SECS;
 
 fn author_cmd(args: &AuthorArgs) -> Result<()> {
     use repertoire::authoring::{build, medoid_sequence};

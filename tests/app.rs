@@ -1207,3 +1207,116 @@ fn the_parameters_panel_shows_settings_as_they_are_without_clamping_them() {
     drop(harness);
     tmp.close().unwrap();
 }
+
+/// Whether the last frame told the window `command`.
+fn told(harness: &Harness<'_, ReApp>, command: &egui::ViewportCommand) -> bool {
+    harness
+        .output()
+        .viewport_output
+        .get(&egui::ViewportId::ROOT)
+        .is_some_and(|v| v.commands.contains(command))
+}
+
+/// Asks the window to close, as its close button does.
+fn close_window(harness: &mut Harness<'_, ReApp>) {
+    harness
+        .input_mut()
+        .viewports
+        .entry(egui::ViewportId::ROOT)
+        .or_default()
+        .events
+        .push(egui::ViewportEvent::Close);
+    harness.step();
+}
+
+#[test]
+fn work_not_saved_is_asked_about_before_other_captures_or_quitting_drop_it() {
+    use repertoire::authoring::timeline::{Clip, Edit};
+    use repertoire::ui::app::Question;
+    let tmp = common::scratch("app-unsaved");
+    let dir = tmp.path().to_path_buf();
+    let path = capture(&dir);
+    let other = dir.join("other.bvh");
+    std::fs::copy(&path, &other).unwrap();
+    let mut harness = headless(startup(&dir, path.clone()));
+    step_until(&mut harness, "the capture", |a| a.capture().is_some());
+    // Nothing made yet: a close goes ahead.
+    assert_eq!(harness.state().unsaved(), None);
+    close_window(&mut harness);
+    assert!(harness.state().question().is_none());
+    assert!(!told(&harness, &egui::ViewportCommand::CancelClose));
+
+    let clip = Clip::of_segment(0, 0, 0, 60);
+    harness
+        .state_mut()
+        .queue(Action::Edit(Edit::Insert { at: 0, clip }));
+    harness.step();
+    assert_eq!(
+        harness.state().unsaved().as_deref(),
+        Some("the timeline (1 clip)")
+    );
+    // Other captures wait for an answer; Cancel keeps the open ones and the timeline.
+    harness.state_mut().queue(Action::Open(vec![other.clone()]));
+    step_until(&mut harness, "the question", |a| a.question().is_some());
+    assert!(matches!(
+        harness.state().question(),
+        Some((Question::Open(_), _))
+    ));
+    harness.run_steps(2);
+    harness.get_by_label("Open other.bvh?");
+    harness.get_by_label("Cancel").click();
+    harness.run_steps(2);
+    assert!(harness.state().question().is_none());
+    assert_eq!(harness.state().capture().unwrap().path, path);
+    assert_eq!(harness.state().authoring().timeline().clips.len(), 1);
+
+    // The close button is held back, and asked about.
+    close_window(&mut harness);
+    assert!(told(&harness, &egui::ViewportCommand::CancelClose));
+    assert!(matches!(
+        harness.state().question(),
+        Some((Question::Quit, _))
+    ));
+    harness.run_steps(2);
+    harness.get_by_label_contains("The timeline (1 clip) is not saved, and would be lost");
+    harness.get_by_label("Cancel").click();
+    harness.run_steps(2);
+    assert!(harness.state().question().is_none());
+
+    // Saved in a project, the timeline is not asked about; changed again, it is.
+    let project = dir.join("s.repertoire.json");
+    harness
+        .state_mut()
+        .queue(Action::SaveProject(project.clone()));
+    harness.step();
+    assert_eq!(harness.state().unsaved(), None);
+    harness.state_mut().queue(Action::Edit(Edit::Duplicate(0)));
+    harness.step();
+    assert!(harness.state().unsaved().is_some());
+
+    // Open without saving opens; the timeline goes with the old captures.
+    harness.state_mut().queue(Action::Open(vec![other.clone()]));
+    step_until(&mut harness, "the question", |a| a.question().is_some());
+    harness.run_steps(2);
+    harness.get_by_label("Open without saving").click();
+    step_until(&mut harness, "the other capture", |a| {
+        a.capture().is_some_and(|c| c.path == other)
+    });
+    assert!(harness.state().authoring().timeline().clips.is_empty());
+
+    // Quit without saving closes, and is not asked again.
+    let clip = Clip::of_segment(0, 0, 0, 60);
+    harness
+        .state_mut()
+        .queue(Action::Edit(Edit::Insert { at: 0, clip }));
+    harness.step();
+    close_window(&mut harness);
+    harness.run_steps(2);
+    harness.get_by_label("Quit without saving").click();
+    harness.step();
+    assert!(told(&harness, &egui::ViewportCommand::Close));
+    close_window(&mut harness);
+    assert!(!told(&harness, &egui::ViewportCommand::CancelClose));
+    drop(harness);
+    tmp.close().unwrap();
+}

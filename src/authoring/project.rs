@@ -10,7 +10,8 @@ use std::path::{Path, PathBuf};
 use serde::{Deserialize, Serialize};
 use thiserror::Error;
 
-use super::timeline::Timeline;
+use super::build::MAX_PLAYS;
+use super::timeline::{MAX_BLEND_SECS, Timeline};
 use crate::report::{Classification, JsonError};
 use crate::run::RunSettings;
 
@@ -190,12 +191,23 @@ impl Project {
                     clip.repeat
                 ));
             }
-            if !(clip.blend_secs.is_finite() && clip.blend_secs >= 0.0) {
+            if !(clip.blend_secs.is_finite() && (0.0..=MAX_BLEND_SECS).contains(&clip.blend_secs)) {
                 return Err(format!(
-                    "timeline clip {i} blends over {} s",
+                    "timeline clip {i} blends over {} s (0 to {MAX_BLEND_SECS})",
                     clip.blend_secs
                 ));
             }
+        }
+        // Bounded here, before anything unrolls the repeats or searches the junctions.
+        let plays = self
+            .timeline
+            .clips
+            .iter()
+            .fold(0usize, |n, c| n.saturating_add(c.repeat));
+        if plays > MAX_PLAYS {
+            return Err(format!(
+                "the timeline plays {plays} clips, repeats counted, more than {MAX_PLAYS}"
+            ));
         }
         Ok(())
     }
@@ -334,6 +346,48 @@ mod tests {
         let json = Project::load(&path).unwrap_err().to_string();
         assert!(json.contains("p.json:2:"), "{json}");
         std::fs::remove_dir_all(&dir).unwrap();
+    }
+
+    #[test]
+    fn a_project_with_too_many_plays_or_too_long_a_blend_is_refused() {
+        let clip = Clip {
+            repeat: MAX_REPEAT,
+            ..Clip::of_segment(0, 0, 0, 10)
+        };
+        let fits = MAX_PLAYS / MAX_REPEAT;
+        let mut p = Project::new(
+            vec![PathBuf::from("c.bvh")],
+            RunSettings::default(),
+            None,
+            Timeline {
+                clips: vec![clip.clone(); fits],
+            },
+        );
+        assert_eq!(p.check(), Ok(()));
+        p.timeline.clips.push(Clip {
+            repeat: 1,
+            ..clip.clone()
+        });
+        let e = p.check().unwrap_err();
+        assert!(e.contains(&format!("plays {} clips", MAX_PLAYS + 1)), "{e}");
+        p.timeline.clips.truncate(2);
+        p.timeline.clips[1].blend_secs = MAX_BLEND_SECS;
+        assert_eq!(p.check(), Ok(()));
+        p.timeline.clips[1].blend_secs = MAX_BLEND_SECS + 1.0;
+        let e = p.check().unwrap_err();
+        assert!(e.contains("clip 1 blends over 61 s"), "{e}");
+        // An edit is held to the same bound.
+        let mut t = p.timeline.clone();
+        let long = Edit::Blend {
+            index: 1,
+            secs: MAX_BLEND_SECS + 1.0,
+        };
+        assert!(
+            t.apply(&long)
+                .unwrap_err()
+                .to_string()
+                .contains("from 0 to 60")
+        );
     }
 
     /// Two captures, one beside the project and one elsewhere, and a clip of each; a project of

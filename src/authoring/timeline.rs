@@ -9,6 +9,10 @@ use thiserror::Error;
 /// The default blend window at a junction, in seconds.
 pub const DEFAULT_BLEND_SECS: f64 = 0.25;
 
+/// The longest blend a junction may ask for: a minute (the builder caps a junction at half of
+/// either clip anyway).
+pub const MAX_BLEND_SECS: f64 = 60.0;
+
 /// One clip: frames `start_frame..end_frame` of one of the open captures.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Clip {
@@ -134,7 +138,7 @@ pub enum TimelineError {
     #[error("a clip plays at least once and at most 100 times in a row")]
     ZeroRepeat,
     /// A negative or non-finite blend.
-    #[error("blend {0} s must be a finite number of seconds, at least 0")]
+    #[error("blend {0} s must be a number of seconds from 0 to {max}", max = MAX_BLEND_SECS)]
     BadBlend(f64),
     /// An empty clip inserted.
     #[error("a clip needs at least one frame")]
@@ -208,7 +212,7 @@ impl Timeline {
             }
             Edit::Blend { index, secs } => {
                 check(*index)?;
-                if !(secs.is_finite() && *secs >= 0.0) {
+                if !(secs.is_finite() && (0.0..=MAX_BLEND_SECS).contains(secs)) {
                     return Err(TimelineError::BadBlend(*secs));
                 }
                 self.clips[*index].blend_secs = *secs;

@@ -105,10 +105,22 @@ impl Authoring {
             return;
         }
         let sources: Vec<&Motion> = captures.iter().map(|c| &*c.motion).collect();
-        let joins = crate::authoring::build::junctions_from(&sources, current);
+        // A timeline too long to build is said before its junctions are searched, which is
+        // where the time would go.
+        let too_long = current
+            .clips
+            .first()
+            .and_then(|c| sources.get(c.capture))
+            .and_then(|m| crate::authoring::build::check_size(m, current).err());
+        let joins = match too_long {
+            Some(_) => Vec::new(),
+            None => crate::authoring::build::junctions_from(&sources, current),
+        };
         self.blends = joins.iter().map(|j| j.frames).collect();
         self.built = if current.clips.is_empty() {
             None
+        } else if let Some(e) = too_long {
+            Some(Err(describe_build_error(&e, captures)))
         } else {
             Some(
                 crate::authoring::build::build_with_from(&sources, current, &joins)
@@ -249,6 +261,23 @@ pub struct ReApp {
     authoring: Authoring,
     /// A project waiting for its captures to load.
     pending_project: Option<Project>,
+    /// What the app waits for the user to answer before it goes on, and what would be lost.
+    question: Option<(Question, String)>,
+    /// The timeline as last saved in, or restored from, a project (empty for new captures).
+    saved_timeline: Timeline,
+    /// Whether the classes shown have been saved (in a result or a project) or were restored
+    /// from one; a run that ends makes new ones.
+    classes_saved: bool,
+    /// The user chose to quit without saving: the next close is not questioned.
+    quit_confirmed: bool,
+}
+
+/// What the app asks before it drops work that is not saved.
+pub enum Question {
+    /// The window was asked to close.
+    Quit,
+    /// Captures (or a project's) have loaded and would replace the open ones.
+    Open(Opened),
 }
 
 impl ReApp {
@@ -329,7 +358,35 @@ impl ReApp {
             pending: vec![first],
             authoring: Authoring::default(),
             pending_project: None,
+            question: None,
+            saved_timeline: Timeline::default(),
+            classes_saved: true,
+            quit_confirmed: false,
         }
+    }
+
+    /// What closing the captures now would lose, said as a phrase, if anything: a timeline not
+    /// saved in a project, a search running, or the classes of a run that are not saved.
+    pub fn unsaved(&self) -> Option<String> {
+        let mut lost = Vec::new();
+        let timeline = self.authoring.timeline();
+        if !timeline.clips.is_empty() && *timeline != self.saved_timeline {
+            lost.push(format!(
+                "the timeline ({})",
+                crate::text::count(timeline.clips.len(), "clip")
+            ));
+        }
+        if self.worker.is_some() {
+            lost.push("the search that is running".to_string());
+        } else if !self.classes_saved && self.run.as_ref().and_then(|r| r.shown(None)).is_some() {
+            lost.push("the classes of the last run".to_string());
+        }
+        (!lost.is_empty()).then(|| lost.join(" and "))
+    }
+
+    /// The question the app is waiting on, with what would be lost, if any.
+    pub fn question(&self) -> Option<(&Question, &str)> {
+        self.question.as_ref().map(|(q, lost)| (q, lost.as_str()))
     }
 
     /// The classification the gallery and band show.
@@ -446,6 +503,7 @@ impl ReApp {
             if let Some(text) = run.apply(event) {
                 self.message = Some(Message::error(text));
             }
+            self.classes_saved = false;
             // Finished or failed: the worker is done.
             if !run.is_active() {
                 self.worker = None;
@@ -479,6 +537,12 @@ impl ReApp {
         };
         self.loading = None;
         match outcome {
+            Ok(opened) if !self.captures.is_empty() && self.screenshot.is_none() => {
+                match self.unsaved() {
+                    Some(lost) => self.question = Some((Question::Open(opened), lost)),
+                    None => self.install(opened),
+                }
+            }
             Ok(opened) => self.install(opened),
             Err(text) => {
                 self.pending_project = None;
@@ -617,6 +681,8 @@ impl ReApp {
             )));
         }
         self.authoring = Authoring::for_fps(first.motion.fps());
+        self.saved_timeline = Timeline::default();
+        self.classes_saved = true;
         let project = match self.pending_project.take() {
             Some(p)
                 if p.captures.len() == captures.len()
@@ -648,6 +714,7 @@ impl ReApp {
         match project {
             Some(p) => {
                 self.persisted.run = p.settings;
+                self.saved_timeline = p.timeline.clone();
                 self.authoring.history = History::new(p.timeline);
                 self.run = p.classification.map(|c| Run::finished(Arc::new(c)));
             }
@@ -904,6 +971,13 @@ impl ReApp {
             self.authoring.timeline(),
             path,
         );
+        // Saved, with the classes unless the message warns that they were left out.
+        if !message.error {
+            self.saved_timeline = self.authoring.timeline().clone();
+            if !message.warning && self.worker.is_none() {
+                self.classes_saved = true;
+            }
+        }
         self.message = Some(message);
     }
 
@@ -943,6 +1017,9 @@ impl ReApp {
         // Numbered as the search and `classify --json` number classes, not as the gallery keeps
         // them steady.
         let message = commands::save_result(&c.by_first_appearance(), path);
+        if !message.error && self.worker.is_none() {
+            self.classes_saved = true;
+        }
         self.message = Some(message);
     }
 
@@ -959,6 +1036,7 @@ impl ReApp {
         {
             self.authoring.dragging = None;
         }
+        self.question_close(&ctx);
         let mut actions = std::mem::take(&mut self.pending);
         actions.extend(dropped_files(&ctx));
         actions.extend(self.key_actions(&ctx));
@@ -991,6 +1069,7 @@ impl ReApp {
             self.message = Some(Message::error(e));
         }
         self.show_path_dialog(&ctx);
+        self.show_question(&ctx);
 
         if self.run.as_ref().is_some_and(Run::is_active) {
             self.frame_times
@@ -1002,6 +1081,84 @@ impl ReApp {
             ctx.request_repaint_after(Duration::from_millis(100));
         }
         self.screenshot(&ctx);
+    }
+
+    /// A close of the window while work is not saved waits for the user's answer. The
+    /// `--screenshot` mode closes the window itself, and is never asked.
+    fn question_close(&mut self, ctx: &egui::Context) {
+        if self.quit_confirmed
+            || self.screenshot.is_some()
+            || !ctx.input(|i| i.viewport().close_requested())
+        {
+            return;
+        }
+        if let Some(lost) = self.unsaved() {
+            ctx.send_viewport_cmd(egui::ViewportCommand::CancelClose);
+            self.question = Some((Question::Quit, lost));
+        }
+    }
+
+    /// The question, while one is open: go on and lose the work, or keep it.
+    fn show_question(&mut self, ctx: &egui::Context) {
+        let Some((question, lost)) = &self.question else {
+            return;
+        };
+        let (title, go) = match question {
+            Question::Quit => ("Quit Repertoire?".to_string(), "Quit without saving"),
+            Question::Open(o) => (
+                format!(
+                    "Open {}?",
+                    o.captures.first().map_or_else(String::new, |c| {
+                        if o.captures.len() > 1 {
+                            format!("{} + {} more", c.name(), o.captures.len() - 1)
+                        } else {
+                            c.name()
+                        }
+                    })
+                ),
+                "Open without saving",
+            ),
+        };
+        let text = format!(
+            "{} {} not saved, and would be lost. To keep {}, cancel and use File > Save \
+             project… (a project keeps the captures, the classes and the timeline).",
+            upper_first(lost),
+            if lost.contains(" and ") { "are" } else { "is" },
+            if lost.contains(" and ") { "them" } else { "it" },
+        );
+        let mut answer = None;
+        let modal = egui::Modal::new(egui::Id::unique("repertoire unsaved work")).show(ctx, |ui| {
+            ui.set_width(480.0);
+            ui.heading(&title);
+            ui.label(&text);
+            ui.horizontal(|ui| {
+                if ui.button(go).clicked() {
+                    answer = Some(true);
+                }
+                if ui.button("Cancel").clicked() {
+                    answer = Some(false);
+                }
+            });
+        });
+        if answer.is_none() && modal.should_close() {
+            answer = Some(false);
+        }
+        let Some(go_on) = answer else {
+            return;
+        };
+        let Some((question, _)) = self.question.take() else {
+            return;
+        };
+        match (question, go_on) {
+            (Question::Quit, true) => {
+                self.quit_confirmed = true;
+                ctx.send_viewport_cmd(egui::ViewportCommand::Close);
+            }
+            (Question::Open(opened), true) => self.install(opened),
+            (Question::Open(_), false) => self.pending_project = None,
+            (Question::Quit, false) => {}
+        }
+        ctx.request_repaint();
     }
 
     /// Undo and redo as Blender and Unity have them, and Delete for the selected clip, unless a
@@ -1106,6 +1263,14 @@ fn dropped_files(ctx: &egui::Context) -> Option<Action> {
     }
 }
 
+/// `text` with its first letter in upper case.
+fn upper_first(text: &str) -> String {
+    let mut chars = text.chars();
+    chars.next().map_or_else(String::new, |c| {
+        c.to_uppercase().chain(chars).collect::<String>()
+    })
+}
+
 /// A build error as the timeline shows it: the captures by their file names.
 fn describe_build_error(e: &BuildError, captures: &[Capture]) -> String {
     let name = |i: usize| {
@@ -1206,6 +1371,39 @@ mod tests {
         assert_eq!(repeat(&a), 7);
         a.undo();
         assert_eq!(repeat(&a), 4);
+    }
+
+    #[test]
+    fn a_timeline_too_long_to_build_is_said_without_its_junctions() {
+        let motion = crate::motion::synth::generate(&crate::motion::synth::SynthParams {
+            seed: 1,
+            fps: 10.0,
+            duration_secs: 24.0,
+        })
+        .unwrap()
+        .motion;
+        let captures = [Capture::new("a.bvh".into(), motion, Vec::new())];
+        let mut a = Authoring::default();
+        let clip = Clip {
+            repeat: 100,
+            ..Clip::of_segment(0, 0, 0, 10)
+        };
+        a.history = History::new(Timeline {
+            clips: vec![clip; 101],
+        });
+        a.refresh(&captures);
+        let Some(Err(text)) = a.built() else {
+            panic!("built: {:?}", a.built().map(|b| b.is_ok()));
+        };
+        assert!(text.contains("10100"), "{text}");
+        assert!(a.blends().is_empty());
+        // Within the bound it builds, with a junction found for every play.
+        a.history = History::new(Timeline {
+            clips: a.timeline().clips[..2].to_vec(),
+        });
+        a.refresh(&captures);
+        assert!(matches!(a.built(), Some(Ok(_))));
+        assert_eq!(a.blends().len(), 200);
     }
 
     #[test]

@@ -215,6 +215,9 @@ pub struct PathDialog {
     path: String,
     listing: Option<(PathBuf, Vec<Entry>)>,
     problem: Option<String>,
+    /// A file to write that exists and that the user was asked about: confirming it again
+    /// replaces it, as a native save dialog asks first.
+    asked_replace: Option<PathBuf>,
 }
 
 impl PathDialog {
@@ -230,6 +233,7 @@ impl PathDialog {
             path,
             listing: None,
             problem: None,
+            asked_replace: None,
         }
     }
 
@@ -294,6 +298,19 @@ impl PathDialog {
     fn confirm(&mut self) -> Option<PathAnswer> {
         let path = PathBuf::from(self.path.trim());
         match self.check(&path) {
+            Ok(())
+                if self.purpose.writes()
+                    && path.is_file()
+                    && self.asked_replace.as_ref() != Some(&path) =>
+            {
+                self.problem = Some(format!(
+                    "{} exists: {} again to replace it",
+                    path.display(),
+                    self.purpose.verb()
+                ));
+                self.asked_replace = Some(path);
+                None
+            }
             Ok(()) => self.purpose.action(vec![path]).map(PathAnswer::Chosen),
             Err(problem) => {
                 self.problem = Some(problem);
@@ -495,6 +512,39 @@ mod tests {
         assert!(matches!(
             d.confirm(),
             Some(PathAnswer::Chosen(Action::Open(p))) if p.len() == 1 && p[0].is_dir()
+        ));
+    }
+    #[test]
+    fn a_save_over_an_existing_file_asks_once_before_it_replaces_it() {
+        let dir = tempfile::tempdir().unwrap();
+        let mut d = PathDialog::new(DialogPurpose::SaveProject, dir.path(), "walk");
+        let old = dir.path().join("old.repertoire.json");
+        std::fs::write(&old, "{}").unwrap();
+        d.path = old.display().to_string();
+        assert!(d.confirm().is_none(), "replaced without asking");
+        assert!(
+            d.problem
+                .as_deref()
+                .is_some_and(|p| p.contains("exists: Save again to replace it")),
+            "{:?}",
+            d.problem
+        );
+        // Another existing file is asked about in its turn.
+        let other = dir.path().join("other.repertoire.json");
+        std::fs::write(&other, "{}").unwrap();
+        d.path = other.display().to_string();
+        assert!(d.confirm().is_none());
+        assert!(matches!(
+            d.confirm(),
+            Some(PathAnswer::Chosen(Action::SaveProject(p))) if p == other
+        ));
+        // A new file is not asked about.
+        let mut d = PathDialog::new(DialogPurpose::Bvh, dir.path(), "walk");
+        let new = dir.path().join("new.bvh");
+        d.path = new.display().to_string();
+        assert!(matches!(
+            d.confirm(),
+            Some(PathAnswer::Chosen(Action::ExportBvh(p))) if p == new
         ));
     }
 }

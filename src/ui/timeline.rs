@@ -605,7 +605,8 @@ fn clip_menu(
                 let r = ui
                     .add(
                         egui::DragValue::new(&mut secs)
-                            .range(0.0..=2.0)
+                            .range(0.0..=crate::authoring::timeline::MAX_BLEND_SECS)
+                            .clamp_existing_to_range(false)
                             .speed(0.01)
                             .suffix(" s"),
                     )
