@@ -11,6 +11,10 @@ use crate::run::RunSettings;
 /// Recent files kept.
 pub const RECENT_MAX: usize = 10;
 
+/// The largest settings file read, in bytes (1 MiB, a thousand times what the app writes); a
+/// larger one is set aside unread, as an unparseable one is.
+pub const MAX_SETTINGS_BYTES: u64 = 1024 * 1024;
+
 /// The persisted state.
 #[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
 #[serde(default)]
@@ -79,12 +83,34 @@ pub fn load(dir: &Path) -> (Persisted, Option<String>) {
             )),
         )
     };
-    let text = match std::fs::read_to_string(&path) {
-        Ok(t) => t,
-        Err(e) if e.kind() == std::io::ErrorKind::NotFound => return (Persisted::default(), None),
-        Err(e) => return moved(e.to_string()),
+    if std::fs::symlink_metadata(&path).is_err_and(|e| e.kind() == std::io::ErrorKind::NotFound) {
+        return (Persisted::default(), None);
+    }
+    let text = match crate::files::read_capped(&path, MAX_SETTINGS_BYTES, &|_| {}) {
+        Ok(bytes) => match String::from_utf8(bytes) {
+            Ok(t) => t,
+            Err(e) => {
+                return moved(format!(
+                    "not UTF-8 text (byte {})",
+                    e.utf8_error().valid_up_to()
+                ));
+            }
+        },
+        // The message names the file already; `moved` names it once.
+        Err(e) => {
+            let text = e.to_string();
+            let prefix = format!("{}: ", path.display());
+            return moved(text.strip_prefix(&prefix).unwrap_or(&text).to_string());
+        }
     };
-    match serde_json::from_str::<Persisted>(&text) {
+    let parsed = serde_json::from_str::<Persisted>(&text).map(|mut p| {
+        // An edited list is held to what the app keeps: no repeats, the newest ten.
+        let mut seen = std::collections::HashSet::new();
+        p.recent.retain(|r| seen.insert(r.clone()));
+        p.recent.truncate(RECENT_MAX);
+        p
+    });
+    match parsed {
         // Settings out of bounds (an edited file) are not clamped unseen: the run settings go
         // back to the defaults, the recent files stay, and the file is kept aside as it was.
         Ok(p) => match p.run.check() {
@@ -217,5 +243,37 @@ mod tests {
         let (loaded, message) = load(&dir);
         assert_eq!((loaded.run.population, message), (100_000, None));
         std::fs::remove_dir_all(&dir).unwrap();
+    }
+    #[test]
+    fn an_edited_recent_list_is_held_to_ten_without_repeats_and_a_huge_file_is_set_aside() {
+        let tmp = tempfile::tempdir().unwrap();
+        let dir = tmp.path();
+        let mut recent: Vec<PathBuf> = (0..15).map(|i| PathBuf::from(format!("{i}.bvh"))).collect();
+        recent.insert(1, PathBuf::from("0.bvh"));
+        let p = Persisted {
+            recent,
+            run: RunSettings::default(),
+        };
+        save(dir, &p).unwrap();
+        let (loaded, message) = load(dir);
+        assert_eq!(message, None);
+        let want: Vec<PathBuf> = (0..RECENT_MAX)
+            .map(|i| PathBuf::from(format!("{i}.bvh")))
+            .collect();
+        assert_eq!(loaded.recent, want);
+        // Past the cap, the file is not read: it is set aside whole.
+        let big = vec![b' '; MAX_SETTINGS_BYTES as usize + 1];
+        std::fs::write(settings_path(dir), &big).unwrap();
+        let (loaded, message) = load(dir);
+        assert_eq!(loaded, Persisted::default());
+        let message = message.unwrap();
+        assert!(message.contains("more than the limit"), "{message}");
+        assert_eq!(message.matches("settings.json:").count(), 1, "{message}");
+        assert_eq!(
+            std::fs::metadata(dir.join("settings.json.bad"))
+                .unwrap()
+                .len(),
+            big.len() as u64
+        );
     }
 }
