@@ -241,10 +241,14 @@ fn temporary_beside(path: &Path) -> std::io::Result<tempfile::NamedTempFile> {
     // A device or pipe at the target would be replaced by the rename (as root, `/dev/null`
     // itself): only a regular file, or nothing, may be there.
     if let Ok(meta) = std::fs::metadata(path)
-        && !meta.is_file()
+        && (!meta.is_file() || meta.permissions().readonly())
     {
         let what = if meta.is_dir() {
             "is a directory"
+        } else if meta.is_file() {
+            // The rename would replace it all the same; a file its owner made read-only is
+            // one they meant to keep.
+            "is read-only"
         } else {
             "is not a regular file"
         };
@@ -295,7 +299,7 @@ fn temporary_beside(path: &Path) -> std::io::Result<tempfile::NamedTempFile> {
         };
         std::io::Error::new(e.kind(), why)
     })?;
-    // A file written over keeps its permissions, as it would written in place.
+    // A file written over keeps its permissions (never read-only, which is refused above).
     if let Ok(meta) = std::fs::metadata(path) {
         tmp.as_file().set_permissions(meta.permissions())?;
     }
@@ -681,13 +685,20 @@ mod tests {
         write_atomic(&atomic, b"x").unwrap();
         let mode = |p: &Path| std::fs::metadata(p).unwrap().permissions().mode() & 0o777;
         assert_eq!(mode(&atomic), mode(&plain));
-        // A file written over keeps its own, as a write in place would.
-        for kept in [0o600, 0o640, 0o444] {
+        // A file written over keeps its own.
+        for kept in [0o600, 0o640, 0o604] {
             std::fs::set_permissions(&atomic, std::fs::Permissions::from_mode(kept)).unwrap();
             write_atomic(&atomic, b"y").unwrap();
             assert_eq!(mode(&atomic), kept);
             assert_eq!(std::fs::read(&atomic).unwrap(), b"y");
         }
+        // A read-only one is not replaced, and the check says so first.
+        std::fs::set_permissions(&atomic, std::fs::Permissions::from_mode(0o444)).unwrap();
+        let e = check_writable(&atomic).unwrap_err();
+        assert!(e.to_string().contains("is read-only"), "{e}");
+        assert!(write_atomic(&atomic, b"z").is_err());
+        assert_eq!(std::fs::read(&atomic).unwrap(), b"y");
+        assert_eq!(std::fs::read_dir(scratch.path()).unwrap().count(), 2);
     }
 
     #[test]

@@ -243,6 +243,26 @@ fn bound_threads() {
         .build_global();
 }
 
+/// Prints a JSON document to stdout as [`say!`] prints a line, but with each character that
+/// [`shown`] would escape written as a JSON escape (`\u200b`) instead: the document stays valid
+/// JSON, with the same meaning, and no such character reaches the terminal raw. Outside strings
+/// JSON has none of them.
+fn say_json(text: &str) {
+    use std::io::Write as _;
+    let mut out = String::with_capacity(text.len());
+    for c in text.chars() {
+        if c != '\n' && repertoire::files::is_unprintable(c) {
+            let mut units = [0u16; 2];
+            for unit in c.encode_utf16(&mut units) {
+                out.push_str(&format!("\\u{unit:04x}"));
+            }
+        } else {
+            out.push(c);
+        }
+    }
+    let _ = writeln!(std::io::stdout(), "{out}");
+}
+
 /// `text` with every control character but the line breaks escaped: the last line of defence
 /// before an error, a warning or a line of output reaches the terminal (the messages escape what
 /// they quote already).
@@ -833,14 +853,14 @@ fn eval(args: &EvalArgs) -> Result<()> {
             .collect();
         let joint = eval::scores::score_joint(&parts)?;
         if args.json {
-            say!("{}", serde_json::to_string_pretty(&joint)?);
+            say_json(&serde_json::to_string_pretty(&joint)?);
         } else {
             print_joint(&args.result, &result, &joint);
         }
         return Ok(());
     };
     if args.json {
-        say!("{}", serde_json::to_string_pretty(&scores)?);
+        say_json(&serde_json::to_string_pretty(&scores)?);
     } else {
         print_scores(&args.result, &scores);
     }

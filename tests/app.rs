@@ -1260,7 +1260,7 @@ fn work_not_saved_is_asked_about_before_other_captures_or_quitting_drop_it() {
     step_until(&mut harness, "the question", |a| a.question().is_some());
     assert!(matches!(
         harness.state().question(),
-        Some((Question::Open(_), _))
+        Some((Question::Open(..), _))
     ));
     harness.run_steps(2);
     harness.get_by_label("Open other.bvh?");
@@ -1289,6 +1289,33 @@ fn work_not_saved_is_asked_about_before_other_captures_or_quitting_drop_it() {
         .state_mut()
         .queue(Action::SaveProject(project.clone()));
     harness.step();
+    assert_eq!(harness.state().unsaved(), None);
+    harness.state_mut().queue(Action::Edit(Edit::Duplicate(0)));
+    harness.step();
+    assert!(harness.state().unsaved().is_some());
+
+    // Reopening the project asks too; a file dropped meanwhile is not taken, and the answer
+    // restores the project's own timeline.
+    harness
+        .state_mut()
+        .queue(Action::OpenProject(project.clone()));
+    step_until(&mut harness, "the question", |a| a.question().is_some());
+    harness
+        .input_mut()
+        .dropped_files
+        .push(Arc::new(Dropped(other.clone())));
+    harness.run_steps(3);
+    assert!(matches!(
+        harness.state().question(),
+        Some((Question::Open(_, Some(_)), _))
+    ));
+    harness.get_by_label("Open without saving").click();
+    step_until(&mut harness, "the project", |a| {
+        a.question().is_none() && !a.is_loading()
+    });
+    harness.run_steps(2);
+    assert_eq!(harness.state().capture().unwrap().path, path);
+    assert_eq!(harness.state().authoring().timeline().clips.len(), 1);
     assert_eq!(harness.state().unsaved(), None);
     harness.state_mut().queue(Action::Edit(Edit::Duplicate(0)));
     harness.step();

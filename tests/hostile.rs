@@ -337,7 +337,7 @@ fn a_capture_path_reaches_standard_output_escaped() {
     let b = common::synthetic_capture(dir.join("b.bvh"), 4);
     let labels = |p: &Path| {
         let l = p.with_extension("labels.csv");
-        std::fs::write(&l, "start_frame,end_frame,label\n0,900,walk\n").unwrap();
+        std::fs::write(&l, "start_frame,end_frame,label\n0,900,walk\u{200b}\n").unwrap();
         l
     };
     let (la, lb) = (labels(&a), labels(&b));
@@ -365,4 +365,28 @@ fn a_capture_path_reaches_standard_output_escaped() {
         assert!(text.contains(r"a\u{1b}[2Jb.bvh"), "{text}");
         assert!(!text.contains('\u{1b}'), "{text:?}");
     }
+    // JSON on standard output escapes the same characters the JSON way, so it still parses,
+    // to the same text: here a label with a zero-width space.
+    let json = run(bin()
+        .arg("eval")
+        .arg(&joint)
+        .arg(&la)
+        .arg(&lb)
+        .arg("--json"));
+    assert!(
+        json.status.success(),
+        "{}",
+        String::from_utf8_lossy(&json.stderr)
+    );
+    let text = String::from_utf8(json.stdout).unwrap();
+    assert!(!text.contains('\u{200b}'), "{text:?}");
+    assert!(text.contains(r"walk\u200b"), "{text}");
+    let value: serde_json::Value = serde_json::from_str(&text).unwrap();
+    let labels: Vec<&str> = value["consistency"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .filter_map(|c| c["label"].as_str())
+        .collect();
+    assert!(labels.contains(&"walk\u{200b}"), "{labels:?}");
 }

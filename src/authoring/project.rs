@@ -213,12 +213,18 @@ impl Project {
     }
 
     /// Writes the project atomically, each capture path (the project's and its classification's)
-    /// relative to the project's folder when the capture lies under it, else absolute.
+    /// relative to the project's folder when the capture lies under it, else absolute. A project
+    /// [`Project::check`] refuses is not written: it could not be opened again.
     pub fn save(&self, path: &Path) -> Result<(), ProjectError> {
         let io = |cause| ProjectError::Io {
             path: path.display().to_string(),
             cause,
         };
+        // Nothing is written that `load` would refuse.
+        self.check().map_err(|message| ProjectError::Invalid {
+            path: path.display().to_string(),
+            message,
+        })?;
         let dir = path.parent().unwrap_or(Path::new(""));
         let mut file = self.clone();
         for capture in &mut file.captures {
@@ -335,9 +341,20 @@ mod tests {
         let version = Project::load(&path).unwrap_err().to_string();
         assert!(version.contains("repertoire.project/9"), "{version}");
 
+        // A project that contradicts itself is not written, and one edited so is not read.
         let mut bad = p.clone();
         bad.timeline.clips[0].start_frame = 50;
-        bad.save(&path).unwrap();
+        let unsaved = bad.save(&dir.join("bad.json")).unwrap_err().to_string();
+        assert!(unsaved.contains("clip 0 plays frames 50..40"), "{unsaved}");
+        assert!(!dir.join("bad.json").exists());
+        p.save(&path).unwrap();
+        let text = std::fs::read_to_string(&path).unwrap();
+        assert!(text.contains("\"start_frame\": 10,"), "{text}");
+        std::fs::write(
+            &path,
+            text.replacen("\"start_frame\": 10,", "\"start_frame\": 50,", 1),
+        )
+        .unwrap();
         std::fs::write(dir.join("c.bvh"), "not read here").unwrap();
         let invalid = Project::load(&path).unwrap_err().to_string();
         assert!(invalid.contains("clip 0 plays frames 50..40"), "{invalid}");
@@ -376,7 +393,24 @@ mod tests {
         p.timeline.clips[1].blend_secs = MAX_BLEND_SECS + 1.0;
         let e = p.check().unwrap_err();
         assert!(e.contains("clip 1 blends over 61 s"), "{e}");
-        // An edit is held to the same bound.
+        // Edits are held to the same bounds.
+        let mut full = Timeline {
+            clips: vec![clip.clone(); fits],
+        };
+        let more = Edit::Insert {
+            at: 0,
+            clip: Clip::of_segment(0, 0, 0, 10),
+        };
+        let e = full.apply(&more).unwrap_err().to_string();
+        assert!(e.contains(&format!("play {} clips", MAX_PLAYS + 1)), "{e}");
+        assert!(full.apply(&Edit::Duplicate(0)).is_err());
+        full.clips[0].repeat = 1;
+        let back = Edit::Repeat {
+            index: 0,
+            times: MAX_REPEAT,
+        };
+        assert_eq!(full.apply(&back), Ok(()));
+        assert_eq!(full.clips.len(), fits);
         let mut t = p.timeline.clone();
         let long = Edit::Blend {
             index: 1,
@@ -428,8 +462,7 @@ mod tests {
         // A clip of a capture the project does not list.
         let mut bad = p.clone();
         bad.captures.pop();
-        bad.save(&path).unwrap();
-        let e = Project::load(&path).unwrap_err().to_string();
+        let e = bad.save(&path).unwrap_err().to_string();
         assert!(e.contains("clip 1 plays capture 1"), "{e}");
 
         // A classification of another number of captures.
@@ -449,8 +482,7 @@ mod tests {
             sweep: Vec::new(),
             history: Vec::new(),
         });
-        bad.save(&path).unwrap();
-        let e = Project::load(&path).unwrap_err().to_string();
+        let e = bad.save(&path).unwrap_err().to_string();
         assert!(
             e.contains("the classification covers 0 captures, the project lists 2"),
             "{e}"

@@ -143,6 +143,17 @@ pub enum TimelineError {
     /// An empty clip inserted.
     #[error("a clip needs at least one frame")]
     EmptyClip,
+    /// The edit would take the timeline past [`super::build::MAX_PLAYS`] plays.
+    #[error(
+        "the timeline would play {plays} clips, repeats counted, more than the {limit} it may \
+         hold"
+    )]
+    TooManyPlays {
+        /// Plays the edit would make.
+        plays: usize,
+        /// The limit.
+        limit: usize,
+    },
 }
 
 /// The clips in play order.
@@ -163,10 +174,36 @@ impl Timeline {
                 Err(TimelineError::NoClip { index, len })
             }
         };
+        // The plays an edit that adds some would make, checked before it applies.
+        let plays: usize = self.clips.iter().map(|c| c.repeat).sum();
+        let added = match edit {
+            Edit::Insert { clip, .. } => clip.repeat,
+            Edit::Duplicate(i) => self.clips.get(*i).map_or(0, |c| c.repeat),
+            Edit::Repeat { index, times } => self
+                .clips
+                .get(*index)
+                .map_or(0, |c| times.saturating_sub(c.repeat)),
+            _ => 0,
+        };
+        let limit = super::build::MAX_PLAYS;
+        if added > 0 && plays.saturating_add(added) > limit {
+            return Err(TimelineError::TooManyPlays {
+                plays: plays.saturating_add(added),
+                limit,
+            });
+        }
         match edit {
             Edit::Insert { at, clip } => {
                 if clip.len_frames() == 0 {
                     return Err(TimelineError::EmptyClip);
+                }
+                if clip.repeat == 0 || clip.repeat > super::project::MAX_REPEAT {
+                    return Err(TimelineError::ZeroRepeat);
+                }
+                if !(clip.blend_secs.is_finite()
+                    && (0.0..=MAX_BLEND_SECS).contains(&clip.blend_secs))
+                {
+                    return Err(TimelineError::BadBlend(clip.blend_secs));
                 }
                 self.clips.insert((*at).min(len), clip.clone());
             }

@@ -276,8 +276,9 @@ pub struct ReApp {
 pub enum Question {
     /// The window was asked to close.
     Quit,
-    /// Captures (or a project's) have loaded and would replace the open ones.
-    Open(Opened),
+    /// Captures have loaded and would replace the open ones; with the project they are of,
+    /// when a project is being opened.
+    Open(Opened, Option<Box<Project>>),
 }
 
 impl ReApp {
@@ -368,25 +369,67 @@ impl ReApp {
     /// What closing the captures now would lose, said as a phrase, if anything: a timeline not
     /// saved in a project, a search running, or the classes of a run that are not saved.
     pub fn unsaved(&self) -> Option<String> {
-        let mut lost = Vec::new();
-        let timeline = self.authoring.timeline();
-        if !timeline.clips.is_empty() && *timeline != self.saved_timeline {
-            lost.push(format!(
-                "the timeline ({})",
-                crate::text::count(timeline.clips.len(), "clip")
-            ));
-        }
-        if self.worker.is_some() {
+        let (keep, running) = self.losses();
+        let mut lost = keep;
+        if running {
             lost.push("the search that is running".to_string());
-        } else if !self.classes_saved && self.run.as_ref().and_then(|r| r.shown(None)).is_some() {
-            lost.push("the classes of the last run".to_string());
         }
         (!lost.is_empty()).then(|| lost.join(" and "))
     }
 
-    /// The question the app is waiting on, with what would be lost, if any.
+    /// What a project could keep and would be lost (the timeline, the classes), and whether a
+    /// search is running. Classes that cover only some chunks (a search stopped before its
+    /// merge) are left out: no file can keep them.
+    fn losses(&self) -> (Vec<String>, bool) {
+        let mut keep = Vec::new();
+        let timeline = self.authoring.timeline();
+        if !timeline.clips.is_empty() && *timeline != self.saved_timeline {
+            keep.push(format!(
+                "the timeline ({})",
+                crate::text::count(timeline.clips.len(), "clip")
+            ));
+        }
+        let running = self.worker.is_some();
+        let whole = self
+            .run
+            .as_ref()
+            .and_then(|r| r.shown(None))
+            .is_some_and(|c| c.check_segments().is_ok());
+        if !running && !self.classes_saved && whole {
+            keep.push("the classes of the last run".to_string());
+        }
+        (keep, running)
+    }
+
+    /// The question's text: what would be lost, and how to keep it.
+    fn loss_text(&self) -> String {
+        let (keep, running) = self.losses();
+        let mut text = String::new();
+        if !keep.is_empty() {
+            let plural = keep.len() > 1 || keep[0].starts_with("the classes");
+            text = format!(
+                "{} {} not saved, and would be lost. To keep {}, cancel and use File > Save \
+                 project… (a project keeps the captures, the classes and the timeline).",
+                upper_first(&keep.join(" and ")),
+                if plural { "are" } else { "is" },
+                if plural { "them" } else { "it" },
+            );
+        }
+        if running {
+            if !text.is_empty() {
+                text.push(' ');
+            }
+            text.push_str(
+                "The search that is running would end, and its classes would be lost: cancel \
+                 to let it go on.",
+            );
+        }
+        text
+    }
+
+    /// The question the app is waiting on, with its text, if any.
     pub fn question(&self) -> Option<(&Question, &str)> {
-        self.question.as_ref().map(|(q, lost)| (q, lost.as_str()))
+        self.question.as_ref().map(|(q, text)| (q, text.as_str()))
     }
 
     /// The classification the gallery and band show.
@@ -532,15 +575,21 @@ impl ReApp {
     }
 
     fn poll_loading(&mut self) {
+        // A load that ends while a question is open waits for its answer.
+        if self.question.is_some() {
+            return;
+        }
         let Some(outcome) = self.loading.as_ref().and_then(Loading::poll) else {
             return;
         };
         self.loading = None;
         match outcome {
             Ok(opened) if !self.captures.is_empty() && self.screenshot.is_none() => {
-                match self.unsaved() {
-                    Some(lost) => self.question = Some((Question::Open(opened), lost)),
-                    None => self.install(opened),
+                if self.unsaved().is_some() {
+                    let project = self.pending_project.take().map(Box::new);
+                    self.question = Some((Question::Open(opened, project), self.loss_text()));
+                } else {
+                    self.install(opened);
                 }
             }
             Ok(opened) => self.install(opened),
@@ -834,7 +883,11 @@ impl ReApp {
     pub fn apply(&mut self, action: Action, ctx: &egui::Context) {
         match action {
             Action::OpenDialog => self.ask(DialogPurpose::Open),
-            Action::Open(path) => self.open(path, ctx),
+            // Captures opened on their own are no project's.
+            Action::Open(path) => {
+                self.pending_project = None;
+                self.open(path, ctx);
+            }
             Action::Run => self.start_run(ctx),
             Action::Pause => {
                 self.command(Command::Pause);
@@ -1038,8 +1091,11 @@ impl ReApp {
         }
         self.question_close(&ctx);
         let mut actions = std::mem::take(&mut self.pending);
-        actions.extend(dropped_files(&ctx));
-        actions.extend(self.key_actions(&ctx));
+        // While a question is open, the window takes no other file and no key.
+        if self.question.is_none() {
+            actions.extend(dropped_files(&ctx));
+            actions.extend(self.key_actions(&ctx));
+        }
         self.advance(&ctx);
 
         let view = View {
@@ -1092,20 +1148,23 @@ impl ReApp {
         {
             return;
         }
-        if let Some(lost) = self.unsaved() {
+        // A question already open is answered first: it holds what it is about.
+        if self.question.is_some() {
             ctx.send_viewport_cmd(egui::ViewportCommand::CancelClose);
-            self.question = Some((Question::Quit, lost));
+        } else if self.unsaved().is_some() {
+            ctx.send_viewport_cmd(egui::ViewportCommand::CancelClose);
+            self.question = Some((Question::Quit, self.loss_text()));
         }
     }
 
     /// The question, while one is open: go on and lose the work, or keep it.
     fn show_question(&mut self, ctx: &egui::Context) {
-        let Some((question, lost)) = &self.question else {
+        let Some((question, text)) = &self.question else {
             return;
         };
         let (title, go) = match question {
             Question::Quit => ("Quit Repertoire?".to_string(), "Quit without saving"),
-            Question::Open(o) => (
+            Question::Open(o, _) => (
                 format!(
                     "Open {}?",
                     o.captures.first().map_or_else(String::new, |c| {
@@ -1119,13 +1178,7 @@ impl ReApp {
                 "Open without saving",
             ),
         };
-        let text = format!(
-            "{} {} not saved, and would be lost. To keep {}, cancel and use File > Save \
-             project… (a project keeps the captures, the classes and the timeline).",
-            upper_first(lost),
-            if lost.contains(" and ") { "are" } else { "is" },
-            if lost.contains(" and ") { "them" } else { "it" },
-        );
+        let text = text.clone();
         let mut answer = None;
         let modal = egui::Modal::new(egui::Id::unique("repertoire unsaved work")).show(ctx, |ui| {
             ui.set_width(480.0);
@@ -1154,9 +1207,11 @@ impl ReApp {
                 self.quit_confirmed = true;
                 ctx.send_viewport_cmd(egui::ViewportCommand::Close);
             }
-            (Question::Open(opened), true) => self.install(opened),
-            (Question::Open(_), false) => self.pending_project = None,
-            (Question::Quit, false) => {}
+            (Question::Open(opened, project), true) => {
+                self.pending_project = project.map(|p| *p);
+                self.install(opened);
+            }
+            (Question::Open(..) | Question::Quit, false) => {}
         }
         ctx.request_repaint();
     }
