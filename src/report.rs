@@ -76,7 +76,7 @@ impl CaptureInfo {
                 motion.len_frames()
             ));
         }
-        // The file keeps the frame time to ten decimals, so a relative slack of a millionth.
+        // Older files keep the frame time to ten decimals: a relative slack of a millionth.
         let (mine, theirs) = (self.frame_time_secs, motion.frame_time_secs());
         if (mine - theirs).abs() > 1e-6 * theirs {
             return Some(format!(
