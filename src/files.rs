@@ -106,9 +106,33 @@ pub fn read_capped(path: &Path, limit: u64, progress: &dyn Fn(f64)) -> Result<Ve
     Ok(bytes)
 }
 
-/// Where byte `offset` of `bytes` lies: its line and its column in bytes, both from 1, for a
-/// message that points at a bad byte.
-pub fn line_and_column(bytes: &[u8], offset: usize) -> (usize, usize) {
+/// Where text that is not UTF-8 goes wrong: the first bad byte's 0-based offset, and its line
+/// and column in bytes, both from 1 ([`utf8_text`]).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct NotUtf8 {
+    /// The 0-based offset of the first bad byte.
+    pub offset: usize,
+    /// Its line, from 1.
+    pub line: usize,
+    /// Its column in bytes, from 1.
+    pub column: usize,
+}
+
+/// `bytes` as text, or where they stop being UTF-8, for a message that points at the bad byte.
+pub fn utf8_text(bytes: Vec<u8>) -> Result<String, NotUtf8> {
+    String::from_utf8(bytes).map_err(|e| {
+        let offset = e.utf8_error().valid_up_to();
+        let (line, column) = line_and_column(e.as_bytes(), offset);
+        NotUtf8 {
+            offset,
+            line,
+            column,
+        }
+    })
+}
+
+/// Where byte `offset` of `bytes` lies: its line and its column in bytes, both from 1.
+fn line_and_column(bytes: &[u8], offset: usize) -> (usize, usize) {
     let before = &bytes[..offset.min(bytes.len())];
     let line = before.iter().filter(|&&b| b == b'\n').count() + 1;
     let start = before
@@ -240,7 +264,8 @@ fn temporary_beside(path: &Path) -> std::io::Result<tempfile::NamedTempFile> {
         .unwrap_or(Path::new("."));
     // A device or pipe at the target would be replaced by the rename (as root, `/dev/null`
     // itself): only a regular file, or nothing, may be there.
-    if let Ok(meta) = std::fs::metadata(path)
+    let existing = std::fs::metadata(path).ok();
+    if let Some(meta) = &existing
         && (!meta.is_file() || meta.permissions().readonly())
     {
         let what = if meta.is_dir() {
@@ -300,7 +325,7 @@ fn temporary_beside(path: &Path) -> std::io::Result<tempfile::NamedTempFile> {
         std::io::Error::new(e.kind(), why)
     })?;
     // A file written over keeps its permissions (never read-only, which is refused above).
-    if let Ok(meta) = std::fs::metadata(path) {
+    if let Some(meta) = existing {
         tmp.as_file().set_permissions(meta.permissions())?;
     }
     Ok(tmp)

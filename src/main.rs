@@ -482,7 +482,7 @@ fn classify(args: &ClassifyArgs) -> Result<()> {
     }
     let captures = load_files(&files)?;
     if args.chunks_only {
-        chunk_stems(captures.iter().map(|c| c.path.display().to_string()))?;
+        chunk_stems(&captures)?;
     }
     let parse_time = started.elapsed();
     let settings = &args.settings;
@@ -536,9 +536,10 @@ fn chunk_stem(path: &str) -> String {
 
 /// Refuses two captures whose chunk results would have the same names (the same file name in
 /// two folders), before any search runs.
-fn chunk_stems(paths: impl IntoIterator<Item = String>) -> Result<()> {
+fn chunk_stems(captures: &[Capture]) -> Result<()> {
     let mut names = std::collections::BTreeMap::new();
-    for path in paths {
+    for c in captures {
+        let path = c.path.display().to_string();
         if let Some(other) = names.insert(chunk_stem(&path), path.clone())
             && other != path
         {
@@ -552,14 +553,9 @@ fn chunk_stems(paths: impl IntoIterator<Item = String>) -> Result<()> {
 }
 
 /// Writes each chunk result into `dir` as `STEM.chunk-III-of-NNN.json`, through a temporary
-/// file each. Every name is checked before the first file is written.
+/// file each. Their names were checked apart before the search ([`chunk_stems`]).
 fn write_chunks(dir: &Path, results: &[Classification]) -> Result<()> {
     std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
-    chunk_stems(
-        results
-            .iter()
-            .filter_map(|c| c.captures.first().map(|capture| capture.path.clone())),
-    )?;
     for c in results {
         let (Some(chunk), Some(capture)) = (c.search.chunk, c.captures.first()) else {
             continue;

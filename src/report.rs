@@ -640,15 +640,11 @@ impl Classification {
     pub fn load(path: &Path) -> Result<Self, ReportError> {
         let name = path.display().to_string();
         let bytes = crate::files::read_capped(path, MAX_RESULT_BYTES, &|_| {})?;
-        let text = String::from_utf8(bytes).map_err(|e| {
-            let offset = e.utf8_error().valid_up_to();
-            let (line, column) = crate::files::line_and_column(e.as_bytes(), offset);
-            ReportError::NotUtf8 {
-                path: name.clone(),
-                offset,
-                line,
-                column,
-            }
+        let text = crate::files::utf8_text(bytes).map_err(|bad| ReportError::NotUtf8 {
+            path: name.clone(),
+            offset: bad.offset,
+            line: bad.line,
+            column: bad.column,
         })?;
         let mut c = Self::parse(&text, &name)?;
         c.resolve_paths(path.parent().unwrap_or(Path::new("")));
@@ -837,21 +833,6 @@ impl Classification {
         // Each segment is listed once, in the class it names.
         let mut listed = vec![false; n];
         for (i, class) in self.classes.iter().enumerate() {
-            for &m in class.members.iter().filter(|&&m| m < n) {
-                if std::mem::replace(&mut listed[m], true) {
-                    return Err(format!("segment {m} is listed twice (again in class {i})"));
-                }
-            }
-        }
-        if let Some(m) = listed.iter().position(|&l| !l)
-            && self.segments[m].class < self.classes.len()
-        {
-            return Err(format!(
-                "segment {m} names class {} but is not among its members",
-                self.segments[m].class
-            ));
-        }
-        for (i, class) in self.classes.iter().enumerate() {
             if class.id != i {
                 return Err(format!("class {i} has id {}", class.id));
             }
@@ -864,10 +845,15 @@ impl Classification {
                     class.medoid_segment
                 ));
             }
-            if let Some(&m) = class.members.iter().find(|&&m| self.segments[m].class != i) {
-                return Err(format!(
-                    "segment {m} is listed in class {i} but names another"
-                ));
+            for &m in &class.members {
+                if self.segments[m].class != i {
+                    return Err(format!(
+                        "segment {m} is listed in class {i} but names another"
+                    ));
+                }
+                if std::mem::replace(&mut listed[m], true) {
+                    return Err(format!("segment {m} is listed twice (again in class {i})"));
+                }
             }
         }
         if let Some((index, s)) = self
@@ -880,6 +866,12 @@ impl Classification {
                 "segment {index} names class {} of {}",
                 s.class,
                 self.classes.len()
+            ));
+        }
+        if let Some(m) = listed.iter().position(|&l| !l) {
+            return Err(format!(
+                "segment {m} names class {} but is not among its members",
+                self.segments[m].class
             ));
         }
         Ok(())

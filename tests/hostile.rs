@@ -23,6 +23,13 @@ fn fails(cmd: &mut Command) -> String {
     err
 }
 
+/// Runs `cmd`, which must succeed (`run` shows its output when it does not); returns it.
+fn succeeds(cmd: &mut Command) -> std::process::Output {
+    let out = run(cmd);
+    assert!(out.status.success(), "exited with {}", out.status);
+    out
+}
+
 /// A small valid capture (two joints, 40 frames at 30 fps) with `frame_time` and `chest` as the
 /// second joint's name.
 fn small_bvh(frame_time: &str, chest: &str) -> String {
@@ -241,23 +248,20 @@ fn no_output_replaces_a_file_the_command_reads_or_writes() {
     assert_eq!(std::fs::read(&a).unwrap(), before);
     // `merge --json` onto a capture its chunk files name.
     let chunks = dir.join("chunks");
-    let out = run(bin()
-        .arg("classify")
-        .arg(&a)
-        .args(QUICK)
-        .args([
-            "--hierarchical",
-            "on",
-            "--chunk-secs",
-            "15",
-            "--chunks-only",
-            "--out",
-        ])
-        .arg(&chunks));
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
+    succeeds(
+        bin()
+            .arg("classify")
+            .arg(&a)
+            .args(QUICK)
+            .args([
+                "--hierarchical",
+                "on",
+                "--chunk-secs",
+                "15",
+                "--chunks-only",
+                "--out",
+            ])
+            .arg(&chunks),
     );
     let mut files: Vec<PathBuf> = std::fs::read_dir(&chunks)
         .unwrap()
@@ -322,18 +326,6 @@ fn a_capture_path_reaches_standard_output_escaped() {
     let tmp = common::scratch("hostile-escape");
     let dir = tmp.path();
     let a = common::synthetic_capture(dir.join("a\u{1b}[2Jb.bvh"), 3);
-    let json = dir.join("r.json");
-    let out = run(bin()
-        .arg("classify")
-        .arg(&a)
-        .args(QUICK)
-        .arg("--json")
-        .arg(&json));
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
     let b = common::synthetic_capture(dir.join("b.bvh"), 4);
     let labels = |p: &Path| {
         let l = p.with_extension("labels.csv");
@@ -342,24 +334,16 @@ fn a_capture_path_reaches_standard_output_escaped() {
     };
     let (la, lb) = (labels(&a), labels(&b));
     let joint = dir.join("j.json");
-    let out = run(bin()
-        .arg("classify")
-        .arg(&a)
-        .arg(&b)
-        .args(QUICK)
-        .arg("--json")
-        .arg(&joint));
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
+    let out = succeeds(
+        bin()
+            .arg("classify")
+            .arg(&a)
+            .arg(&b)
+            .args(QUICK)
+            .arg("--json")
+            .arg(&joint),
     );
-    let eval = run(bin().arg("eval").arg(&joint).arg(&la).arg(&lb));
-    assert!(
-        eval.status.success(),
-        "{}",
-        String::from_utf8_lossy(&eval.stderr)
-    );
+    let eval = succeeds(bin().arg("eval").arg(&joint).arg(&la).arg(&lb));
     for text in [&out.stdout, &eval.stdout] {
         let text = String::from_utf8_lossy(text);
         assert!(text.contains(r"a\u{1b}[2Jb.bvh"), "{text}");
@@ -367,16 +351,13 @@ fn a_capture_path_reaches_standard_output_escaped() {
     }
     // JSON on standard output escapes the same characters the JSON way, so it still parses,
     // to the same text: here a label with a zero-width space.
-    let json = run(bin()
-        .arg("eval")
-        .arg(&joint)
-        .arg(&la)
-        .arg(&lb)
-        .arg("--json"));
-    assert!(
-        json.status.success(),
-        "{}",
-        String::from_utf8_lossy(&json.stderr)
+    let json = succeeds(
+        bin()
+            .arg("eval")
+            .arg(&joint)
+            .arg(&la)
+            .arg(&lb)
+            .arg("--json"),
     );
     let text = String::from_utf8(json.stdout).unwrap();
     assert!(!text.contains('\u{200b}'), "{text:?}");

@@ -246,16 +246,15 @@ impl Project {
     pub fn load(path: &Path) -> Result<Self, ProjectError> {
         let shown = path.display().to_string();
         let bytes = crate::files::read_capped(path, MAX_PROJECT_BYTES, &|_| {})?;
-        let text = String::from_utf8(bytes).map_err(|e| {
-            let offset = e.utf8_error().valid_up_to();
-            let (line, column) = crate::files::line_and_column(e.as_bytes(), offset);
-            ProjectError::Io {
-                path: shown.clone(),
-                cause: std::io::Error::new(
-                    std::io::ErrorKind::InvalidData,
-                    format!("not UTF-8 text at line {line}, column {column} (byte {offset})"),
+        let text = crate::files::utf8_text(bytes).map_err(|bad| ProjectError::Io {
+            path: shown.clone(),
+            cause: std::io::Error::new(
+                std::io::ErrorKind::InvalidData,
+                format!(
+                    "not UTF-8 text at line {}, column {} (byte {})",
+                    bad.line, bad.column, bad.offset
                 ),
-            }
+            ),
         })?;
         let json_err = |e: serde_json::Error| JsonError::new(&shown, &e);
         // The version first, so a future file says so rather than failing on a field.

@@ -350,15 +350,11 @@ impl Labels {
                     cause,
                 }
             })?;
-        let text = String::from_utf8(bytes).map_err(|e| {
-            let offset = e.utf8_error().valid_up_to();
-            let (line, column) = crate::files::line_and_column(e.as_bytes(), offset);
-            LabelsError::NotUtf8 {
-                path: path.to_owned(),
-                offset,
-                line,
-                column,
-            }
+        let text = crate::files::utf8_text(bytes).map_err(|bad| LabelsError::NotUtf8 {
+            path: path.to_owned(),
+            offset: bad.offset,
+            line: bad.line,
+            column: bad.column,
         })?;
         Labels::parse(&text, &path.display().to_string())
     }

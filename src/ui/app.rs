@@ -738,7 +738,7 @@ impl ReApp {
                     && p.captures
                         .iter()
                         .zip(&captures)
-                        .all(|(a, c)| same_file(a, &c.path)) =>
+                        .all(|(a, c)| crate::files::same_file(a, &c.path)) =>
             {
                 self.still_fits(p, &captures)
             }
@@ -1373,14 +1373,6 @@ fn describe_build_error(e: &BuildError, captures: &[Capture]) -> String {
 /// The file name of a path, for messages.
 fn file_name_of(p: &Path) -> String {
     file_name(p)
-}
-
-/// Whether two paths name the same file.
-fn same_file(a: &Path, b: &Path) -> bool {
-    match (std::fs::canonicalize(a), std::fs::canonicalize(b)) {
-        (Ok(a), Ok(b)) => a == b,
-        _ => a == b,
-    }
 }
 
 #[cfg(test)]

@@ -87,14 +87,9 @@ pub fn load(dir: &Path) -> (Persisted, Option<String>) {
         return (Persisted::default(), None);
     }
     let text = match crate::files::read_capped(&path, MAX_SETTINGS_BYTES, &|_| {}) {
-        Ok(bytes) => match String::from_utf8(bytes) {
+        Ok(bytes) => match crate::files::utf8_text(bytes) {
             Ok(t) => t,
-            Err(e) => {
-                return moved(format!(
-                    "not UTF-8 text (byte {})",
-                    e.utf8_error().valid_up_to()
-                ));
-            }
+            Err(bad) => return moved(format!("not UTF-8 text (byte {})", bad.offset)),
         },
         // The message names the file already; `moved` names it once.
         Err(e) => {
